@@ -1,0 +1,49 @@
+#version 450
+// p' = M p for packed xyz items, one matrix for all. Points use M as given (w = 1); vectors and
+// normals use a matrix whose translation column the host set to zero, so one kernel serves all.
+#extension GL_GOOGLE_include_directive : require
+#include "common.glsl"
+
+layout(push_constant) uniform Push {
+    PUSH_HEADER;
+    mat4 m;
+} pc;
+
+// Same association order as glam's Mat4::transform_point3.
+vec3 apply(vec3 p) {
+    return ((pc.m[0].xyz * p.x + pc.m[1].xyz * p.y) + pc.m[2].xyz * p.z) + pc.m[3].xyz;
+}
+
+#ifdef VARIANT_WIDE
+// Four items per invocation through three vec4 accesses; surplus invocations clamp to the last
+// unit and rewrite it with the same values, so no branch sits around the accesses.
+layout(std430, set = 0, binding = 1) readonly buffer Src { vec4 src[]; };
+layout(std430, set = 0, binding = 2) writeonly buffer Dst { vec4 dst[]; };
+
+void main() {
+    uint last = (pc.count + 3u) / 4u - 1u;
+    uint u = min(unit_index(pc.base), last);
+    vec3 p0, p1, p2, p3;
+    unpack4(src[3u * u], src[3u * u + 1u], src[3u * u + 2u], p0, p1, p2, p3);
+    vec4 a, b, c;
+    pack4(apply(p0), apply(p1), apply(p2), apply(p3), a, b, c);
+    dst[3u * u] = a;
+    dst[3u * u + 1u] = b;
+    dst[3u * u + 2u] = c;
+}
+#else
+// One item per invocation, consecutive lanes on consecutive items.
+layout(std430, set = 0, binding = 1) readonly buffer Src { float src[]; };
+layout(std430, set = 0, binding = 2) writeonly buffer Dst { float dst[]; };
+
+void main() {
+    uint i = unit_index(pc.base);
+    if (i >= pc.count) {
+        return;
+    }
+    vec3 p = apply(vec3(src[3u * i], src[3u * i + 1u], src[3u * i + 2u]));
+    dst[3u * i] = p.x;
+    dst[3u * i + 1u] = p.y;
+    dst[3u * i + 2u] = p.z;
+}
+#endif

@@ -1,0 +1,55 @@
+// Shared declarations for every vkxform kernel.
+//
+// Binding 0 is the status buffer: a kernel that validates its input records the lowest bad item
+// index of the chunk with atomicMin (the host initialises it to 0xFFFFFFFF). Bindings 1.. are the
+// streamed inputs, then outputs, in the order the host passes them.
+//
+// Every push-constant block starts with PUSH_HEADER: `base` is the first unit (invocation) of this
+// dispatch inside the chunk (a chunk may need several dispatches when it has more workgroups than
+// maxComputeWorkGroupCount allows), `count` the number of items in the chunk.
+
+
+layout(local_size_x_id = 0) in;
+
+#define PUSH_HEADER uint base; uint count; uint pad0; uint pad1
+
+layout(std430, set = 0, binding = 0) buffer Status {
+    uint first_bad;
+} status;
+
+// Invocation index of this lane inside the chunk.
+uint unit_index(uint base) {
+    return gl_GlobalInvocationID.x + base;
+}
+
+// Records item `i` of the chunk as invalid; the host reports the lowest one.
+void report_bad(uint i) {
+    atomicMin(status.first_bad, i);
+}
+
+// True when `x` is NaN or infinite. Integer test, so it survives fast-math compilers.
+bool non_finite(float x) {
+    return (floatBitsToUint(x) & 0x7f800000u) == 0x7f800000u;
+}
+
+bool any_non_finite(vec4 v) {
+    return non_finite(v.x) || non_finite(v.y) || non_finite(v.z) || non_finite(v.w);
+}
+
+// Packed 12-byte xyz items read as vec4: 3 vec4 hold exactly 4 items.
+void unpack4(vec4 a, vec4 b, vec4 c, out vec3 p0, out vec3 p1, out vec3 p2, out vec3 p3) {
+    p0 = a.xyz;
+    p1 = vec3(a.w, b.xy);
+    p2 = vec3(b.zw, c.x);
+    p3 = c.yzw;
+}
+
+void pack4(vec3 p0, vec3 p1, vec3 p2, vec3 p3, out vec4 a, out vec4 b, out vec4 c) {
+    a = vec4(p0, p1.x);
+    b = vec4(p1.yz, p2.xy);
+    c = vec4(p2.z, p3);
+}
+
+// Largest deviation of an affine matrix's bottom row from (0, 0, 0, 1); same as glam's assertion
+// and crate::affine::AFFINE_TOLERANCE.
+const float AFFINE_TOLERANCE = 1e-6;

@@ -1,0 +1,208 @@
+//! Enumerating physical devices, describing them, and choosing one.
+//!
+//! Choice order: an explicit selector (index or name substring) > discrete GPU > integrated GPU >
+//! virtual GPU > CPU implementation (lavapipe) > anything else. A device is usable when it
+//! speaks Vulkan 1.1 or later and has a compute queue.
+
+use crate::error::{Error, Result, INSTALL_HINT};
+use crate::options::DeviceSelector;
+use ash::vk;
+use serde::Serialize;
+
+/// One memory heap of a device.
+#[derive(Debug, Clone, Serialize)]
+pub struct HeapInfo {
+    /// Size in bytes.
+    pub size: u64,
+    /// Whether the heap is device-local.
+    pub device_local: bool,
+}
+
+/// What vkxform knows about one physical device.
+#[derive(Debug, Clone, Serialize)]
+pub struct DeviceInfo {
+    /// Position in `vkEnumeratePhysicalDevices` order (what [`DeviceSelector::Index`] means).
+    pub index: usize,
+    /// Device name.
+    pub name: String,
+    /// `"discrete"`, `"integrated"`, `"virtual"`, `"cpu"` or `"other"`.
+    pub device_type: String,
+    /// Driver name (Vulkan 1.2 driver properties), when the device reports it.
+    pub driver_name: Option<String>,
+    /// Driver description, e.g. `"Mesa 22.3.6 (LLVM 15.0.6)"`, when reported.
+    pub driver_info: Option<String>,
+    /// Vendor-encoded driver version.
+    pub driver_version: u32,
+    /// Vulkan API version as `major.minor.patch`.
+    pub api_version: String,
+    /// Memory heaps.
+    pub heaps: Vec<HeapInfo>,
+    /// `maxStorageBufferRange`: the most bytes one storage binding may span.
+    pub max_storage_buffer_range: u32,
+    /// `maxComputeWorkGroupCount[0]`.
+    pub max_workgroup_count: u32,
+    /// `maxMemoryAllocationSize` (Vulkan 1.1).
+    pub max_allocation_size: u64,
+    /// Subgroup size (Vulkan 1.1).
+    pub subgroup_size: u32,
+    /// Whether `VK_EXT_external_memory_host` is offered.
+    pub external_memory_host: bool,
+    /// Whether the device has a compute-capable queue family.
+    pub has_compute_queue: bool,
+    /// Whether vkxform can use it (Vulkan >= 1.1 and a compute queue).
+    pub usable: bool,
+}
+
+impl DeviceInfo {
+    /// Rank by type: lower is preferred.
+    pub fn type_rank(&self) -> u32 {
+        match self.device_type.as_str() {
+            "discrete" => 0,
+            "integrated" => 1,
+            "virtual" => 2,
+            "cpu" => 3,
+            _ => 4,
+        }
+    }
+}
+
+fn type_name(t: vk::PhysicalDeviceType) -> &'static str {
+    match t {
+        vk::PhysicalDeviceType::DISCRETE_GPU => "discrete",
+        vk::PhysicalDeviceType::INTEGRATED_GPU => "integrated",
+        vk::PhysicalDeviceType::VIRTUAL_GPU => "virtual",
+        vk::PhysicalDeviceType::CPU => "cpu",
+        _ => "other",
+    }
+}
+
+fn version_string(v: u32) -> String {
+    format!("{}.{}.{}", vk::api_version_major(v), vk::api_version_minor(v), vk::api_version_patch(v))
+}
+
+/// Reads the properties vkxform cares about.
+pub(crate) fn describe(instance: &ash::Instance, pd: vk::PhysicalDevice, index: usize) -> Result<DeviceInfo> {
+    // SAFETY: `pd` came from this instance's enumeration.
+    let base = unsafe { instance.get_physical_device_properties(pd) };
+    let api = base.api_version;
+    let mut subgroup = vk::PhysicalDeviceSubgroupProperties::default();
+    let mut maint3 = vk::PhysicalDeviceMaintenance3Properties::default();
+    let mut driver = vk::PhysicalDeviceDriverProperties::default();
+    let v11 = api >= vk::API_VERSION_1_1;
+    let v12 = api >= vk::API_VERSION_1_2;
+    if v11 {
+        let mut props2 = vk::PhysicalDeviceProperties2::default()
+            .push_next(&mut subgroup)
+            .push_next(&mut maint3);
+        if v12 {
+            props2 = props2.push_next(&mut driver);
+        }
+        // SAFETY: the chain holds structs valid for this API version.
+        unsafe { instance.get_physical_device_properties2(pd, &mut props2) };
+    }
+    let mem = unsafe { instance.get_physical_device_memory_properties(pd) };
+    let heaps = mem
+        .memory_heaps_as_slice()
+        .iter()
+        .map(|h| HeapInfo {
+            size: h.size,
+            device_local: h.flags.contains(vk::MemoryHeapFlags::DEVICE_LOCAL),
+        })
+        .collect();
+    let queues = unsafe { instance.get_physical_device_queue_family_properties(pd) };
+    let has_compute_queue = queues.iter().any(|q| q.queue_flags.contains(vk::QueueFlags::COMPUTE));
+    let exts = unsafe { instance.enumerate_device_extension_properties(pd) }
+        .map_err(|r| Error::vk("vkEnumerateDeviceExtensionProperties", "describing a device", r))?;
+    let external_memory_host = exts
+        .iter()
+        .any(|e| e.extension_name_as_c_str().ok() == Some(ash::ext::external_memory_host::NAME));
+    let cstr = |s: Result<&std::ffi::CStr, _>| s.ok().map(|c| c.to_string_lossy().into_owned());
+    Ok(DeviceInfo {
+        index,
+        name: cstr(base.device_name_as_c_str().map_err(|_| ())).unwrap_or_default(),
+        device_type: type_name(base.device_type).to_string(),
+        driver_name: if v12 { cstr(driver.driver_name_as_c_str().map_err(|_| ())) } else { None },
+        driver_info: if v12 { cstr(driver.driver_info_as_c_str().map_err(|_| ())) } else { None },
+        driver_version: base.driver_version,
+        api_version: version_string(api),
+        heaps,
+        max_storage_buffer_range: base.limits.max_storage_buffer_range,
+        max_workgroup_count: base.limits.max_compute_work_group_count[0],
+        max_allocation_size: if v11 { maint3.max_memory_allocation_size } else { 0 },
+        subgroup_size: if v11 { subgroup.subgroup_size } else { 0 },
+        external_memory_host,
+        has_compute_queue,
+        usable: v11 && has_compute_queue,
+    })
+}
+
+/// The outcome of a device choice: the index chosen and, for every device, why it was or was
+/// not chosen.
+#[derive(Debug, Clone, Serialize)]
+pub struct Choice {
+    /// Index (into the device list) of the chosen device.
+    pub chosen: usize,
+    /// One line per device, in list order.
+    pub reasons: Vec<String>,
+}
+
+/// Chooses a device from `devices` (see the module doc for the order).
+pub fn choose(devices: &[DeviceInfo], selector: Option<&DeviceSelector>) -> Result<Choice> {
+    if devices.is_empty() {
+        return Err(Error::NoDevice {
+            reason: "the Vulkan loader found no physical device".into(),
+            hint: INSTALL_HINT.into(),
+        });
+    }
+    let unusable = |d: &DeviceInfo| {
+        if d.has_compute_queue {
+            format!("Vulkan {} is older than the 1.1 vkxform needs", d.api_version)
+        } else {
+            "no compute queue".to_string()
+        }
+    };
+    let matches = |d: &DeviceInfo| match selector {
+        None => true,
+        Some(DeviceSelector::Index(i)) => d.index == *i,
+        Some(DeviceSelector::Name(n)) => d.name.to_lowercase().contains(&n.to_lowercase()),
+    };
+    let chosen = devices
+        .iter()
+        .filter(|d| d.usable && matches(d))
+        .min_by_key(|d| (d.type_rank(), d.index))
+        .map(|d| d.index);
+    let Some(chosen) = chosen else {
+        let names: Vec<String> = devices.iter().map(|d| format!("{}: {}", d.index, d.name)).collect();
+        let reason = match selector {
+            Some(s) => format!("no usable device matches {s:?}; devices: {}", names.join(", ")),
+            None => format!("no device is usable; devices: {}", names.join(", ")),
+        };
+        return Err(Error::NoDevice {
+            reason,
+            hint: "choose another device with VKXFORM_DEVICE (index or name substring), or \
+                   install a driver: `apt-get install mesa-vulkan-drivers`"
+                .into(),
+        });
+    };
+    let best = &devices[chosen];
+    let reasons = devices
+        .iter()
+        .map(|d| {
+            if d.index == chosen {
+                match selector {
+                    Some(s) => format!("chosen: matches the selector {s:?}"),
+                    None => format!("chosen: the most preferred usable type ({})", d.device_type),
+                }
+            } else if !d.usable {
+                format!("not chosen: {}", unusable(d))
+            } else if !matches(d) {
+                "not chosen: does not match the selector".to_string()
+            } else if d.type_rank() > best.type_rank() {
+                format!("not chosen: {} ranks below {}", d.device_type, best.device_type)
+            } else {
+                format!("not chosen: same type as device {}, which comes first", best.index)
+            }
+        })
+        .collect();
+    Ok(Choice { chosen, reasons })
+}

@@ -1,0 +1,497 @@
+//! The one generic path every operation uses: run a kernel over streamed buffers, in chunks.
+//!
+//! An operation describes a [`Job`]: the kernel, its push-constant parameters, the number of
+//! items and, per binding, the caller's bytes and the stride of one item. `Gpu::run` then
+//!
+//! 1. sizes chunks so that each binding stays within `maxStorageBufferRange` and two slots fit
+//!    the memory budget,
+//! 2. takes up to two slots from the pool, and for each chunk in turn copies the inputs in,
+//!    records the (staging copies,) dispatches and barriers, and submits,
+//! 3. splits a chunk into several dispatches with a base offset when it needs more workgroups
+//!    than `maxComputeWorkGroupCount` allows,
+//! 4. while the device works on one chunk, finishes the previous one: waits (with the timeout),
+//!    checks the status buffer for bad input, and copies the outputs out.
+//!
+//! Outputs are written only after their chunk succeeded; a failed call discards the rest.
+
+use crate::error::{Error, Result, VkContext};
+use crate::gpu::Gpu;
+use crate::kernels::{Kernel, MAX_BINDINGS, PUSH_BYTES, PUSH_HEADER_BYTES};
+use crate::memory::align_up;
+use crate::working_set::Slot;
+use ash::vk;
+
+/// A streamed input binding: `bytes.len() / stride` items.
+pub(crate) struct Input<'a> {
+    pub(crate) bytes: &'a [u8],
+    pub(crate) stride: usize,
+}
+
+/// A streamed output binding.
+pub(crate) struct Output<'a> {
+    pub(crate) bytes: &'a mut [u8],
+    pub(crate) stride: usize,
+}
+
+/// How to report an item the kernel flagged through the status buffer.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct BadItem {
+    /// Argument named in the error.
+    pub(crate) argument: &'static str,
+    /// Why the item was rejected.
+    pub(crate) reason: &'static str,
+}
+
+/// One run of a kernel over `items` items.
+pub(crate) struct Job<'a> {
+    pub(crate) kernel: Kernel,
+    /// Push-constant bytes after the header (at most `PUSH_BYTES - PUSH_HEADER_BYTES`).
+    pub(crate) params: &'a [u8],
+    pub(crate) items: usize,
+    pub(crate) inputs: Vec<Input<'a>>,
+    pub(crate) outputs: Vec<Output<'a>>,
+    /// Set when the kernel validates items; `None` ignores the status buffer.
+    pub(crate) bad_item: Option<BadItem>,
+}
+
+/// Byte layout of one chunk inside a slot.
+#[derive(Debug, Clone)]
+struct ChunkLayout {
+    /// Offset of each binding (inputs, then outputs).
+    offsets: Vec<u64>,
+    strides: Vec<u64>,
+}
+
+impl ChunkLayout {
+    fn new(strides: &[u64], items: u64, align: u64) -> (Self, u64) {
+        let mut offsets = Vec::with_capacity(strides.len());
+        let mut end = 0;
+        for s in strides {
+            let off = align_up(end, align);
+            offsets.push(off);
+            end = off + s * items;
+        }
+        (
+            ChunkLayout {
+                offsets,
+                strides: strides.to_vec(),
+            },
+            align_up(end.max(1), align),
+        )
+    }
+}
+
+/// How a job is cut into chunks.
+struct Plan {
+    chunk: usize,
+    chunks: usize,
+    layout: ChunkLayout,
+    capacity: u64,
+}
+
+/// A slot in use by one call, and the chunk it is working on.
+struct InFlight {
+    slot: Slot,
+    /// `(first item, item count)` of the submitted chunk.
+    pending: Option<(usize, usize)>,
+}
+
+impl Gpu {
+    /// Chunk size in items for a job with these strides: the largest multiple of `unit` such
+    /// that every binding fits `maxStorageBufferRange` and `slots` slots fit the budget.
+    fn chunk_items(&self, strides: &[u64], unit: u64, slots: u64) -> u64 {
+        let by_binding = strides.iter().map(|s| self.limits.max_binding_bytes / s).min().unwrap_or(0);
+        let per_slot = self.options.memory_budget / slots;
+        let status_and_slack = 256 + self.limits.offset_align * (strides.len() as u64 + 1);
+        let capacity = if self.memory.direct { per_slot } else { per_slot / 2 };
+        let by_budget = capacity.saturating_sub(status_and_slack) / strides.iter().sum::<u64>().max(1);
+        let items = by_binding.min(by_budget).min(1 << 28);
+        items / unit * unit
+    }
+
+    /// Chunking of `job`: chunk size, chunk count and the layout of one chunk in a slot.
+    fn plan(&self, job: &Job<'_>) -> Result<Plan> {
+        let n = job.items;
+        let nbind = job.inputs.len() + job.outputs.len();
+        if nbind + 1 > MAX_BINDINGS as usize || job.params.len() + PUSH_HEADER_BYTES > PUSH_BYTES as usize {
+            return Err(Error::Unsupported {
+                what: format!("{:?}: more bindings or parameters than the shared layout holds", job.kernel),
+            });
+        }
+        let unit = u64::from(self.kernels.items_per_invocation(job.kernel));
+        let strides: Vec<u64> = job
+            .inputs
+            .iter()
+            .map(|i| i.stride as u64)
+            .chain(job.outputs.iter().map(|o| o.stride as u64))
+            .collect();
+        let padded_n = align_up(n.max(1) as u64, unit);
+        let mut chunk = self.chunk_items(&strides, unit, 2);
+        if chunk == 0 {
+            chunk = self.chunk_items(&strides, unit, 1);
+        }
+        if chunk == 0 {
+            return Err(Error::invalid(
+                "memory_budget",
+                None,
+                format!(
+                    "{} bytes cannot hold one chunk of {unit} items ({} bytes per item)",
+                    self.options.memory_budget,
+                    strides.iter().sum::<u64>()
+                ),
+            ));
+        }
+        let chunk = chunk.min(padded_n) as usize;
+        let (layout, capacity) = ChunkLayout::new(&strides, chunk as u64, self.limits.offset_align);
+        Ok(Plan {
+            chunk,
+            chunks: n.div_ceil(chunk),
+            layout,
+            capacity,
+        })
+    }
+
+    /// Like [`Gpu::run`], but the outputs are written only if the whole job succeeds: a job of
+    /// several chunks streams into temporary buffers that are copied out at the end. Used where
+    /// the outputs belong to the caller.
+    pub(crate) fn run_all_or_nothing(&self, job: Job<'_>) -> Result<()> {
+        if self.plan(&job)?.chunks <= 1 {
+            return self.run(job);
+        }
+        let Job {
+            kernel,
+            params,
+            items,
+            inputs,
+            outputs,
+            bad_item,
+        } = job;
+        let mut temps: Vec<Vec<u8>> = outputs.iter().map(|o| vec![0u8; o.bytes.len()]).collect();
+        let staged = temps
+            .iter_mut()
+            .zip(&outputs)
+            .map(|(t, o)| Output {
+                bytes: t.as_mut_slice(),
+                stride: o.stride,
+            })
+            .collect();
+        self.run(Job {
+            kernel,
+            params,
+            items,
+            inputs,
+            outputs: staged,
+            bad_item,
+        })?;
+        for (o, t) in outputs.into_iter().zip(temps) {
+            o.bytes.copy_from_slice(&t);
+        }
+        Ok(())
+    }
+
+    /// Runs `job` to completion (see the module doc). Outputs of chunks that finished before an
+    /// error stay written.
+    pub(crate) fn run(&self, job: Job<'_>) -> Result<()> {
+        let n = job.items;
+        if n == 0 {
+            return Ok(());
+        }
+        debug_assert!(job.inputs.iter().all(|i| i.bytes.len() == n * i.stride));
+        debug_assert!(job.outputs.iter().all(|o| o.bytes.len() == n * o.stride));
+        let Plan {
+            chunk,
+            chunks,
+            layout,
+            capacity,
+        } = self.plan(&job)?;
+
+        let mut slots: Vec<InFlight> = Vec::with_capacity(2);
+        let first = self.pool.acquire(self, capacity, true)?;
+        slots.extend(first.map(|slot| InFlight { slot, pending: None }));
+        if chunks > 1 {
+            if let Some(slot) = self.pool.acquire(self, capacity, false)? {
+                slots.push(InFlight { slot, pending: None });
+            }
+        }
+        let mut job = job;
+        let result = self.stream(&mut job, &layout, chunk, chunks, &mut slots);
+        // Whatever happened, no slot goes back while the device may still use it.
+        let mut result = result;
+        for s in slots {
+            if s.pending.is_some() {
+                match self.wait(&s.slot, "finishing after an error") {
+                    Ok(()) => self.pool.release(s.slot),
+                    Err(e) => {
+                        self.pool.release_stuck(s.slot);
+                        if result.is_ok() {
+                            result = Err(e);
+                        }
+                    }
+                }
+            } else {
+                self.pool.release(s.slot);
+            }
+        }
+        result
+    }
+
+    fn stream(
+        &self,
+        job: &mut Job<'_>,
+        layout: &ChunkLayout,
+        chunk: usize,
+        chunks: usize,
+        slots: &mut [InFlight],
+    ) -> Result<()> {
+        let n = job.items;
+        for c in 0..chunks {
+            let s = c % slots.len();
+            if slots[s].pending.is_some() {
+                self.finish(job, layout, &mut slots[s])?;
+            }
+            let start = c * chunk;
+            let len = chunk.min(n - start);
+            self.submit(job, layout, &slots[s].slot, start, len)?;
+            slots[s].pending = Some((start, len));
+        }
+        // Finish in submission order so the lowest bad index is the one reported.
+        let order: Vec<usize> = (0..slots.len()).map(|k| (chunks + k) % slots.len()).collect();
+        for s in order {
+            if slots[s].pending.is_some() {
+                self.finish(job, layout, &mut slots[s])?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Waits for the slot's fence with the configured timeout.
+    fn wait(&self, slot: &Slot, during: &str) -> Result<()> {
+        let ns = u64::try_from(self.options.timeout.as_nanos()).unwrap_or(u64::MAX);
+        match unsafe { self.device.wait_for_fences(&[slot.fence], true, ns) } {
+            Ok(()) => Ok(()),
+            Err(vk::Result::TIMEOUT) => Err(Error::Timeout {
+                timeout: self.options.timeout,
+                during: during.to_string(),
+            }),
+            Err(r) => Err(Error::vk("vkWaitForFences", during, r)),
+        }
+    }
+
+    /// Copies the inputs of items `start..start + len` in, records and submits the chunk.
+    fn submit(&self, job: &Job<'_>, layout: &ChunkLayout, slot: &Slot, start: usize, len: usize) -> Result<()> {
+        let during = "submitting a chunk";
+        let d = &self.device;
+        let host = slot.staging.as_ref().unwrap_or(&slot.device);
+        let Some(host_ptr) = host.mapped else {
+            return Err(Error::Unsupported { what: "mapped streaming memory".into() });
+        };
+        for (k, input) in job.inputs.iter().enumerate() {
+            let src = &input.bytes[start * input.stride..(start + len) * input.stride];
+            // SAFETY: the slot's mapping spans `capacity` bytes and the layout keeps every binding
+            // inside it; this call holds the slot exclusively and its previous work has finished.
+            unsafe {
+                copy_bytes(src.as_ptr(), host_ptr.as_ptr().add(layout.offsets[k] as usize), src.len());
+            }
+        }
+        host.flush(d)?;
+        if let Some(p) = slot.status.mapped {
+            unsafe { p.as_ptr().cast::<u32>().write(u32::MAX) };
+        }
+        slot.status.flush(d)?;
+
+        let unit = self.kernels.items_per_invocation(job.kernel) as usize;
+        let padded = len.div_ceil(unit) * unit;
+        let nbind = layout.offsets.len();
+        let mut infos = Vec::with_capacity(MAX_BINDINGS as usize);
+        infos.push(vk::DescriptorBufferInfo::default().buffer(slot.status.buffer).offset(0).range(vk::WHOLE_SIZE));
+        for k in 0..nbind {
+            infos.push(
+                vk::DescriptorBufferInfo::default()
+                    .buffer(slot.device.buffer)
+                    .offset(layout.offsets[k])
+                    .range(layout.strides[k] * padded as u64),
+            );
+        }
+        while infos.len() < MAX_BINDINGS as usize {
+            infos.push(infos[0]);
+        }
+        let writes: Vec<_> = infos
+            .iter()
+            .enumerate()
+            .map(|(b, info)| {
+                vk::WriteDescriptorSet::default()
+                    .dst_set(slot.set)
+                    .dst_binding(b as u32)
+                    .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
+                    .buffer_info(std::slice::from_ref(info))
+            })
+            .collect();
+        unsafe { d.update_descriptor_sets(&writes, &[]) };
+
+        let cmd = slot.cmd;
+        unsafe {
+            d.reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty())
+                .ctx("vkResetCommandBuffer", during)?;
+            d.begin_command_buffer(
+                cmd,
+                &vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
+            )
+            .ctx("vkBeginCommandBuffer", during)?;
+            if let Some(staging) = &slot.staging {
+                let regions: Vec<_> = (0..job.inputs.len())
+                    .map(|k| {
+                        vk::BufferCopy::default()
+                            .src_offset(layout.offsets[k])
+                            .dst_offset(layout.offsets[k])
+                            .size(layout.strides[k] * len as u64)
+                    })
+                    .collect();
+                d.cmd_copy_buffer(cmd, staging.buffer, slot.device.buffer, &regions);
+                barrier(
+                    d,
+                    cmd,
+                    (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_WRITE),
+                    (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_READ),
+                );
+            }
+            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, self.kernels.pipeline(job.kernel));
+            d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::COMPUTE, self.kernels.layout, 0, &[slot.set], &[]);
+            let local = self.kernels.local_size as usize;
+            let units = padded / unit;
+            let per_dispatch = self.limits.max_groups as usize * local;
+            let mut push = [0u8; PUSH_BYTES as usize];
+            push[4..8].copy_from_slice(&(len as u32).to_ne_bytes());
+            push[PUSH_HEADER_BYTES..PUSH_HEADER_BYTES + job.params.len()].copy_from_slice(job.params);
+            let mut base = 0;
+            while base < units {
+                if base > 0 {
+                    barrier(
+                        d,
+                        cmd,
+                        (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_WRITE),
+                        (
+                            vk::PipelineStageFlags::COMPUTE_SHADER,
+                            vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
+                        ),
+                    );
+                }
+                let this = (units - base).min(per_dispatch);
+                push[0..4].copy_from_slice(&(base as u32).to_ne_bytes());
+                d.cmd_push_constants(cmd, self.kernels.layout, vk::ShaderStageFlags::COMPUTE, 0, &push);
+                d.cmd_dispatch(cmd, this.div_ceil(local) as u32, 1, 1);
+                base += this;
+            }
+            if let Some(staging) = &slot.staging {
+                barrier(
+                    d,
+                    cmd,
+                    (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_WRITE),
+                    (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_READ),
+                );
+                let regions: Vec<_> = (job.inputs.len()..nbind)
+                    .map(|k| {
+                        vk::BufferCopy::default()
+                            .src_offset(layout.offsets[k])
+                            .dst_offset(layout.offsets[k])
+                            .size(layout.strides[k] * len as u64)
+                    })
+                    .collect();
+                d.cmd_copy_buffer(cmd, slot.device.buffer, staging.buffer, &regions);
+                barrier(
+                    d,
+                    cmd,
+                    (
+                        vk::PipelineStageFlags::TRANSFER | vk::PipelineStageFlags::COMPUTE_SHADER,
+                        vk::AccessFlags::TRANSFER_WRITE | vk::AccessFlags::SHADER_WRITE,
+                    ),
+                    (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ),
+                );
+            } else {
+                barrier(
+                    d,
+                    cmd,
+                    (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_WRITE),
+                    (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ),
+                );
+            }
+            d.end_command_buffer(cmd).ctx("vkEndCommandBuffer", during)?;
+            d.reset_fences(&[slot.fence]).ctx("vkResetFences", during)?;
+            let cmds = [cmd];
+            let submit = vk::SubmitInfo::default().command_buffers(&cmds);
+            let queue = self.queue.lock().map_err(|_| Error::Unsupported {
+                what: "queue lock poisoned by a panic in another thread".into(),
+            })?;
+            d.queue_submit(*queue, &[submit], slot.fence).ctx("vkQueueSubmit", during)?;
+        }
+        Ok(())
+    }
+
+    /// Waits for the slot's chunk, checks its status and copies its outputs out.
+    fn finish(&self, job: &mut Job<'_>, layout: &ChunkLayout, s: &mut InFlight) -> Result<()> {
+        let Some((start, len)) = s.pending else {
+            return Ok(());
+        };
+        self.wait(&s.slot, "waiting for a chunk")?;
+        s.pending = None;
+        let d = &self.device;
+        if let Some(bad) = job.bad_item {
+            slot_status_invalidate(d, &s.slot)?;
+            let first_bad = s.slot.status.mapped.map(|p| unsafe { p.as_ptr().cast::<u32>().read() });
+            if let Some(i) = first_bad.filter(|&i| i != u32::MAX) {
+                return Err(Error::invalid(bad.argument, Some(start + i as usize), bad.reason));
+            }
+        }
+        let host = s.slot.staging.as_ref().unwrap_or(&s.slot.device);
+        host.invalidate(d)?;
+        let Some(host_ptr) = host.mapped else {
+            return Err(Error::Unsupported { what: "mapped streaming memory".into() });
+        };
+        let first_out = job.inputs.len();
+        for (k, out) in job.outputs.iter_mut().enumerate() {
+            let dst = &mut out.bytes[start * out.stride..(start + len) * out.stride];
+            // SAFETY: as in `submit`; the fence wait above made the device writes available and
+            // the barrier recorded after the dispatch made them visible to the host.
+            unsafe {
+                copy_bytes(host_ptr.as_ptr().add(layout.offsets[first_out + k] as usize), dst.as_mut_ptr(), dst.len());
+            }
+        }
+        Ok(())
+    }
+}
+
+fn slot_status_invalidate(d: &ash::Device, slot: &Slot) -> Result<()> {
+    slot.status.invalidate(d)
+}
+
+/// A global memory barrier between two (stage, access) scopes.
+unsafe fn barrier(
+    d: &ash::Device,
+    cmd: vk::CommandBuffer,
+    src: (vk::PipelineStageFlags, vk::AccessFlags),
+    dst: (vk::PipelineStageFlags, vk::AccessFlags),
+) {
+    let mb = [vk::MemoryBarrier::default().src_access_mask(src.1).dst_access_mask(dst.1)];
+    unsafe { d.cmd_pipeline_barrier(cmd, src.0, dst.0, vk::DependencyFlags::empty(), &mb, &[], &[]) };
+}
+
+/// Copies `len` bytes; large copies are split across threads, since one core cannot saturate
+/// memory bandwidth.
+unsafe fn copy_bytes(src: *const u8, dst: *mut u8, len: usize) {
+    const PARALLEL_FROM: usize = 8 << 20;
+    if len < PARALLEL_FROM {
+        unsafe { std::ptr::copy_nonoverlapping(src, dst, len) };
+        return;
+    }
+    let (src, dst) = (src as usize, dst as usize);
+    let pieces = rayon::current_num_threads().max(1);
+    let piece = len.div_ceil(pieces).next_multiple_of(4096);
+    rayon::scope(|sc| {
+        let mut off = 0;
+        while off < len {
+            let this = piece.min(len - off);
+            // SAFETY: the pieces are disjoint sub-ranges of the two ranges the caller vouched for.
+            sc.spawn(move |_| unsafe { std::ptr::copy_nonoverlapping((src + off) as *const u8, (dst + off) as *mut u8, this) });
+            off += this;
+        }
+    });
+}

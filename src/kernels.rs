@@ -1,0 +1,167 @@
+//! The compute kernels: embedded SPIR-V, one pipeline per kernel created once per `Gpu`.
+//!
+//! All kernels share one descriptor-set layout (binding 0 = status, 1.. = streamed data) and one
+//! pipeline layout with a 128-byte push-constant block, so the dispatch path is the same for all.
+
+use crate::error::{Error, Result, VkContext};
+use crate::options::ShaderVariant;
+use ash::vk;
+
+/// Storage-buffer bindings in the shared set layout (status + streams).
+pub(crate) const MAX_BINDINGS: u32 = 6;
+/// Push-constant bytes every kernel may use (the Vulkan minimum guarantee).
+pub(crate) const PUSH_BYTES: u32 = 128;
+/// Bytes of the push-constant header (`base`, `count`, two pads) before kernel parameters.
+pub(crate) const PUSH_HEADER_BYTES: usize = 16;
+
+macro_rules! spirv {
+    ($name:literal) => {
+        (
+            include_bytes!(concat!(env!("OUT_DIR"), "/", $name, ".wide.spv")).as_slice(),
+            include_bytes!(concat!(env!("OUT_DIR"), "/", $name, ".lane.spv")).as_slice(),
+        )
+    };
+}
+
+/// Every kernel vkxform dispatches.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub(crate) enum Kernel {
+    /// One matrix for all packed xyz items.
+    Affine,
+    /// One matrix per item, validated in the shader.
+    AffineEach,
+}
+
+impl Kernel {
+    pub(crate) const ALL: [Kernel; 2] = [Kernel::Affine, Kernel::AffineEach];
+
+    fn spirv(self) -> (&'static [u8], &'static [u8]) {
+        match self {
+            Kernel::Affine => spirv!("affine"),
+            Kernel::AffineEach => spirv!("affine_each"),
+        }
+    }
+
+    /// Items one invocation handles in the wide variant (the lane variant always handles one).
+    fn wide_items(self) -> u32 {
+        match self {
+            Kernel::Affine | Kernel::AffineEach => 4,
+        }
+    }
+
+    fn index(self) -> usize {
+        Kernel::ALL.iter().position(|k| *k == self).unwrap_or(0)
+    }
+}
+
+/// The pipelines of one device.
+pub(crate) struct Kernels {
+    pub(crate) set_layout: vk::DescriptorSetLayout,
+    pub(crate) layout: vk::PipelineLayout,
+    pipelines: Vec<vk::Pipeline>,
+    /// The variant actually compiled.
+    pub(crate) variant: ShaderVariant,
+    pub(crate) local_size: u32,
+}
+
+impl Kernels {
+    /// Creates the layouts and every pipeline for `variant` (already resolved, not `Auto`).
+    pub(crate) fn new(device: &ash::Device, variant: ShaderVariant, local_size: u32) -> Result<Self> {
+        let during = "creating compute pipelines";
+        let bindings: Vec<_> = (0..MAX_BINDINGS)
+            .map(|b| {
+                vk::DescriptorSetLayoutBinding::default()
+                    .binding(b)
+                    .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
+                    .descriptor_count(1)
+                    .stage_flags(vk::ShaderStageFlags::COMPUTE)
+            })
+            .collect();
+        let set_info = vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings);
+        let set_layout = unsafe { device.create_descriptor_set_layout(&set_info, None) }
+            .ctx("vkCreateDescriptorSetLayout", during)?;
+        let ranges = [vk::PushConstantRange::default()
+            .stage_flags(vk::ShaderStageFlags::COMPUTE)
+            .offset(0)
+            .size(PUSH_BYTES)];
+        let set_layouts = [set_layout];
+        let layout_info = vk::PipelineLayoutCreateInfo::default()
+            .set_layouts(&set_layouts)
+            .push_constant_ranges(&ranges);
+        let layout = match unsafe { device.create_pipeline_layout(&layout_info, None) } {
+            Ok(l) => l,
+            Err(r) => {
+                unsafe { device.destroy_descriptor_set_layout(set_layout, None) };
+                return Err(Error::vk("vkCreatePipelineLayout", during, r));
+            }
+        };
+        let mut kernels = Kernels {
+            set_layout,
+            layout,
+            pipelines: Vec::new(),
+            variant,
+            local_size,
+        };
+        for k in Kernel::ALL {
+            match kernels.create_pipeline(device, k) {
+                Ok(p) => kernels.pipelines.push(p),
+                Err(e) => {
+                    unsafe { kernels.destroy(device) };
+                    return Err(e);
+                }
+            }
+        }
+        Ok(kernels)
+    }
+
+    fn create_pipeline(&self, device: &ash::Device, k: Kernel) -> Result<vk::Pipeline> {
+        let during = "creating a compute pipeline";
+        let (wide, lane) = k.spirv();
+        let bytes = if self.variant == ShaderVariant::Wide { wide } else { lane };
+        let words = ash::util::read_spv(&mut std::io::Cursor::new(bytes)).map_err(|e| Error::Unsupported {
+            what: format!("embedded SPIR-V for {k:?} is malformed: {e}"),
+        })?;
+        let module_info = vk::ShaderModuleCreateInfo::default().code(&words);
+        let module = unsafe { device.create_shader_module(&module_info, None) }.ctx("vkCreateShaderModule", during)?;
+        let entries = [vk::SpecializationMapEntry::default().constant_id(0).offset(0).size(4)];
+        let data = self.local_size.to_ne_bytes();
+        let spec = vk::SpecializationInfo::default().map_entries(&entries).data(&data);
+        let stage = vk::PipelineShaderStageCreateInfo::default()
+            .stage(vk::ShaderStageFlags::COMPUTE)
+            .module(module)
+            .name(c"main")
+            .specialization_info(&spec);
+        let info = vk::ComputePipelineCreateInfo::default().stage(stage).layout(self.layout);
+        let result = unsafe { device.create_compute_pipelines(vk::PipelineCache::null(), &[info], None) };
+        unsafe { device.destroy_shader_module(module, None) };
+        match result {
+            Ok(p) => Ok(p[0]),
+            Err((_, r)) => Err(Error::vk("vkCreateComputePipelines", during, r)),
+        }
+    }
+
+    /// The pipeline of `k`.
+    pub(crate) fn pipeline(&self, k: Kernel) -> vk::Pipeline {
+        self.pipelines[k.index()]
+    }
+
+    /// Items one invocation of `k` handles.
+    pub(crate) fn items_per_invocation(&self, k: Kernel) -> u32 {
+        if self.variant == ShaderVariant::Wide {
+            k.wide_items()
+        } else {
+            1
+        }
+    }
+
+    /// Destroys pipelines and layouts. The device must be idle.
+    pub(crate) unsafe fn destroy(&self, device: &ash::Device) {
+        unsafe {
+            for p in &self.pipelines {
+                device.destroy_pipeline(*p, None);
+            }
+            device.destroy_pipeline_layout(self.layout, None);
+            device.destroy_descriptor_set_layout(self.set_layout, None);
+        }
+    }
+}

@@ -1,0 +1,54 @@
+//! # vkxform
+//!
+//! Bulk transforms of 3D points, vectors and normals on any Vulkan device, Mesa lavapipe
+//! (software Vulkan on the CPU) included, each checked against a glam reference in [`cpu`].
+//!
+//! ```no_run
+//! use glam::{Mat4, Quat, Vec3};
+//! let gpu = vkxform::Gpu::new()?;
+//! let m = Mat4::from_rotation_translation(Quat::from_rotation_z(0.5), Vec3::new(1.0, 2.0, 3.0));
+//! let points = vec![Vec3::X; 1_000_000];
+//! let moved = gpu.transform_points(&m, &points)?;
+//! assert_eq!(moved.len(), points.len());
+//! # Ok::<(), vkxform::Error>(())
+//! ```
+//!
+//! ## Convention
+//! vkxform uses glam's column-vector convention: **p' = M p**, translation in the last column
+//! (`m.w_axis`), matrices composed right to left (`A * B` applies B first). Texts that use row
+//! vectors (p' = p M, translation in the bottom row, as DirectXMath and many game-math lectures
+//! write it) print the transpose of that matrix, so a row-vector matrix written out row by row
+//! is *byte-identical* to glam's column-major `Mat4`: its first printed row is glam's `x_axis`,
+//! its bottom row (the translation) is glam's `w_axis`. [`row_vector::from_rows`] takes the rows
+//! as printed. A row-vector chain `p A B` (A first) is glam's `B * A`. The test
+//! `tests/seed_matrices.rs` proves this on the lecture's own T, S, Rx, Ry, Rz and basis-change
+//! matrices. Quaternions are (x, y, z, w) in both.
+//!
+//! ## Errors
+//! Every call validates its input and returns [`Error::InvalidInput`] naming the argument and
+//! element index; a failed call leaves the caller's buffers as they were.
+
+pub mod affine;
+pub mod cpu;
+mod device_select;
+mod dispatch;
+mod error;
+mod gpu;
+mod kernels;
+mod memory;
+mod options;
+pub mod row_vector;
+mod validation;
+mod working_set;
+
+pub use affine::AFFINE_TOLERANCE;
+pub use device_select::{choose as choose_device, Choice, DeviceInfo, HeapInfo};
+pub use error::{Error, Result, INSTALL_HINT};
+pub use gpu::{enumerate_devices, Gpu, MemoryStats};
+pub use options::{
+    parse_size, DeviceSelector, GpuOptions, MemoryStrategy, ShaderVariant, DEFAULT_LOCAL_SIZE, DEFAULT_MEMORY_BUDGET,
+    DEFAULT_TIMEOUT,
+};
+pub use validation::{Severity, ValidationMessage};
+
+pub use glam;

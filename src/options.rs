@@ -1,0 +1,130 @@
+//! How a [`crate::Gpu`] is created: device choice, validation, memory budget, timeouts, variants.
+
+use std::time::Duration;
+
+/// Default working-set budget: device memory one `Gpu` may hold for streaming, in bytes.
+pub const DEFAULT_MEMORY_BUDGET: u64 = 256 << 20;
+/// Default limit on any single host wait for the device.
+pub const DEFAULT_TIMEOUT: Duration = Duration::from_secs(60);
+/// Default workgroup size (`local_size_x`, a specialization constant).
+pub const DEFAULT_LOCAL_SIZE: u32 = 256;
+
+/// Which physical device to use, given explicitly or through `VKXFORM_DEVICE`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum DeviceSelector {
+    /// Position in the order `vkEnumeratePhysicalDevices` returns (as `vkxform info` lists them).
+    Index(usize),
+    /// Case-insensitive substring of the device name.
+    Name(String),
+}
+
+impl DeviceSelector {
+    /// Parses `"1"` as an index and anything else as a name substring.
+    pub fn parse(s: &str) -> Self {
+        match s.trim().parse::<usize>() {
+            Ok(i) => DeviceSelector::Index(i),
+            Err(_) => DeviceSelector::Name(s.trim().to_string()),
+        }
+    }
+}
+
+/// Shape of the shader code, chosen per device.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ShaderVariant {
+    /// [`ShaderVariant::Wide`] on CPU devices (lavapipe), [`ShaderVariant::Lane`] elsewhere.
+    #[default]
+    Auto,
+    /// Several items per invocation through few vec4 accesses, no branch around them: what CPU
+    /// implementations compile best.
+    Wide,
+    /// One item per invocation on consecutive lanes: coalesced access, what GPUs want.
+    Lane,
+}
+
+/// How streamed data reaches the device.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum MemoryStrategy {
+    /// Map device memory directly when it is host-visible and host-cached (CPU devices,
+    /// integrated GPUs); otherwise stage through host-visible buffers and copy.
+    #[default]
+    Auto,
+    /// Always use device-local buffers plus host staging buffers and copy commands, as on a
+    /// discrete GPU (useful to test that path on any device).
+    Staging,
+}
+
+/// Options for [`crate::Gpu::with_options`]. `Default` reads nothing from the environment;
+/// [`GpuOptions::from_env`] does.
+#[derive(Debug, Clone)]
+pub struct GpuOptions {
+    /// Explicit device; `None` picks by type (discrete > integrated > virtual > CPU).
+    pub device: Option<DeviceSelector>,
+    /// Enables `VK_LAYER_KHRONOS_validation` with synchronization validation and collects its
+    /// messages (see [`crate::Gpu::validation_messages`]).
+    pub validation: bool,
+    /// Device memory the streaming working set may hold at once, in bytes (all threads together).
+    pub memory_budget: u64,
+    /// Limit on every host wait for the device; exceeded waits return [`crate::Error::Timeout`].
+    pub timeout: Duration,
+    /// Workgroup size of every kernel.
+    pub local_size: u32,
+    /// Shader shape.
+    pub variant: ShaderVariant,
+    /// How data is moved to and from the device.
+    pub memory: MemoryStrategy,
+    /// Flush and invalidate mapped memory even where it is coherent (tests the non-coherent path).
+    pub force_flush: bool,
+    /// Caps `maxComputeWorkGroupCount[0]` below the device's limit (tests dispatch splitting).
+    pub max_workgroups_per_dispatch: Option<u32>,
+}
+
+impl Default for GpuOptions {
+    fn default() -> Self {
+        GpuOptions {
+            device: None,
+            validation: false,
+            memory_budget: DEFAULT_MEMORY_BUDGET,
+            timeout: DEFAULT_TIMEOUT,
+            local_size: DEFAULT_LOCAL_SIZE,
+            variant: ShaderVariant::Auto,
+            memory: MemoryStrategy::Auto,
+            force_flush: false,
+            max_workgroups_per_dispatch: None,
+        }
+    }
+}
+
+impl GpuOptions {
+    /// Defaults, then `VKXFORM_DEVICE` (selector), `VKXFORM_VALIDATION=1`,
+    /// `VKXFORM_MEMORY_BUDGET` (bytes, or with a K/M/G suffix) and `VKXFORM_TIMEOUT_MS`.
+    pub fn from_env() -> Self {
+        let mut o = GpuOptions::default();
+        if let Ok(s) = std::env::var("VKXFORM_DEVICE") {
+            if !s.trim().is_empty() {
+                o.device = Some(DeviceSelector::parse(&s));
+            }
+        }
+        if let Ok(s) = std::env::var("VKXFORM_VALIDATION") {
+            o.validation = matches!(s.trim(), "1" | "true" | "yes" | "on");
+        }
+        if let Some(b) = std::env::var("VKXFORM_MEMORY_BUDGET").ok().and_then(|s| parse_size(&s)) {
+            o.memory_budget = b;
+        }
+        if let Some(ms) = std::env::var("VKXFORM_TIMEOUT_MS").ok().and_then(|s| s.trim().parse().ok()) {
+            o.timeout = Duration::from_millis(ms);
+        }
+        o
+    }
+}
+
+/// Parses `"1048576"`, `"64K"`, `"256M"`, `"2G"` (binary multiples) into bytes.
+pub fn parse_size(s: &str) -> Option<u64> {
+    let s = s.trim();
+    let (num, mul) = match s.char_indices().last()? {
+        (i, 'k' | 'K') => (&s[..i], 1u64 << 10),
+        (i, 'm' | 'M') => (&s[..i], 1 << 20),
+        (i, 'g' | 'G') => (&s[..i], 1 << 30),
+        _ => (s, 1),
+    };
+    num.trim().parse::<u64>().ok()?.checked_mul(mul)
+}
