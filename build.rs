@@ -6,8 +6,8 @@
 
 use glslang::include::{IncludeHandler, IncludeResult, IncludeType};
 use glslang::{
-    Compiler, CompilerOptions, ShaderInput, ShaderSource, ShaderStage, SourceLanguage,
-    SpirvVersion, Target, VulkanVersion,
+    Compiler, CompilerOptions, ShaderInput, ShaderSource, ShaderStage, SourceLanguage, SpirvVersion, Target,
+    VulkanVersion,
 };
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -85,13 +85,16 @@ fn main() {
         if path.extension().and_then(|e| e.to_str()) != Some("comp") {
             continue;
         }
-        let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or_default().to_string();
+        let stem = path
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or_default()
+            .to_string();
         for (variant, define) in VARIANTS {
             match compile(compiler, &dir, &path, define) {
                 Ok(words) => {
                     let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
-                    fs::write(out.join(format!("{stem}.{variant}.spv")), bytes)
-                        .expect("OUT_DIR is writable");
+                    fs::write(out.join(format!("{stem}.{variant}.spv")), bytes).expect("OUT_DIR is writable");
                 }
                 Err(e) => failures.push(e),
             }
@@ -101,6 +104,10 @@ fn main() {
         for f in &failures {
             eprintln!("error: shader compilation failed: {f}");
         }
-        panic!("{} shader compilation error(s):\n{}", failures.len(), failures.join("\n"));
+        panic!(
+            "{} shader compilation error(s):\n{}",
+            failures.len(),
+            failures.join("\n")
+        );
     }
 }

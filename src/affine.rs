@@ -20,7 +20,11 @@ pub const AFFINE_TOLERANCE: f32 = 1e-6;
 /// Checks that `m` is finite and affine; `argument` and `index` name it in the error.
 pub fn check_affine(m: &Mat4, argument: &str, index: Option<usize>) -> Result<()> {
     if !m.is_finite() {
-        return Err(Error::invalid(argument, index, "matrix has a NaN or infinite entry"));
+        return Err(Error::invalid(
+            argument,
+            index,
+            "matrix has a NaN or infinite entry",
+        ));
     }
     let r = m.row(3);
     if !r.abs_diff_eq(Vec4::W, AFFINE_TOLERANCE) {
@@ -42,7 +46,11 @@ pub fn normal_matrix(m: &Mat4) -> Result<Mat4> {
     let det = m3.determinant();
     let scale = m3.x_axis.length() * m3.y_axis.length() * m3.z_axis.length();
     if !det.is_finite() || det.abs() <= 1e-7 * scale || scale == 0.0 {
-        return Err(Error::invalid("m", None, format!("upper 3x3 is singular (det {det}), normals are undefined")));
+        return Err(Error::invalid(
+            "m",
+            None,
+            format!("upper 3x3 is singular (det {det}), normals are undefined"),
+        ));
     }
     let n = m3.inverse().transpose();
     if !n.is_finite() {
@@ -68,20 +76,20 @@ fn check_len(argument: &'static str, got: usize, other: &'static str, expected: 
 }
 
 fn affine_job<'a>(m: &'a Mat4, src: &'a [Vec3], dst: &'a mut [Vec3]) -> Job<'a> {
-        Job {
-            kernel: Kernel::Affine,
-            params: bytemuck::bytes_of(m),
-            items: src.len(),
-            inputs: vec![Input {
-                bytes: bytemuck::cast_slice(src),
-                stride: 12,
-            }],
-            outputs: vec![Output {
-                bytes: bytemuck::cast_slice_mut(dst),
-                stride: 12,
-            }],
-            bad_item: None,
-        }
+    Job {
+        kernel: Kernel::Affine,
+        params: bytemuck::bytes_of(m),
+        items: src.len(),
+        inputs: vec![Input {
+            bytes: bytemuck::cast_slice(src),
+            stride: 12,
+        }],
+        outputs: vec![Output {
+            bytes: bytemuck::cast_slice_mut(dst),
+            stride: 12,
+        }],
+        bad_item: None,
+    }
 }
 
 impl Gpu {
@@ -190,27 +198,27 @@ impl Gpu {
 }
 
 fn each_job<'a>(ms: &'a [Mat4], points: &'a [Vec3], out: &'a mut [Vec3]) -> Job<'a> {
-        Job {
-            kernel: Kernel::AffineEach,
-            params: &[],
-            items: points.len(),
-            inputs: vec![
-                Input {
-                    bytes: bytemuck::cast_slice(points),
-                    stride: 12,
-                },
-                Input {
-                    bytes: bytemuck::cast_slice(ms),
-                    stride: 64,
-                },
-            ],
-            outputs: vec![Output {
-                bytes: bytemuck::cast_slice_mut(out),
+    Job {
+        kernel: Kernel::AffineEach,
+        params: &[],
+        items: points.len(),
+        inputs: vec![
+            Input {
+                bytes: bytemuck::cast_slice(points),
                 stride: 12,
-            }],
-            bad_item: Some(BadItem {
-                argument: "ms",
-                reason: "matrix is not affine (bottom row not (0, 0, 0, 1)) or not finite",
-            }),
-        }
+            },
+            Input {
+                bytes: bytemuck::cast_slice(ms),
+                stride: 64,
+            },
+        ],
+        outputs: vec![Output {
+            bytes: bytemuck::cast_slice_mut(out),
+            stride: 12,
+        }],
+        bad_item: Some(BadItem {
+            argument: "ms",
+            reason: "matrix is not affine (bottom row not (0, 0, 0, 1)) or not finite",
+        }),
+    }
 }

@@ -9,7 +9,7 @@
 
 use crate::affine::{check_affine, normal_matrix};
 use crate::error::{Error, Result};
-use glam::{DMat4, DVec3, Mat4, Vec3};
+use glam::{DVec3, Mat4, Vec3};
 use rayon::prelude::*;
 
 /// Items per rayon task: large enough to amortise scheduling.
@@ -45,7 +45,11 @@ pub fn transform_points_each(ms: &[Mat4], points: &[Vec3]) -> Result<Vec<Vec3>> 
     for (i, m) in ms.iter().enumerate() {
         check_affine(m, "ms", Some(i))?;
     }
-    Ok(ms.iter().zip(points).map(|(m, p)| m.transform_point3(*p)).collect())
+    Ok(ms
+        .iter()
+        .zip(points)
+        .map(|(m, p)| m.transform_point3(*p))
+        .collect())
 }
 
 /// Multi-threaded (rayon, all cores) versions of the references.
@@ -73,7 +77,7 @@ pub mod exact {
 
     /// M p with w = 1 in f64.
     pub fn transform_point(m: &Mat4, p: Vec3) -> DVec3 {
-        DMat4::from(m.as_dmat4()).transform_point3(p.as_dvec3())
+        m.as_dmat4().transform_point3(p.as_dvec3())
     }
 
     /// M v with w = 0 in f64.

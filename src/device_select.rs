@@ -77,7 +77,12 @@ fn type_name(t: vk::PhysicalDeviceType) -> &'static str {
 }
 
 fn version_string(v: u32) -> String {
-    format!("{}.{}.{}", vk::api_version_major(v), vk::api_version_minor(v), vk::api_version_patch(v))
+    format!(
+        "{}.{}.{}",
+        vk::api_version_major(v),
+        vk::api_version_minor(v),
+        vk::api_version_patch(v)
+    )
 }
 
 /// Reads the properties vkxform cares about.
@@ -110,7 +115,9 @@ pub(crate) fn describe(instance: &ash::Instance, pd: vk::PhysicalDevice, index: 
         })
         .collect();
     let queues = unsafe { instance.get_physical_device_queue_family_properties(pd) };
-    let has_compute_queue = queues.iter().any(|q| q.queue_flags.contains(vk::QueueFlags::COMPUTE));
+    let has_compute_queue = queues
+        .iter()
+        .any(|q| q.queue_flags.contains(vk::QueueFlags::COMPUTE));
     let exts = unsafe { instance.enumerate_device_extension_properties(pd) }
         .map_err(|r| Error::vk("vkEnumerateDeviceExtensionProperties", "describing a device", r))?;
     let external_memory_host = exts
@@ -121,8 +128,16 @@ pub(crate) fn describe(instance: &ash::Instance, pd: vk::PhysicalDevice, index: 
         index,
         name: cstr(base.device_name_as_c_str().map_err(|_| ())).unwrap_or_default(),
         device_type: type_name(base.device_type).to_string(),
-        driver_name: if v12 { cstr(driver.driver_name_as_c_str().map_err(|_| ())) } else { None },
-        driver_info: if v12 { cstr(driver.driver_info_as_c_str().map_err(|_| ())) } else { None },
+        driver_name: if v12 {
+            cstr(driver.driver_name_as_c_str().map_err(|_| ()))
+        } else {
+            None
+        },
+        driver_info: if v12 {
+            cstr(driver.driver_info_as_c_str().map_err(|_| ()))
+        } else {
+            None
+        },
         driver_version: base.driver_version,
         api_version: version_string(api),
         heaps,
@@ -172,7 +187,10 @@ pub fn choose(devices: &[DeviceInfo], selector: Option<&DeviceSelector>) -> Resu
         .min_by_key(|d| (d.type_rank(), d.index))
         .map(|d| d.index);
     let Some(chosen) = chosen else {
-        let names: Vec<String> = devices.iter().map(|d| format!("{}: {}", d.index, d.name)).collect();
+        let names: Vec<String> = devices
+            .iter()
+            .map(|d| format!("{}: {}", d.index, d.name))
+            .collect();
         let reason = match selector {
             Some(s) => format!("no usable device matches {s:?}; devices: {}", names.join(", ")),
             None => format!("no device is usable; devices: {}", names.join(", ")),
@@ -200,9 +218,88 @@ pub fn choose(devices: &[DeviceInfo], selector: Option<&DeviceSelector>) -> Resu
             } else if d.type_rank() > best.type_rank() {
                 format!("not chosen: {} ranks below {}", d.device_type, best.device_type)
             } else {
-                format!("not chosen: same type as device {}, which comes first", best.index)
+                format!(
+                    "not chosen: same type as device {}, which comes first",
+                    best.index
+                )
             }
         })
         .collect();
     Ok(Choice { chosen, reasons })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn dev(index: usize, name: &str, ty: &str, usable: bool) -> DeviceInfo {
+        DeviceInfo {
+            index,
+            name: name.into(),
+            device_type: ty.into(),
+            driver_name: None,
+            driver_info: None,
+            driver_version: 0,
+            api_version: if usable { "1.3.0".into() } else { "1.0.0".into() },
+            heaps: vec![],
+            max_storage_buffer_range: 1 << 27,
+            max_workgroup_count: 65535,
+            max_allocation_size: 1 << 31,
+            subgroup_size: 8,
+            external_memory_host: true,
+            has_compute_queue: true,
+            usable,
+        }
+    }
+
+    #[test]
+    fn type_order_discrete_integrated_virtual_cpu() {
+        let all = vec![
+            dev(0, "llvmpipe", "cpu", true),
+            dev(1, "virgl", "virtual", true),
+            dev(2, "Intel UHD", "integrated", true),
+            dev(3, "NVIDIA H100", "discrete", true),
+        ];
+        assert_eq!(choose(&all, None).unwrap().chosen, 3);
+        assert_eq!(choose(&all[..3], None).unwrap().chosen, 2);
+        assert_eq!(choose(&all[..2], None).unwrap().chosen, 1);
+        assert_eq!(choose(&all[..1], None).unwrap().chosen, 0);
+        let c = choose(&all, None).unwrap();
+        assert!(c.reasons[3].starts_with("chosen"));
+        assert!(
+            c.reasons[0].contains("cpu ranks below discrete"),
+            "{}",
+            c.reasons[0]
+        );
+    }
+
+    #[test]
+    fn selector_beats_type_and_unusable_devices_are_skipped() {
+        let all = vec![
+            dev(0, "llvmpipe", "cpu", true),
+            dev(1, "NVIDIA", "discrete", true),
+            dev(2, "Old GPU", "discrete", false),
+        ];
+        assert_eq!(choose(&all, Some(&DeviceSelector::Index(0))).unwrap().chosen, 0);
+        assert_eq!(
+            choose(&all, Some(&DeviceSelector::parse("LLVM"))).unwrap().chosen,
+            0
+        );
+        assert_eq!(
+            choose(&all, Some(&DeviceSelector::parse("nvidia")))
+                .unwrap()
+                .chosen,
+            1
+        );
+        let c = choose(&all, None).unwrap();
+        assert_eq!(c.chosen, 1);
+        assert!(c.reasons[2].contains("older than the 1.1"), "{}", c.reasons[2]);
+        let err = choose(&all, Some(&DeviceSelector::parse("old gpu"))).unwrap_err();
+        assert!(matches!(err, Error::NoDevice { .. }));
+        let err = choose(&all, Some(&DeviceSelector::Index(9)))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("0: llvmpipe") && err.contains("1: NVIDIA"), "{err}");
+        assert!(matches!(choose(&[], None), Err(Error::NoDevice { .. })));
+    }
 }

@@ -100,10 +100,18 @@ impl Gpu {
     /// Chunk size in items for a job with these strides: the largest multiple of `unit` such
     /// that every binding fits `maxStorageBufferRange` and `slots` slots fit the budget.
     fn chunk_items(&self, strides: &[u64], unit: u64, slots: u64) -> u64 {
-        let by_binding = strides.iter().map(|s| self.limits.max_binding_bytes / s).min().unwrap_or(0);
+        let by_binding = strides
+            .iter()
+            .map(|s| self.limits.max_binding_bytes / s)
+            .min()
+            .unwrap_or(0);
         let per_slot = self.options.memory_budget / slots;
         let status_and_slack = 256 + self.limits.offset_align * (strides.len() as u64 + 1);
-        let capacity = if self.memory.direct { per_slot } else { per_slot / 2 };
+        let capacity = if self.memory.direct {
+            per_slot
+        } else {
+            per_slot / 2
+        };
         let by_budget = capacity.saturating_sub(status_and_slack) / strides.iter().sum::<u64>().max(1);
         let items = by_binding.min(by_budget).min(1 << 28);
         items / unit * unit
@@ -115,7 +123,10 @@ impl Gpu {
         let nbind = job.inputs.len() + job.outputs.len();
         if nbind + 1 > MAX_BINDINGS as usize || job.params.len() + PUSH_HEADER_BYTES > PUSH_BYTES as usize {
             return Err(Error::Unsupported {
-                what: format!("{:?}: more bindings or parameters than the shared layout holds", job.kernel),
+                what: format!(
+                    "{:?}: more bindings or parameters than the shared layout holds",
+                    job.kernel
+                ),
             });
         }
         let unit = u64::from(self.kernels.items_per_invocation(job.kernel));
@@ -278,19 +289,32 @@ impl Gpu {
     }
 
     /// Copies the inputs of items `start..start + len` in, records and submits the chunk.
-    fn submit(&self, job: &Job<'_>, layout: &ChunkLayout, slot: &Slot, start: usize, len: usize) -> Result<()> {
+    fn submit(
+        &self,
+        job: &Job<'_>,
+        layout: &ChunkLayout,
+        slot: &Slot,
+        start: usize,
+        len: usize,
+    ) -> Result<()> {
         let during = "submitting a chunk";
         let d = &self.device;
         let host = slot.staging.as_ref().unwrap_or(&slot.device);
         let Some(host_ptr) = host.mapped else {
-            return Err(Error::Unsupported { what: "mapped streaming memory".into() });
+            return Err(Error::Unsupported {
+                what: "mapped streaming memory".into(),
+            });
         };
         for (k, input) in job.inputs.iter().enumerate() {
             let src = &input.bytes[start * input.stride..(start + len) * input.stride];
             // SAFETY: the slot's mapping spans `capacity` bytes and the layout keeps every binding
             // inside it; this call holds the slot exclusively and its previous work has finished.
             unsafe {
-                copy_bytes(src.as_ptr(), host_ptr.as_ptr().add(layout.offsets[k] as usize), src.len());
+                copy_bytes(
+                    src.as_ptr(),
+                    host_ptr.as_ptr().add(layout.offsets[k] as usize),
+                    src.len(),
+                );
             }
         }
         host.flush(d)?;
@@ -303,7 +327,12 @@ impl Gpu {
         let padded = len.div_ceil(unit) * unit;
         let nbind = layout.offsets.len();
         let mut infos = Vec::with_capacity(MAX_BINDINGS as usize);
-        infos.push(vk::DescriptorBufferInfo::default().buffer(slot.status.buffer).offset(0).range(vk::WHOLE_SIZE));
+        infos.push(
+            vk::DescriptorBufferInfo::default()
+                .buffer(slot.status.buffer)
+                .offset(0)
+                .range(vk::WHOLE_SIZE),
+        );
         for k in 0..nbind {
             infos.push(
                 vk::DescriptorBufferInfo::default()
@@ -351,11 +380,25 @@ impl Gpu {
                     d,
                     cmd,
                     (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_WRITE),
-                    (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_READ),
+                    (
+                        vk::PipelineStageFlags::COMPUTE_SHADER,
+                        vk::AccessFlags::SHADER_READ,
+                    ),
                 );
             }
-            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, self.kernels.pipeline(job.kernel));
-            d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::COMPUTE, self.kernels.layout, 0, &[slot.set], &[]);
+            d.cmd_bind_pipeline(
+                cmd,
+                vk::PipelineBindPoint::COMPUTE,
+                self.kernels.pipeline(job.kernel),
+            );
+            d.cmd_bind_descriptor_sets(
+                cmd,
+                vk::PipelineBindPoint::COMPUTE,
+                self.kernels.layout,
+                0,
+                &[slot.set],
+                &[],
+            );
             let local = self.kernels.local_size as usize;
             let units = padded / unit;
             let per_dispatch = self.limits.max_groups as usize * local;
@@ -368,7 +411,10 @@ impl Gpu {
                     barrier(
                         d,
                         cmd,
-                        (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_WRITE),
+                        (
+                            vk::PipelineStageFlags::COMPUTE_SHADER,
+                            vk::AccessFlags::SHADER_WRITE,
+                        ),
                         (
                             vk::PipelineStageFlags::COMPUTE_SHADER,
                             vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
@@ -385,7 +431,10 @@ impl Gpu {
                 barrier(
                     d,
                     cmd,
-                    (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_WRITE),
+                    (
+                        vk::PipelineStageFlags::COMPUTE_SHADER,
+                        vk::AccessFlags::SHADER_WRITE,
+                    ),
                     (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_READ),
                 );
                 let regions: Vec<_> = (job.inputs.len()..nbind)
@@ -410,7 +459,10 @@ impl Gpu {
                 barrier(
                     d,
                     cmd,
-                    (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_WRITE),
+                    (
+                        vk::PipelineStageFlags::COMPUTE_SHADER,
+                        vk::AccessFlags::SHADER_WRITE,
+                    ),
                     (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ),
                 );
             }
@@ -421,7 +473,8 @@ impl Gpu {
             let queue = self.queue.lock().map_err(|_| Error::Unsupported {
                 what: "queue lock poisoned by a panic in another thread".into(),
             })?;
-            d.queue_submit(*queue, &[submit], slot.fence).ctx("vkQueueSubmit", during)?;
+            d.queue_submit(*queue, &[submit], slot.fence)
+                .ctx("vkQueueSubmit", during)?;
         }
         Ok(())
     }
@@ -436,7 +489,11 @@ impl Gpu {
         let d = &self.device;
         if let Some(bad) = job.bad_item {
             slot_status_invalidate(d, &s.slot)?;
-            let first_bad = s.slot.status.mapped.map(|p| unsafe { p.as_ptr().cast::<u32>().read() });
+            let first_bad = s
+                .slot
+                .status
+                .mapped
+                .map(|p| unsafe { p.as_ptr().cast::<u32>().read() });
             if let Some(i) = first_bad.filter(|&i| i != u32::MAX) {
                 return Err(Error::invalid(bad.argument, Some(start + i as usize), bad.reason));
             }
@@ -444,7 +501,9 @@ impl Gpu {
         let host = s.slot.staging.as_ref().unwrap_or(&s.slot.device);
         host.invalidate(d)?;
         let Some(host_ptr) = host.mapped else {
-            return Err(Error::Unsupported { what: "mapped streaming memory".into() });
+            return Err(Error::Unsupported {
+                what: "mapped streaming memory".into(),
+            });
         };
         let first_out = job.inputs.len();
         for (k, out) in job.outputs.iter_mut().enumerate() {
@@ -452,7 +511,11 @@ impl Gpu {
             // SAFETY: as in `submit`; the fence wait above made the device writes available and
             // the barrier recorded after the dispatch made them visible to the host.
             unsafe {
-                copy_bytes(host_ptr.as_ptr().add(layout.offsets[first_out + k] as usize), dst.as_mut_ptr(), dst.len());
+                copy_bytes(
+                    host_ptr.as_ptr().add(layout.offsets[first_out + k] as usize),
+                    dst.as_mut_ptr(),
+                    dst.len(),
+                );
             }
         }
         Ok(())
@@ -470,7 +533,9 @@ unsafe fn barrier(
     src: (vk::PipelineStageFlags, vk::AccessFlags),
     dst: (vk::PipelineStageFlags, vk::AccessFlags),
 ) {
-    let mb = [vk::MemoryBarrier::default().src_access_mask(src.1).dst_access_mask(dst.1)];
+    let mb = [vk::MemoryBarrier::default()
+        .src_access_mask(src.1)
+        .dst_access_mask(dst.1)];
     unsafe { d.cmd_pipeline_barrier(cmd, src.0, dst.0, vk::DependencyFlags::empty(), &mb, &[], &[]) };
 }
 
@@ -490,7 +555,9 @@ unsafe fn copy_bytes(src: *const u8, dst: *mut u8, len: usize) {
         while off < len {
             let this = piece.min(len - off);
             // SAFETY: the pieces are disjoint sub-ranges of the two ranges the caller vouched for.
-            sc.spawn(move |_| unsafe { std::ptr::copy_nonoverlapping((src + off) as *const u8, (dst + off) as *mut u8, this) });
+            sc.spawn(move |_| unsafe {
+                std::ptr::copy_nonoverlapping((src + off) as *const u8, (dst + off) as *mut u8, this)
+            });
             off += this;
         }
     });

@@ -40,7 +40,6 @@ pub struct Gpu {
     pub(crate) entry: ash::Entry,
     pub(crate) instance: ash::Instance,
     messenger: Option<Messenger>,
-    pub(crate) physical: vk::PhysicalDevice,
     info: DeviceInfo,
     choice: Choice,
     pub(crate) device: ash::Device,
@@ -84,7 +83,10 @@ fn create_instance(entry: &ash::Entry, validation: bool, log: &ValidationLog) ->
         .engine_name(c"vkxform")
         .api_version(vk::API_VERSION_1_1);
     let layers = [VALIDATION_LAYER.as_ptr()];
-    let exts = [ash::ext::debug_utils::NAME.as_ptr(), ash::ext::validation_features::NAME.as_ptr()];
+    let exts = [
+        ash::ext::debug_utils::NAME.as_ptr(),
+        ash::ext::validation_features::NAME.as_ptr(),
+    ];
     let enables = [vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION];
     let mut features = vk::ValidationFeaturesEXT::default().enabled_validation_features(&enables);
     let mut debug = Messenger::create_info(log);
@@ -92,7 +94,9 @@ fn create_instance(entry: &ash::Entry, validation: bool, log: &ValidationLog) ->
     if validation {
         if !has_layer(entry, VALIDATION_LAYER) {
             return Err(Error::Unsupported {
-                what: "VK_LAYER_KHRONOS_validation is not installed (apt-get install vulkan-validationlayers)".into(),
+                what:
+                    "VK_LAYER_KHRONOS_validation is not installed (apt-get install vulkan-validationlayers)"
+                        .into(),
             });
         }
         info = info
@@ -162,7 +166,8 @@ impl Gpu {
         };
         let instance = partial.instance.as_ref().expect("just set");
         if options.validation {
-            let loader = ash::ext::debug_utils::Instance::new(partial.entry.as_ref().expect("just set"), instance);
+            let loader =
+                ash::ext::debug_utils::Instance::new(partial.entry.as_ref().expect("just set"), instance);
             let info = Messenger::create_info(&log);
             let handle = unsafe { loader.create_debug_utils_messenger(&info, None) }
                 .ctx("vkCreateDebugUtilsMessengerEXT", "enabling validation")?;
@@ -177,13 +182,16 @@ impl Gpu {
         let queue_family = families
             .iter()
             .position(|f| f.queue_flags.contains(vk::QueueFlags::COMPUTE))
-            .ok_or_else(|| Error::Unsupported { what: "a compute queue".into() })? as u32;
+            .ok_or_else(|| Error::Unsupported {
+                what: "a compute queue".into(),
+            })? as u32;
         let priorities = [1.0f32];
         let queues = [vk::DeviceQueueCreateInfo::default()
             .queue_family_index(queue_family)
             .queue_priorities(&priorities)];
         let dinfo = vk::DeviceCreateInfo::default().queue_create_infos(&queues);
-        let device = unsafe { instance.create_device(physical, &dinfo, None) }.ctx("vkCreateDevice", "opening the device")?;
+        let device = unsafe { instance.create_device(physical, &dinfo, None) }
+            .ctx("vkCreateDevice", "opening the device")?;
         partial.device = Some(device);
         let device = partial.device.as_ref().expect("just set");
         let queue = unsafe { device.get_device_queue(queue_family, 0) };
@@ -198,7 +206,6 @@ impl Gpu {
         let mem_props = unsafe { instance.get_physical_device_memory_properties(physical) };
         let memory = MemoryModel::new(
             mem_props,
-            props.limits.non_coherent_atom_size,
             options.memory == MemoryStrategy::Staging,
             options.force_flush,
         );
@@ -224,7 +231,6 @@ impl Gpu {
             entry,
             instance,
             messenger,
-            physical,
             info,
             choice,
             device,
@@ -279,7 +285,10 @@ impl Gpu {
 
     /// Validation errors collected so far (kept; see [`Gpu::take_validation_messages`]).
     pub fn validation_errors(&self) -> Vec<ValidationMessage> {
-        self.messenger.as_ref().map(|m| m.log.errors()).unwrap_or_default()
+        self.messenger
+            .as_ref()
+            .map(|m| m.log.errors())
+            .unwrap_or_default()
     }
 
     /// Whether validation is on.

@@ -117,21 +117,34 @@ impl Kernels {
     fn create_pipeline(&self, device: &ash::Device, k: Kernel) -> Result<vk::Pipeline> {
         let during = "creating a compute pipeline";
         let (wide, lane) = k.spirv();
-        let bytes = if self.variant == ShaderVariant::Wide { wide } else { lane };
-        let words = ash::util::read_spv(&mut std::io::Cursor::new(bytes)).map_err(|e| Error::Unsupported {
-            what: format!("embedded SPIR-V for {k:?} is malformed: {e}"),
-        })?;
+        let bytes = if self.variant == ShaderVariant::Wide {
+            wide
+        } else {
+            lane
+        };
+        let words =
+            ash::util::read_spv(&mut std::io::Cursor::new(bytes)).map_err(|e| Error::Unsupported {
+                what: format!("embedded SPIR-V for {k:?} is malformed: {e}"),
+            })?;
         let module_info = vk::ShaderModuleCreateInfo::default().code(&words);
-        let module = unsafe { device.create_shader_module(&module_info, None) }.ctx("vkCreateShaderModule", during)?;
-        let entries = [vk::SpecializationMapEntry::default().constant_id(0).offset(0).size(4)];
+        let module =
+            unsafe { device.create_shader_module(&module_info, None) }.ctx("vkCreateShaderModule", during)?;
+        let entries = [vk::SpecializationMapEntry::default()
+            .constant_id(0)
+            .offset(0)
+            .size(4)];
         let data = self.local_size.to_ne_bytes();
-        let spec = vk::SpecializationInfo::default().map_entries(&entries).data(&data);
+        let spec = vk::SpecializationInfo::default()
+            .map_entries(&entries)
+            .data(&data);
         let stage = vk::PipelineShaderStageCreateInfo::default()
             .stage(vk::ShaderStageFlags::COMPUTE)
             .module(module)
             .name(c"main")
             .specialization_info(&spec);
-        let info = vk::ComputePipelineCreateInfo::default().stage(stage).layout(self.layout);
+        let info = vk::ComputePipelineCreateInfo::default()
+            .stage(stage)
+            .layout(self.layout);
         let result = unsafe { device.create_compute_pipelines(vk::PipelineCache::null(), &[info], None) };
         unsafe { device.destroy_shader_module(module, None) };
         match result {

@@ -46,8 +46,8 @@ pub use device_select::{choose as choose_device, Choice, DeviceInfo, HeapInfo};
 pub use error::{Error, Result, INSTALL_HINT};
 pub use gpu::{enumerate_devices, Gpu, MemoryStats};
 pub use options::{
-    parse_size, DeviceSelector, GpuOptions, MemoryStrategy, ShaderVariant, DEFAULT_LOCAL_SIZE, DEFAULT_MEMORY_BUDGET,
-    DEFAULT_TIMEOUT,
+    parse_size, DeviceSelector, GpuOptions, MemoryStrategy, ShaderVariant, DEFAULT_LOCAL_SIZE,
+    DEFAULT_MEMORY_BUDGET, DEFAULT_TIMEOUT,
 };
 pub use validation::{Severity, ValidationMessage};
 

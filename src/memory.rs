@@ -33,8 +33,6 @@ pub(crate) struct MemoryModel {
     props: vk::PhysicalDeviceMemoryProperties,
     /// Whether streamed buffers are used mapped in place (no staging).
     pub(crate) direct: bool,
-    /// `nonCoherentAtomSize`.
-    pub(crate) atom: u64,
     /// Flush and invalidate even coherent memory.
     pub(crate) force_flush: bool,
 }
@@ -53,18 +51,19 @@ pub(crate) enum Placement {
 impl MemoryModel {
     pub(crate) fn new(
         props: vk::PhysicalDeviceMemoryProperties,
-        atom: u64,
         prefer_staging: bool,
         force_flush: bool,
     ) -> Self {
         let want = vk::MemoryPropertyFlags::DEVICE_LOCAL
             | vk::MemoryPropertyFlags::HOST_VISIBLE
             | vk::MemoryPropertyFlags::HOST_CACHED;
-        let has_direct = props.memory_types_as_slice().iter().any(|t| t.property_flags.contains(want));
+        let has_direct = props
+            .memory_types_as_slice()
+            .iter()
+            .any(|t| t.property_flags.contains(want));
         MemoryModel {
             props,
             direct: has_direct && !prefer_staging,
-            atom: atom.max(1),
             force_flush,
         }
     }
@@ -74,7 +73,10 @@ impl MemoryModel {
         use vk::MemoryPropertyFlags as F;
         let prefs: &[(F, F)] = match placement {
             Placement::Direct => &[
-                (F::DEVICE_LOCAL | F::HOST_VISIBLE | F::HOST_CACHED | F::HOST_COHERENT, F::empty()),
+                (
+                    F::DEVICE_LOCAL | F::HOST_VISIBLE | F::HOST_CACHED | F::HOST_COHERENT,
+                    F::empty(),
+                ),
                 (F::DEVICE_LOCAL | F::HOST_VISIBLE | F::HOST_CACHED, F::empty()),
                 (F::HOST_VISIBLE | F::HOST_CACHED, F::empty()),
                 (F::HOST_VISIBLE, F::empty()),
@@ -85,7 +87,10 @@ impl MemoryModel {
                 (F::empty(), F::empty()),
             ],
             Placement::Staging => &[
-                (F::HOST_VISIBLE | F::HOST_CACHED | F::HOST_COHERENT, F::DEVICE_LOCAL),
+                (
+                    F::HOST_VISIBLE | F::HOST_CACHED | F::HOST_COHERENT,
+                    F::DEVICE_LOCAL,
+                ),
                 (F::HOST_VISIBLE | F::HOST_CACHED, F::DEVICE_LOCAL),
                 (F::HOST_VISIBLE | F::HOST_CACHED, F::empty()),
                 (F::HOST_VISIBLE | F::HOST_COHERENT, F::empty()),
@@ -95,7 +100,10 @@ impl MemoryModel {
         let types = self.props.memory_types_as_slice();
         for (need, avoid) in prefs {
             for (i, t) in types.iter().enumerate() {
-                if bits & (1 << i) != 0 && t.property_flags.contains(*need) && !t.property_flags.intersects(*avoid) {
+                if bits & (1 << i) != 0
+                    && t.property_flags.contains(*need)
+                    && !t.property_flags.intersects(*avoid)
+                {
                     return Some((i as u32, t.property_flags));
                 }
             }
@@ -126,8 +134,6 @@ impl MemoryCounters {
 pub(crate) struct Allocation {
     pub(crate) buffer: vk::Buffer,
     memory: vk::DeviceMemory,
-    /// Bytes of the buffer.
-    pub(crate) size: u64,
     /// Bytes of the memory (at least `size`).
     alloc_size: u64,
     pub(crate) mapped: Option<MappedPtr>,
@@ -156,7 +162,10 @@ impl Allocation {
         let Some((type_index, flags)) = model.pick(req.memory_type_bits, placement) else {
             destroy_buffer();
             return Err(Error::Unsupported {
-                what: format!("no memory type for {placement:?} buffers (memoryTypeBits {:#x})", req.memory_type_bits),
+                what: format!(
+                    "no memory type for {placement:?} buffers (memoryTypeBits {:#x})",
+                    req.memory_type_bits
+                ),
             });
         };
         let alloc = vk::MemoryAllocateInfo::default()
@@ -192,7 +201,6 @@ impl Allocation {
         Ok(Allocation {
             buffer,
             memory,
-            size,
             alloc_size: req.size,
             mapped,
             coherent: flags.contains(vk::MemoryPropertyFlags::HOST_COHERENT) && !model.force_flush,
@@ -204,8 +212,12 @@ impl Allocation {
         if self.coherent || self.mapped.is_none() {
             return Ok(());
         }
-        let range = vk::MappedMemoryRange::default().memory(self.memory).offset(0).size(vk::WHOLE_SIZE);
-        unsafe { device.flush_mapped_memory_ranges(&[range]) }.ctx("vkFlushMappedMemoryRanges", "flushing mapped memory")
+        let range = vk::MappedMemoryRange::default()
+            .memory(self.memory)
+            .offset(0)
+            .size(vk::WHOLE_SIZE);
+        unsafe { device.flush_mapped_memory_ranges(&[range]) }
+            .ctx("vkFlushMappedMemoryRanges", "flushing mapped memory")
     }
 
     /// Makes device writes visible to the host (no-op on coherent memory).
@@ -213,7 +225,10 @@ impl Allocation {
         if self.coherent || self.mapped.is_none() {
             return Ok(());
         }
-        let range = vk::MappedMemoryRange::default().memory(self.memory).offset(0).size(vk::WHOLE_SIZE);
+        let range = vk::MappedMemoryRange::default()
+            .memory(self.memory)
+            .offset(0)
+            .size(vk::WHOLE_SIZE);
         unsafe { device.invalidate_mapped_memory_ranges(&[range]) }
             .ctx("vkInvalidateMappedMemoryRanges", "invalidating mapped memory")
     }

@@ -107,10 +107,16 @@ impl GpuOptions {
         if let Ok(s) = std::env::var("VKXFORM_VALIDATION") {
             o.validation = matches!(s.trim(), "1" | "true" | "yes" | "on");
         }
-        if let Some(b) = std::env::var("VKXFORM_MEMORY_BUDGET").ok().and_then(|s| parse_size(&s)) {
+        if let Some(b) = std::env::var("VKXFORM_MEMORY_BUDGET")
+            .ok()
+            .and_then(|s| parse_size(&s))
+        {
             o.memory_budget = b;
         }
-        if let Some(ms) = std::env::var("VKXFORM_TIMEOUT_MS").ok().and_then(|s| s.trim().parse().ok()) {
+        if let Some(ms) = std::env::var("VKXFORM_TIMEOUT_MS")
+            .ok()
+            .and_then(|s| s.trim().parse().ok())
+        {
             o.timeout = Duration::from_millis(ms);
         }
         o

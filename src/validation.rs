@@ -43,13 +43,21 @@ impl ValidationLog {
     }
 
     pub(crate) fn take(&self) -> Vec<ValidationMessage> {
-        self.messages.lock().map(|mut v| std::mem::take(&mut *v)).unwrap_or_default()
+        self.messages
+            .lock()
+            .map(|mut v| std::mem::take(&mut *v))
+            .unwrap_or_default()
     }
 
     pub(crate) fn errors(&self) -> Vec<ValidationMessage> {
         self.messages
             .lock()
-            .map(|v| v.iter().filter(|m| m.severity == Severity::Error).cloned().collect())
+            .map(|v| {
+                v.iter()
+                    .filter(|m| m.severity == Severity::Error)
+                    .cloned()
+                    .collect()
+            })
             .unwrap_or_default()
     }
 }
@@ -67,8 +75,7 @@ impl Messenger {
     pub(crate) fn create_info(log: &ValidationLog) -> vk::DebugUtilsMessengerCreateInfoEXT<'static> {
         vk::DebugUtilsMessengerCreateInfoEXT::default()
             .message_severity(
-                vk::DebugUtilsMessageSeverityFlagsEXT::ERROR
-                    | vk::DebugUtilsMessageSeverityFlagsEXT::WARNING,
+                vk::DebugUtilsMessageSeverityFlagsEXT::ERROR | vk::DebugUtilsMessageSeverityFlagsEXT::WARNING,
             )
             .message_type(
                 vk::DebugUtilsMessageTypeFlagsEXT::GENERAL

@@ -53,7 +53,11 @@ impl Slot {
             | vk::BufferUsageFlags::TRANSFER_SRC
             | vk::BufferUsageFlags::TRANSFER_DST;
         let direct = gpu.memory.direct;
-        let place = if direct { Placement::Direct } else { Placement::DeviceLocal };
+        let place = if direct {
+            Placement::Direct
+        } else {
+            Placement::DeviceLocal
+        };
         let device = Allocation::new(d, &gpu.memory, &gpu.counters, capacity, usage, place)?;
         let mut parts = SlotParts::new(gpu, device);
         if !direct {
@@ -78,24 +82,29 @@ impl Slot {
         let pool_info = vk::CommandPoolCreateInfo::default()
             .queue_family_index(gpu.queue_family)
             .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER | vk::CommandPoolCreateFlags::TRANSIENT);
-        parts.command_pool = unsafe { d.create_command_pool(&pool_info, None) }.ctx("vkCreateCommandPool", during)?;
+        parts.command_pool =
+            unsafe { d.create_command_pool(&pool_info, None) }.ctx("vkCreateCommandPool", during)?;
         let alloc = vk::CommandBufferAllocateInfo::default()
             .command_pool(parts.command_pool)
             .level(vk::CommandBufferLevel::PRIMARY)
             .command_buffer_count(1);
         let cmd = unsafe { d.allocate_command_buffers(&alloc) }.ctx("vkAllocateCommandBuffers", during)?[0];
-        parts.fence = unsafe { d.create_fence(&vk::FenceCreateInfo::default(), None) }.ctx("vkCreateFence", during)?;
+        parts.fence =
+            unsafe { d.create_fence(&vk::FenceCreateInfo::default(), None) }.ctx("vkCreateFence", during)?;
         let sizes = [vk::DescriptorPoolSize::default()
             .ty(vk::DescriptorType::STORAGE_BUFFER)
             .descriptor_count(MAX_BINDINGS)];
-        let dp_info = vk::DescriptorPoolCreateInfo::default().max_sets(1).pool_sizes(&sizes);
+        let dp_info = vk::DescriptorPoolCreateInfo::default()
+            .max_sets(1)
+            .pool_sizes(&sizes);
         parts.descriptor_pool =
             unsafe { d.create_descriptor_pool(&dp_info, None) }.ctx("vkCreateDescriptorPool", during)?;
         let layouts = [gpu.kernels.set_layout];
         let set_info = vk::DescriptorSetAllocateInfo::default()
             .descriptor_pool(parts.descriptor_pool)
             .set_layouts(&layouts);
-        let set = unsafe { d.allocate_descriptor_sets(&set_info) }.ctx("vkAllocateDescriptorSets", during)?[0];
+        let set =
+            unsafe { d.allocate_descriptor_sets(&set_info) }.ctx("vkAllocateDescriptorSets", during)?[0];
         Ok(parts.finish(capacity, cmd, set, Slot::cost_of(capacity, direct)))
     }
 
@@ -175,7 +184,10 @@ impl Drop for SlotParts<'_> {
             if self.command_pool != vk::CommandPool::null() {
                 d.destroy_command_pool(self.command_pool, None);
             }
-            for a in [self.status.take(), self.staging.take(), self.device.take()].into_iter().flatten() {
+            for a in [self.status.take(), self.staging.take(), self.device.take()]
+                .into_iter()
+                .flatten()
+            {
                 a.destroy(d, c);
             }
         }
@@ -230,7 +242,11 @@ impl SlotPool {
                     i += 1;
                 }
             }
-            if let Some(i) = st.free.iter().position(|s| s.capacity >= capacity && s.capacity <= 2 * capacity.max(1 << 20)) {
+            if let Some(i) = st
+                .free
+                .iter()
+                .position(|s| s.capacity >= capacity && s.capacity <= 2 * capacity.max(1 << 20))
+            {
                 return Ok(Some(st.free.swap_remove(i)));
             }
             if st.reserved + cost <= budget {
@@ -261,7 +277,11 @@ impl SlotPool {
                     during: "waiting for working-set memory held by other calls".into(),
                 });
             }
-            st = self.returned.wait_timeout(st, deadline - now).map_err(|_| poisoned())?.0;
+            st = self
+                .returned
+                .wait_timeout(st, deadline - now)
+                .map_err(|_| poisoned())?
+                .0;
         }
     }
 

@@ -46,7 +46,15 @@ pub fn gpu() -> Option<&'static Gpu> {
 /// Fails if the validation layer reported any error so far.
 pub fn assert_no_validation_errors(gpu: &Gpu) {
     let errors = gpu.validation_errors();
-    assert!(errors.is_empty(), "validation errors:\n{}", errors.iter().map(|m| m.text.as_str()).collect::<Vec<_>>().join("\n"));
+    assert!(
+        errors.is_empty(),
+        "validation errors:\n{}",
+        errors
+            .iter()
+            .map(|m| m.text.as_str())
+            .collect::<Vec<_>>()
+            .join("\n")
+    );
 }
 
 pub fn rng(seed: u64) -> Pcg64 {
@@ -56,13 +64,24 @@ pub fn rng(seed: u64) -> Pcg64 {
 pub fn random_points(seed: u64, n: usize, scale: f32) -> Vec<Vec3> {
     let mut r = rng(seed);
     (0..n)
-        .map(|_| Vec3::new(r.gen_range(-scale..scale), r.gen_range(-scale..scale), r.gen_range(-scale..scale)))
+        .map(|_| {
+            Vec3::new(
+                r.gen_range(-scale..scale),
+                r.gen_range(-scale..scale),
+                r.gen_range(-scale..scale),
+            )
+        })
         .collect()
 }
 
 pub fn random_quat(r: &mut Pcg64) -> Quat {
     loop {
-        let q = Quat::from_xyzw(r.gen_range(-1.0..1.0), r.gen_range(-1.0..1.0), r.gen_range(-1.0..1.0), r.gen_range(-1.0..1.0));
+        let q = Quat::from_xyzw(
+            r.gen_range(-1.0..1.0),
+            r.gen_range(-1.0..1.0),
+            r.gen_range(-1.0..1.0),
+            r.gen_range(-1.0..1.0),
+        );
         if q.length_squared() > 1e-3 && q.length_squared() <= 1.0 {
             return q.normalize();
         }
@@ -71,8 +90,16 @@ pub fn random_quat(r: &mut Pcg64) -> Quat {
 
 /// A random affine matrix: rotation, non-uniform scale, translation.
 pub fn random_affine(r: &mut Pcg64) -> Mat4 {
-    let s = Vec3::new(r.gen_range(0.2..5.0), r.gen_range(0.2..5.0), r.gen_range(0.2..5.0));
-    let t = Vec3::new(r.gen_range(-100.0..100.0), r.gen_range(-100.0..100.0), r.gen_range(-100.0..100.0));
+    let s = Vec3::new(
+        r.gen_range(0.2..5.0),
+        r.gen_range(0.2..5.0),
+        r.gen_range(0.2..5.0),
+    );
+    let t = Vec3::new(
+        r.gen_range(-100.0..100.0),
+        r.gen_range(-100.0..100.0),
+        r.gen_range(-100.0..100.0),
+    );
     Mat4::from_scale_rotation_translation(s, random_quat(r), t)
 }
 

@@ -1,0 +1,365 @@
+//! `vkxform bench`: every operation, on the device and on the CPU, measured in the same run.
+//!
+//! Paths per operation and size: `gpu_plain` (host slices in, a new `Vec` out), `gpu_resident`
+//! (data already on the device, where the library offers it), `glam_1t` (glam on one thread,
+//! into a preallocated buffer), `glam_rayon` (the same on all cores) and `memcpy` (one thread
+//! copying as many bytes as the operation reads, into a preallocated buffer: the memory
+//! ceiling). Times are medians of `--runs` after one warm-up.
+
+use crate::CliResult;
+use clap::Args;
+use glam::{Mat4, Quat, Vec3};
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use serde::Serialize;
+use std::time::Instant;
+use vkxform::{cpu, Gpu, GpuOptions};
+
+/// Arguments of `vkxform bench`.
+#[derive(Args)]
+pub struct BenchArgs {
+    /// Operations: affine, all (comma-separated).
+    #[arg(long, default_value = "all")]
+    op: String,
+    /// Sizes, comma-separated, with optional K/M suffix (decimal: 1M = 1,000,000).
+    #[arg(long, default_value = "1M,16M")]
+    n: String,
+    /// Device selector (index or name substring); default: VKXFORM_DEVICE or the preferred one.
+    #[arg(long)]
+    device: Option<String>,
+    /// Timed runs per path, after one warm-up.
+    #[arg(long, default_value_t = 5)]
+    runs: usize,
+    /// Also write the results as JSON to this file.
+    #[arg(long)]
+    json: Option<std::path::PathBuf>,
+}
+
+/// Operations the benchmark knows.
+const OPS: [&str; 1] = ["affine"];
+
+/// One measured (or unavailable) path.
+#[derive(Serialize, Clone)]
+struct Row {
+    op: String,
+    n: usize,
+    path: &'static str,
+    median_s: Option<f64>,
+    min_s: Option<f64>,
+    max_s: Option<f64>,
+    max_rel_err: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    unavailable: Option<String>,
+    #[serde(skip)]
+    bytes: u64,
+}
+
+#[derive(Serialize)]
+struct Report {
+    device: String,
+    driver: String,
+    cpu: String,
+    threads: usize,
+    results: Vec<Row>,
+}
+
+/// Parses "1M,16M,500K,1000" (decimal suffixes).
+fn parse_sizes(s: &str) -> CliResult<Vec<usize>> {
+    s.split(',')
+        .map(|t| {
+            let t = t.trim();
+            let (num, mul) = match t.chars().last() {
+                Some('k' | 'K') => (&t[..t.len() - 1], 1_000),
+                Some('m' | 'M') => (&t[..t.len() - 1], 1_000_000),
+                Some('g' | 'G') => (&t[..t.len() - 1], 1_000_000_000),
+                _ => (t, 1),
+            };
+            let v: f64 = num
+                .parse()
+                .map_err(|_| format!("--n: `{t}` is not a size like 1M or 500K"))?;
+            if !v.is_finite() || v < 0.0 {
+                return Err(format!("--n: `{t}` must be a finite, non-negative number").into());
+            }
+            Ok((v * mul as f64) as usize)
+        })
+        .collect()
+}
+
+fn cpu_name() -> String {
+    std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+        })
+        .unwrap_or_else(|| std::env::consts::ARCH.to_string())
+}
+
+/// Times `f` `runs` times after one warm-up; returns (median, min, max) seconds.
+fn time<F: FnMut() -> CliResult>(runs: usize, mut f: F) -> CliResult<(f64, f64, f64)> {
+    f()?;
+    let mut t = Vec::with_capacity(runs.max(1));
+    for _ in 0..runs.max(1) {
+        let start = Instant::now();
+        f()?;
+        t.push(start.elapsed().as_secs_f64());
+    }
+    t.sort_by(f64::total_cmp);
+    Ok((t[t.len() / 2], t[0], t[t.len() - 1]))
+}
+
+/// Deterministic pseudo-random points in [-scale, scale)^3 (xorshift; no dependency).
+pub fn points(n: usize, seed: u64, scale: f32) -> Vec<Vec3> {
+    let mut s = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+    let mut next = move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        ((s >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
+    };
+    (0..n)
+        .map(|_| Vec3::new(next(), next(), next()) * scale)
+        .collect()
+}
+
+/// Largest |got - exact| / sum|terms| over up to ~1M sampled items (a multiple of f32::EPSILON).
+fn affine_rel_err(m: &Mat4, p: &[Vec3], got: &[Vec3]) -> f64 {
+    let step = (p.len() / 1_000_000).max(1);
+    (0..p.len())
+        .step_by(step)
+        .map(|i| {
+            let exact = cpu::exact::transform_point(m, p[i]);
+            let scale = (cpu::bound::point(m, p[i]) / (4.0 * f32::EPSILON)).as_dvec3();
+            let d = (got[i].as_dvec3() - exact).abs() / scale;
+            d.max_element()
+        })
+        .fold(0.0, f64::max)
+}
+
+struct Measured<'a> {
+    rows: &'a mut Vec<Row>,
+    op: &'static str,
+    n: usize,
+    bytes: u64,
+    runs: usize,
+}
+
+impl Measured<'_> {
+    fn add<F: FnMut() -> CliResult>(&mut self, path: &'static str, err: Option<f64>, f: F) -> CliResult {
+        let (median, min, max) = time(self.runs, f)?;
+        self.rows.push(Row {
+            op: self.op.into(),
+            n: self.n,
+            path,
+            median_s: Some(median),
+            min_s: Some(min),
+            max_s: Some(max),
+            max_rel_err: err,
+            unavailable: None,
+            bytes: self.bytes,
+        });
+        Ok(())
+    }
+
+    fn unavailable(&mut self, path: &'static str, why: &str) {
+        self.rows.push(Row {
+            op: self.op.into(),
+            n: self.n,
+            path,
+            median_s: None,
+            min_s: None,
+            max_s: None,
+            max_rel_err: None,
+            unavailable: Some(why.into()),
+            bytes: self.bytes,
+        });
+    }
+
+    /// The memcpy ceiling: one thread copying `self.bytes / 2` bytes (read + write = bytes).
+    fn memcpy(&mut self) -> CliResult {
+        let len = (self.bytes / 2) as usize;
+        let src = vec![1u8; len];
+        let mut dst = vec![0u8; len];
+        self.add("memcpy", None, || {
+            dst.copy_from_slice(&src);
+            std::hint::black_box(&mut dst);
+            Ok(())
+        })
+    }
+}
+
+fn bench_affine(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResult {
+    let m = Mat4::from_scale_rotation_translation(
+        Vec3::new(1.5, 0.5, 2.0),
+        Quat::from_rotation_y(0.7),
+        Vec3::new(10.0, -5.0, 2.5),
+    );
+    let p = points(n, 1, 100.0);
+    let got = gpu.transform_points(&m, &p)?;
+    let err = affine_rel_err(&m, &p, &got);
+    drop(got);
+    let mut out = vec![Vec3::ZERO; n];
+    let mut ms = Measured {
+        rows,
+        op: "affine",
+        n,
+        bytes: 24 * n as u64,
+        runs,
+    };
+    ms.add("gpu_plain", Some(err), || {
+        std::hint::black_box(gpu.transform_points(&m, &p)?);
+        Ok(())
+    })?;
+    ms.unavailable(
+        "gpu_resident",
+        "resident device buffers are not part of the library yet",
+    );
+    ms.add("glam_1t", None, || {
+        for (o, q) in out.iter_mut().zip(&p) {
+            *o = m.transform_point3(*q);
+        }
+        std::hint::black_box(&mut out);
+        Ok(())
+    })?;
+    ms.add("glam_rayon", None, || {
+        out.par_chunks_mut(1 << 14)
+            .zip(p.par_chunks(1 << 14))
+            .for_each(|(o, q)| {
+                for (o, q) in o.iter_mut().zip(q) {
+                    *o = m.transform_point3(*q);
+                }
+            });
+        std::hint::black_box(&mut out);
+        Ok(())
+    })?;
+    ms.memcpy()
+}
+
+fn print_table(report: &Report) {
+    println!("device: {}", report.device);
+    println!("driver: {}", report.driver);
+    println!("cpu:    {} ({} threads)", report.cpu, report.threads);
+    println!();
+    println!(
+        "| {:<8} | {:>11} | {:<12} | {:>10} | {:>8} | {:>6} | {:>8} | {:>8} | {:>10} |",
+        "op", "n", "path", "median ms", "Mpts/s", "GB/s", "vs glam", "% memcpy", "max err"
+    );
+    println!(
+        "|{}|",
+        ["---"; 9]
+            .map(|s| format!("{s:-<10}"))
+            .join("|")
+            .replace("----------", "---")
+    );
+    for r in &report.results {
+        let same = |path: &str| {
+            report
+                .results
+                .iter()
+                .find(|x| x.op == r.op && x.n == r.n && x.path == path)
+                .and_then(|x| x.median_s)
+        };
+        match r.median_s {
+            Some(t) => {
+                let ratio = same("glam_1t")
+                    .map(|g| format!("{:.2}x", g / t))
+                    .unwrap_or_else(|| "-".into());
+                let ceiling = same("memcpy")
+                    .map(|c| format!("{:.0} %", 100.0 * c / t))
+                    .unwrap_or_else(|| "-".into());
+                let err = r
+                    .max_rel_err
+                    .map(|e| format!("{e:.2e}"))
+                    .unwrap_or_else(|| "-".into());
+                println!(
+                    "| {:<8} | {:>11} | {:<12} | {:>10.2} | {:>8.1} | {:>6.2} | {:>8} | {:>8} | {:>10} |",
+                    r.op,
+                    r.n,
+                    r.path,
+                    t * 1e3,
+                    r.n as f64 / t / 1e6,
+                    r.bytes as f64 / t / 1e9,
+                    ratio,
+                    ceiling,
+                    err
+                );
+            }
+            None => println!(
+                "| {:<8} | {:>11} | {:<12} | n/a: {} |",
+                r.op,
+                r.n,
+                r.path,
+                r.unavailable.as_deref().unwrap_or("")
+            ),
+        }
+    }
+    println!();
+    println!("vs glam: glam 1-thread time / this time (higher is faster). % memcpy: share of a 1-thread memcpy of the same bytes.");
+    println!("max err: largest |GPU - f64| / sum|terms| over sampled items (f32 epsilon is 1.19e-7).");
+}
+
+/// Runs `vkxform bench`.
+pub fn run(args: &BenchArgs) -> CliResult {
+    let sizes = parse_sizes(&args.n)?;
+    let ops: Vec<&str> = if args.op == "all" {
+        OPS.to_vec()
+    } else {
+        let ops: Vec<&str> = args.op.split(',').map(str::trim).collect();
+        if let Some(bad) = ops.iter().find(|o| !OPS.contains(o)) {
+            return Err(format!("--op: unknown operation `{bad}` (known: {}, all)", OPS.join(", ")).into());
+        }
+        ops
+    };
+    let mut options = GpuOptions::from_env();
+    if let Some(s) = &args.device {
+        options.device = Some(vkxform::DeviceSelector::parse(s));
+    }
+    let gpu = Gpu::with_options(options)?;
+    let info = gpu.device_info();
+    let bar = ProgressBar::new((ops.len() * sizes.len()) as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} [{elapsed}] {bar:30} {pos}/{len} {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let mut rows = Vec::new();
+    for op in &ops {
+        for &n in &sizes {
+            bar.set_message(format!("{op} n={n}"));
+            match *op {
+                "affine" => bench_affine(&gpu, n, args.runs, &mut rows)?,
+                _ => unreachable!("checked above"),
+            }
+            bar.inc(1);
+        }
+    }
+    bar.finish_and_clear();
+    let report = Report {
+        device: format!(
+            "{} ({}, {:?} shaders, {} memory)",
+            info.name,
+            info.device_type,
+            gpu.shader_variant(),
+            if gpu.uses_direct_memory() {
+                "direct"
+            } else {
+                "staged"
+            }
+        ),
+        driver: format!(
+            "{} {}",
+            info.driver_name.as_deref().unwrap_or("?"),
+            info.driver_info.as_deref().unwrap_or("")
+        ),
+        cpu: cpu_name(),
+        threads: rayon::current_num_threads(),
+        results: rows,
+    };
+    print_table(&report);
+    if let Some(path) = &args.json {
+        std::fs::write(path, serde_json::to_string_pretty(&report)?)
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        eprintln!("wrote {}", path.display());
+    }
+    Ok(())
+}
