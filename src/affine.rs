@@ -81,10 +81,12 @@ fn affine_job<'a>(m: &'a Mat4, src: &'a [Vec3], dst: &'a mut [Vec3]) -> Job<'a> 
         params: bytemuck::bytes_of(m),
         items: src.len(),
         inputs: vec![Input {
+            binding: 1,
             bytes: bytemuck::cast_slice(src),
             stride: 12,
         }],
         outputs: vec![Output {
+            binding: 2,
             bytes: bytemuck::cast_slice_mut(dst),
             stride: 12,
         }],
@@ -204,15 +206,18 @@ fn each_job<'a>(ms: &'a [Mat4], points: &'a [Vec3], out: &'a mut [Vec3]) -> Job<
         items: points.len(),
         inputs: vec![
             Input {
+                binding: 1,
                 bytes: bytemuck::cast_slice(points),
                 stride: 12,
             },
             Input {
+                binding: 2,
                 bytes: bytemuck::cast_slice(ms),
                 stride: 64,
             },
         ],
         outputs: vec![Output {
+            binding: 3,
             bytes: bytemuck::cast_slice_mut(out),
             stride: 12,
         }],

@@ -21,14 +21,16 @@ use crate::memory::align_up;
 use crate::working_set::Slot;
 use ash::vk;
 
-/// A streamed input binding: `bytes.len() / stride` items.
+/// A streamed input: `bytes.len() / stride` items at descriptor binding `binding` (1..).
 pub(crate) struct Input<'a> {
+    pub(crate) binding: u32,
     pub(crate) bytes: &'a [u8],
     pub(crate) stride: usize,
 }
 
-/// A streamed output binding.
+/// A streamed output at descriptor binding `binding` (1..).
 pub(crate) struct Output<'a> {
+    pub(crate) binding: u32,
     pub(crate) bytes: &'a mut [u8],
     pub(crate) stride: usize,
 }
@@ -57,7 +59,7 @@ pub(crate) struct Job<'a> {
 /// Byte layout of one chunk inside a slot.
 #[derive(Debug, Clone)]
 struct ChunkLayout {
-    /// Offset of each binding (inputs, then outputs).
+    /// Offset of each binding, by binding number minus one.
     offsets: Vec<u64>,
     strides: Vec<u64>,
 }
@@ -102,6 +104,7 @@ impl Gpu {
     fn chunk_items(&self, strides: &[u64], unit: u64, slots: u64) -> u64 {
         let by_binding = strides
             .iter()
+            .filter(|s| **s > 0)
             .map(|s| self.limits.max_binding_bytes / s)
             .min()
             .unwrap_or(0);
@@ -120,7 +123,13 @@ impl Gpu {
     /// Chunking of `job`: chunk size, chunk count and the layout of one chunk in a slot.
     fn plan(&self, job: &Job<'_>) -> Result<Plan> {
         let n = job.items;
-        let nbind = job.inputs.len() + job.outputs.len();
+        let nbind = job
+            .inputs
+            .iter()
+            .map(|i| i.binding)
+            .chain(job.outputs.iter().map(|o| o.binding))
+            .max()
+            .unwrap_or(0) as usize;
         if nbind + 1 > MAX_BINDINGS as usize || job.params.len() + PUSH_HEADER_BYTES > PUSH_BYTES as usize {
             return Err(Error::Unsupported {
                 what: format!(
@@ -130,12 +139,22 @@ impl Gpu {
             });
         }
         let unit = u64::from(self.kernels.items_per_invocation(job.kernel));
-        let strides: Vec<u64> = job
+        let mut strides = vec![0u64; nbind];
+        let bindings = job
             .inputs
             .iter()
-            .map(|i| i.stride as u64)
-            .chain(job.outputs.iter().map(|o| o.stride as u64))
-            .collect();
+            .map(|i| (i.binding, i.stride))
+            .chain(job.outputs.iter().map(|o| (o.binding, o.stride)));
+        for (b, stride) in bindings {
+            match strides.get_mut((b as usize).wrapping_sub(1)) {
+                Some(s) if *s == 0 && stride > 0 => *s = stride as u64,
+                _ => {
+                    return Err(Error::Unsupported {
+                        what: format!("{:?}: each binding must be 1.. and used once", job.kernel),
+                    })
+                }
+            }
+        }
         let padded_n = align_up(n.max(1) as u64, unit);
         let mut chunk = self.chunk_items(&strides, unit, 2);
         if chunk == 0 {
@@ -182,6 +201,7 @@ impl Gpu {
             .iter_mut()
             .zip(&outputs)
             .map(|(t, o)| Output {
+                binding: o.binding,
                 bytes: t.as_mut_slice(),
                 stride: o.stride,
             })
@@ -305,7 +325,8 @@ impl Gpu {
                 what: "mapped streaming memory".into(),
             });
         };
-        for (k, input) in job.inputs.iter().enumerate() {
+        for input in &job.inputs {
+            let k = input.binding as usize - 1;
             let src = &input.bytes[start * input.stride..(start + len) * input.stride];
             // SAFETY: the slot's mapping spans `capacity` bytes and the layout keeps every binding
             // inside it; this call holds the slot exclusively and its previous work has finished.
@@ -334,12 +355,16 @@ impl Gpu {
                 .range(vk::WHOLE_SIZE),
         );
         for k in 0..nbind {
-            infos.push(
+            // A binding the job leaves out (stride 0) points at the status buffer; the kernel
+            // does not read it for this job.
+            infos.push(if layout.strides[k] == 0 {
+                infos[0]
+            } else {
                 vk::DescriptorBufferInfo::default()
                     .buffer(slot.device.buffer)
                     .offset(layout.offsets[k])
-                    .range(layout.strides[k] * padded as u64),
-            );
+                    .range(layout.strides[k] * padded as u64)
+            });
         }
         while infos.len() < MAX_BINDINGS as usize {
             infos.push(infos[0]);
@@ -367,8 +392,11 @@ impl Gpu {
             )
             .ctx("vkBeginCommandBuffer", during)?;
             if let Some(staging) = &slot.staging {
-                let regions: Vec<_> = (0..job.inputs.len())
-                    .map(|k| {
+                let regions: Vec<_> = job
+                    .inputs
+                    .iter()
+                    .map(|i| {
+                        let k = i.binding as usize - 1;
                         vk::BufferCopy::default()
                             .src_offset(layout.offsets[k])
                             .dst_offset(layout.offsets[k])
@@ -437,8 +465,11 @@ impl Gpu {
                     ),
                     (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_READ),
                 );
-                let regions: Vec<_> = (job.inputs.len()..nbind)
-                    .map(|k| {
+                let regions: Vec<_> = job
+                    .outputs
+                    .iter()
+                    .map(|o| {
+                        let k = o.binding as usize - 1;
                         vk::BufferCopy::default()
                             .src_offset(layout.offsets[k])
                             .dst_offset(layout.offsets[k])
@@ -505,14 +536,14 @@ impl Gpu {
                 what: "mapped streaming memory".into(),
             });
         };
-        let first_out = job.inputs.len();
-        for (k, out) in job.outputs.iter_mut().enumerate() {
+        for out in job.outputs.iter_mut() {
+            let k = out.binding as usize - 1;
             let dst = &mut out.bytes[start * out.stride..(start + len) * out.stride];
             // SAFETY: as in `submit`; the fence wait above made the device writes available and
             // the barrier recorded after the dispatch made them visible to the host.
             unsafe {
                 copy_bytes(
-                    host_ptr.as_ptr().add(layout.offsets[first_out + k] as usize),
+                    host_ptr.as_ptr().add(layout.offsets[k] as usize),
                     dst.as_mut_ptr(),
                     dst.len(),
                 );

@@ -30,22 +30,46 @@ pub(crate) enum Kernel {
     Affine,
     /// One matrix per item, validated in the shader.
     AffineEach,
+    /// One unit quaternion for all packed xyz items.
+    Rotate,
+    /// One quaternion per item, optional translation per item (rigid transform).
+    RotateEach,
+    /// Quaternion in, quaternion out: normalise, inverse, product.
+    QuatUnary,
+    /// Axis and angle to quaternion.
+    QuatFromAxisAngle,
+    /// Quaternion to rotation matrix (Mat4 or Mat3).
+    QuatToMatrix,
 }
 
 impl Kernel {
-    pub(crate) const ALL: [Kernel; 2] = [Kernel::Affine, Kernel::AffineEach];
+    pub(crate) const ALL: [Kernel; 7] = [
+        Kernel::Affine,
+        Kernel::AffineEach,
+        Kernel::Rotate,
+        Kernel::RotateEach,
+        Kernel::QuatUnary,
+        Kernel::QuatFromAxisAngle,
+        Kernel::QuatToMatrix,
+    ];
 
     fn spirv(self) -> (&'static [u8], &'static [u8]) {
         match self {
             Kernel::Affine => spirv!("affine"),
             Kernel::AffineEach => spirv!("affine_each"),
+            Kernel::Rotate => spirv!("rotate"),
+            Kernel::RotateEach => spirv!("rotate_each"),
+            Kernel::QuatUnary => spirv!("quat_unary"),
+            Kernel::QuatFromAxisAngle => spirv!("quat_from_axis_angle"),
+            Kernel::QuatToMatrix => spirv!("quat_to_matrix"),
         }
     }
 
     /// Items one invocation handles in the wide variant (the lane variant always handles one).
     fn wide_items(self) -> u32 {
         match self {
-            Kernel::Affine | Kernel::AffineEach => 4,
+            Kernel::Affine | Kernel::AffineEach | Kernel::Rotate | Kernel::RotateEach => 4,
+            Kernel::QuatUnary | Kernel::QuatFromAxisAngle | Kernel::QuatToMatrix => 1,
         }
     }
 

@@ -37,6 +37,7 @@ mod gpu;
 mod kernels;
 mod memory;
 mod options;
+pub mod quat;
 pub mod row_vector;
 mod validation;
 mod working_set;

@@ -18,7 +18,7 @@ use vkxform::{cpu, Gpu, GpuOptions};
 /// Arguments of `vkxform bench`.
 #[derive(Args)]
 pub struct BenchArgs {
-    /// Operations: affine, all (comma-separated).
+    /// Operations: affine, rotate, rigid, all (comma-separated).
     #[arg(long, default_value = "all")]
     op: String,
     /// Sizes, comma-separated, with optional K/M suffix (decimal: 1M = 1,000,000).
@@ -36,7 +36,7 @@ pub struct BenchArgs {
 }
 
 /// Operations the benchmark knows.
-const OPS: [&str; 1] = ["affine"];
+const OPS: [&str; 3] = ["affine", "rotate", "rigid"];
 
 /// One measured (or unavailable) path.
 #[derive(Serialize, Clone)]
@@ -236,6 +236,113 @@ fn bench_affine(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliRes
     ms.memcpy()
 }
 
+/// Largest |got - exact| / |v| over up to ~1M sampled items.
+fn rotate_rel_err(q: &[Quat], t: Option<&[Vec3]>, p: &[Vec3], got: &[Vec3]) -> f64 {
+    let step = (p.len() / 1_000_000).max(1);
+    (0..p.len())
+        .step_by(step)
+        .map(|i| {
+            let qi = if q.len() == 1 { q[0] } else { q[i] };
+            let mut exact = cpu::quat::exact::rotate(qi, p[i]);
+            let mut scale = f64::from(p[i].length()).max(f64::MIN_POSITIVE);
+            if let Some(t) = t {
+                exact += t[i].as_dvec3();
+                scale += f64::from(t[i].length());
+            }
+            (got[i].as_dvec3() - exact).abs().max_element() / scale
+        })
+        .fold(0.0, f64::max)
+}
+
+fn bench_rotate(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResult {
+    let q = Quat::from_axis_angle(Vec3::new(1.0, 2.0, 3.0).normalize(), 0.9);
+    let p = points(n, 2, 100.0);
+    let got = gpu.rotate_vectors(q, &p)?;
+    let err = rotate_rel_err(&[q], None, &p, &got);
+    drop(got);
+    let mut out = vec![Vec3::ZERO; n];
+    let mut ms = Measured {
+        rows,
+        op: "rotate",
+        n,
+        bytes: 24 * n as u64,
+        runs,
+    };
+    ms.add("gpu_plain", Some(err), || {
+        std::hint::black_box(gpu.rotate_vectors(q, &p)?);
+        Ok(())
+    })?;
+    ms.unavailable(
+        "gpu_resident",
+        "resident device buffers are not part of the library yet",
+    );
+    ms.add("glam_1t", None, || {
+        for (o, v) in out.iter_mut().zip(&p) {
+            *o = q * *v;
+        }
+        std::hint::black_box(&mut out);
+        Ok(())
+    })?;
+    ms.add("glam_rayon", None, || {
+        out.par_chunks_mut(1 << 14)
+            .zip(p.par_chunks(1 << 14))
+            .for_each(|(o, v)| {
+                for (o, v) in o.iter_mut().zip(v) {
+                    *o = q * *v;
+                }
+            });
+        std::hint::black_box(&mut out);
+        Ok(())
+    })?;
+    ms.memcpy()
+}
+
+fn bench_rigid(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResult {
+    let p = points(n, 3, 100.0);
+    let t = points(n, 4, 10.0);
+    let q: Vec<Quat> = points(n, 5, 1.0)
+        .iter()
+        .map(|v| Quat::from_axis_angle((*v + Vec3::new(0.0, 0.0, 1.5)).normalize(), v.x * 3.0))
+        .collect();
+    let got = gpu.transform_points_rigid_each(&q, &t, &p)?;
+    let err = rotate_rel_err(&q, Some(&t), &p, &got);
+    drop(got);
+    let mut out = vec![Vec3::ZERO; n];
+    let mut ms = Measured {
+        rows,
+        op: "rigid",
+        n,
+        bytes: (12 + 16 + 12 + 12) * n as u64,
+        runs,
+    };
+    ms.add("gpu_plain", Some(err), || {
+        std::hint::black_box(gpu.transform_points_rigid_each(&q, &t, &p)?);
+        Ok(())
+    })?;
+    ms.unavailable(
+        "gpu_resident",
+        "resident device buffers are not part of the library yet",
+    );
+    ms.add("glam_1t", None, || {
+        for i in 0..n {
+            out[i] = q[i] * p[i] + t[i];
+        }
+        std::hint::black_box(&mut out);
+        Ok(())
+    })?;
+    ms.add("glam_rayon", None, || {
+        out.par_iter_mut()
+            .enumerate()
+            .with_min_len(1 << 14)
+            .for_each(|(i, o)| {
+                *o = q[i] * p[i] + t[i];
+            });
+        std::hint::black_box(&mut out);
+        Ok(())
+    })?;
+    ms.memcpy()
+}
+
 fn print_table(report: &Report) {
     println!("device: {}", report.device);
     println!("driver: {}", report.driver);
@@ -296,7 +403,7 @@ fn print_table(report: &Report) {
     }
     println!();
     println!("vs glam: glam 1-thread time / this time (higher is faster). % memcpy: share of a 1-thread memcpy of the same bytes.");
-    println!("max err: largest |GPU - f64| / sum|terms| over sampled items (f32 epsilon is 1.19e-7).");
+    println!("max err: largest |GPU - f64| relative to the operand size (sum|terms| for affine, |v| (+ |t|) for rotations), over sampled items; f32 epsilon is 1.19e-7.");
 }
 
 /// Runs `vkxform bench`.
@@ -328,6 +435,8 @@ pub fn run(args: &BenchArgs) -> CliResult {
             bar.set_message(format!("{op} n={n}"));
             match *op {
                 "affine" => bench_affine(&gpu, n, args.runs, &mut rows)?,
+                "rotate" => bench_rotate(&gpu, n, args.runs, &mut rows)?,
+                "rigid" => bench_rigid(&gpu, n, args.runs, &mut rows)?,
                 _ => unreachable!("checked above"),
             }
             bar.inc(1);

@@ -108,3 +108,5 @@ pub mod bound {
         terms * (3.0 * f32::EPSILON) + Vec3::splat(f32::MIN_POSITIVE)
     }
 }
+
+pub mod quat;

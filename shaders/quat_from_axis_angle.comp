@@ -1,0 +1,29 @@
+#version 450
+// q_i = (sin(a_i / 2) * normalize(axis_i), cos(a_i / 2)): the lecture's AxisToQuaternion with the
+// axis normalised first. A zero or non-finite axis, or a non-finite angle, is reported.
+#extension GL_GOOGLE_include_directive : require
+#include "common.glsl"
+#include "math.glsl"
+
+layout(push_constant) uniform Push {
+    PUSH_HEADER;
+} pc;
+
+layout(std430, set = 0, binding = 1) readonly buffer Axes { float axes[]; };
+layout(std430, set = 0, binding = 2) readonly buffer Angles { float angles[]; };
+layout(std430, set = 0, binding = 3) writeonly buffer Dst { vec4 dst[]; };
+
+void main() {
+    uint i = unit_index(pc.base);
+    if (i >= pc.count) {
+        return;
+    }
+    vec3 axis = vec3(axes[3u * i], axes[3u * i + 1u], axes[3u * i + 2u]);
+    float angle = angles[i];
+    float len2 = dot(axis, axis);
+    if (len2 == 0.0 || any_non_finite(vec4(axis, angle)) || non_finite(len2)) {
+        report_bad(i);
+    }
+    vec2 sc = sin_cos(angle * 0.5);
+    dst[i] = vec4(axis * (sc.x / sqrt(len2)), sc.y);
+}

@@ -1,0 +1,44 @@
+#version 450
+// The lecture's rotation matrix of q = (x, y, z, w), for q normalised first (so any non-zero q
+// gives a pure rotation). Its rows, in the lecture's row-vector form, are glam's columns, so the
+// 3x3 block is written column by column as glam stores it. `mat3 != 0` writes 9 floats per item
+// (glam Mat3), else 16 (glam Mat4 with zero translation).
+#extension GL_GOOGLE_include_directive : require
+#include "common.glsl"
+#include "quat.glsl"
+
+layout(push_constant) uniform Push {
+    PUSH_HEADER;
+    uint mat3_out;
+} pc;
+
+layout(std430, set = 0, binding = 1) readonly buffer Src { vec4 src[]; };
+layout(std430, set = 0, binding = 2) writeonly buffer Dst { float dst[]; };
+
+void main() {
+    uint i = unit_index(pc.base);
+    if (i >= pc.count) {
+        return;
+    }
+    vec4 q = src[i];
+    if (quat_bad(q)) {
+        report_bad(i);
+    }
+    q /= sqrt(dot(q, q));
+    float x = q.x, y = q.y, z = q.z, w = q.w;
+    vec3 r0 = vec3(1.0 - 2.0 * y * y - 2.0 * z * z, 2.0 * x * y + 2.0 * z * w, 2.0 * x * z - 2.0 * y * w);
+    vec3 r1 = vec3(2.0 * x * y - 2.0 * z * w, 1.0 - 2.0 * x * x - 2.0 * z * z, 2.0 * y * z + 2.0 * x * w);
+    vec3 r2 = vec3(2.0 * x * z + 2.0 * y * w, 2.0 * y * z - 2.0 * x * w, 1.0 - 2.0 * x * x - 2.0 * y * y);
+    if (pc.mat3_out != 0u) {
+        uint o = 9u * i;
+        dst[o] = r0.x; dst[o + 1u] = r0.y; dst[o + 2u] = r0.z;
+        dst[o + 3u] = r1.x; dst[o + 4u] = r1.y; dst[o + 5u] = r1.z;
+        dst[o + 6u] = r2.x; dst[o + 7u] = r2.y; dst[o + 8u] = r2.z;
+    } else {
+        uint o = 16u * i;
+        dst[o] = r0.x; dst[o + 1u] = r0.y; dst[o + 2u] = r0.z; dst[o + 3u] = 0.0;
+        dst[o + 4u] = r1.x; dst[o + 5u] = r1.y; dst[o + 6u] = r1.z; dst[o + 7u] = 0.0;
+        dst[o + 8u] = r2.x; dst[o + 9u] = r2.y; dst[o + 10u] = r2.z; dst[o + 11u] = 0.0;
+        dst[o + 12u] = 0.0; dst[o + 13u] = 0.0; dst[o + 14u] = 0.0; dst[o + 15u] = 1.0;
+    }
+}
