@@ -1,3 +1,5 @@
+#ifndef VKXFORM_MATH_GLSL
+#define VKXFORM_MATH_GLSL
 // Accurate scalar functions. Vulkan only requires sin/cos to 2^-11 absolute on [-pi, pi] and says
 // nothing of acos beyond "derived", and lavapipe's acos is off by 1.6e-4; these give ~1e-7 on any
 // device. `precise` keeps the compiler from reassociating the range reduction.
@@ -38,3 +40,5 @@ float acos_accurate(float x) {
     float far = x < 0.0 ? 2.0 * h : 2.0 * (s + w);
     return big ? far : h;
 }
+
+#endif

@@ -1,3 +1,7 @@
+#ifndef VKXFORM_QUAT_GLSL
+#define VKXFORM_QUAT_GLSL
+#include "math.glsl"
+
 // Quaternion math shared by the quaternion kernels. Quaternions are vec4(x, y, z, w): vector part
 // in xyz, scalar part in w, as in the lecture and glam.
 
@@ -22,3 +26,44 @@ bool quat_bad(vec4 q) {
 vec3 quat_rotate(vec4 q, vec3 v) {
     return quat_sandwich(q, v) / dot(q, q);
 }
+
+// Above this |a.b| SLERP uses the LERP weights: theta < 1.41e-3, where the difference is below
+// 1e-10 for t in [0, 1] (see vkxform::cpu::slerp::LERP_DOT_THRESHOLD for the analysis).
+const float LERP_DOT_THRESHOLD = 1.0 - 1.0e-6;
+
+vec4 normalize4(vec4 q) {
+    return q * inversesqrt(dot(q, q));
+}
+
+// SLERP between unit quaternions along the shorter arc, any t (extrapolation keeps constant
+// angular speed); unit result. Needs math.glsl.
+vec4 quat_slerp(vec4 a, vec4 b, float t) {
+    float d = dot(a, b);
+    float sgn = d < 0.0 ? -1.0 : 1.0;
+    d *= sgn;
+    float theta = acos_accurate(d);
+    float inv_sin = 1.0 / sin_cos(theta).x;
+    float sa = sin_cos((1.0 - t) * theta).x * inv_sin;
+    float sb = sin_cos(t * theta).x * inv_sin;
+    bool lerp = d > LERP_DOT_THRESHOLD;
+    float wa = lerp ? 1.0 - t : sa;
+    float wb = (lerp ? t : sb) * sgn;
+    return normalize4(wa * a + wb * b);
+}
+
+// Normalised LERP along the shorter arc (not constant speed: it moves along the chord).
+vec4 quat_nlerp(vec4 a, vec4 b, float t) {
+    float sgn = dot(a, b) < 0.0 ? -1.0 : 1.0;
+    return normalize4((1.0 - t) * a + (t * sgn) * b);
+}
+
+// Rotation matrix columns of a unit quaternion (glam's Mat3::from_quat).
+mat3 quat_to_mat3(vec4 q) {
+    float x = q.x, y = q.y, z = q.z, w = q.w;
+    return mat3(
+        vec3(1.0 - 2.0 * y * y - 2.0 * z * z, 2.0 * x * y + 2.0 * z * w, 2.0 * x * z - 2.0 * y * w),
+        vec3(2.0 * x * y - 2.0 * z * w, 1.0 - 2.0 * x * x - 2.0 * z * z, 2.0 * y * z + 2.0 * x * w),
+        vec3(2.0 * x * z + 2.0 * y * w, 2.0 * y * z - 2.0 * x * w, 1.0 - 2.0 * x * x - 2.0 * y * y));
+}
+
+#endif

@@ -90,6 +90,8 @@ fn affine_job<'a>(m: &'a Mat4, src: &'a [Vec3], dst: &'a mut [Vec3]) -> Job<'a> 
             bytes: bytemuck::cast_slice_mut(dst),
             stride: 12,
         }],
+        constants: Vec::new(),
+        per_chunk: None,
         bad_item: None,
     }
 }
@@ -221,6 +223,8 @@ fn each_job<'a>(ms: &'a [Mat4], points: &'a [Vec3], out: &'a mut [Vec3]) -> Job<
             bytes: bytemuck::cast_slice_mut(out),
             stride: 12,
         }],
+        constants: Vec::new(),
+        per_chunk: None,
         bad_item: Some(BadItem {
             argument: "ms",
             reason: "matrix is not affine (bottom row not (0, 0, 0, 1)) or not finite",

@@ -17,7 +17,7 @@
 use crate::error::{Error, Result, VkContext};
 use crate::gpu::Gpu;
 use crate::kernels::{Kernel, MAX_BINDINGS, PUSH_BYTES, PUSH_HEADER_BYTES};
-use crate::memory::align_up;
+use crate::memory::{align_up, Allocation, Placement};
 use crate::working_set::Slot;
 use ash::vk;
 
@@ -34,6 +34,15 @@ pub(crate) struct Output<'a> {
     pub(crate) bytes: &'a mut [u8],
     pub(crate) stride: usize,
 }
+
+/// Data every item may read (e.g. keyframe tracks), bound whole at `binding` for the whole call.
+pub(crate) struct Constant<'a> {
+    pub(crate) binding: u32,
+    pub(crate) bytes: &'a [u8],
+}
+
+/// Rewrites the kernel parameters for the chunk that starts at the given item.
+pub(crate) type PerChunk<'a> = &'a (dyn Fn(usize, &mut [u8]) + Sync);
 
 /// How to report an item the kernel flagged through the status buffer.
 #[derive(Debug, Clone, Copy)]
@@ -52,8 +61,22 @@ pub(crate) struct Job<'a> {
     pub(crate) items: usize,
     pub(crate) inputs: Vec<Input<'a>>,
     pub(crate) outputs: Vec<Output<'a>>,
+    /// Whole buffers bound for every chunk.
+    pub(crate) constants: Vec<Constant<'a>>,
+    /// Per-chunk parameter hook (after `params` are copied in).
+    pub(crate) per_chunk: Option<PerChunk<'a>>,
     /// Set when the kernel validates items; `None` ignores the status buffer.
     pub(crate) bad_item: Option<BadItem>,
+}
+
+/// Constant data of one call, uploaded once and bound whole.
+struct Constants {
+    device: Allocation,
+    staging: Option<Allocation>,
+    /// `(binding, offset, bytes)` of each constant.
+    ranges: Vec<(u32, u64, u64)>,
+    /// Whether the staging copy still has to be recorded (into the first chunk).
+    copy_pending: bool,
 }
 
 /// Byte layout of one chunk inside a slot.
@@ -101,14 +124,14 @@ struct InFlight {
 impl Gpu {
     /// Chunk size in items for a job with these strides: the largest multiple of `unit` such
     /// that every binding fits `maxStorageBufferRange` and `slots` slots fit the budget.
-    fn chunk_items(&self, strides: &[u64], unit: u64, slots: u64) -> u64 {
+    fn chunk_items(&self, strides: &[u64], unit: u64, slots: u64, constant_bytes: u64) -> u64 {
         let by_binding = strides
             .iter()
             .filter(|s| **s > 0)
             .map(|s| self.limits.max_binding_bytes / s)
             .min()
             .unwrap_or(0);
-        let per_slot = self.options.memory_budget / slots;
+        let per_slot = self.options.memory_budget.saturating_sub(constant_bytes) / slots;
         let status_and_slack = 256 + self.limits.offset_align * (strides.len() as u64 + 1);
         let capacity = if self.memory.direct {
             per_slot
@@ -120,6 +143,99 @@ impl Gpu {
         items / unit * unit
     }
 
+    /// Device bytes the constants of a job take (twice that when staged).
+    fn constant_bytes(&self, constants: &[Constant<'_>]) -> u64 {
+        let bytes: u64 = constants
+            .iter()
+            .map(|c| align_up(c.bytes.len().max(4) as u64, self.limits.offset_align))
+            .sum();
+        if self.memory.direct {
+            bytes
+        } else {
+            2 * bytes
+        }
+    }
+
+    /// Uploads the constants of a job into one allocation (plus staging where needed).
+    fn upload_constants(&self, constants: &[Constant<'_>]) -> Result<Option<Constants>> {
+        if constants.is_empty() {
+            return Ok(None);
+        }
+        let mut ranges = Vec::with_capacity(constants.len());
+        let mut end = 0;
+        for c in constants {
+            let off = align_up(end, self.limits.offset_align);
+            ranges.push((c.binding, off, c.bytes.len().max(4) as u64));
+            end = off + c.bytes.len().max(4) as u64;
+        }
+        let usage = vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST;
+        let d = &self.device;
+        let (device, staging) = if self.memory.direct {
+            (
+                Allocation::new(d, &self.memory, &self.counters, end, usage, Placement::Direct)?,
+                None,
+            )
+        } else {
+            let dev = Allocation::new(
+                d,
+                &self.memory,
+                &self.counters,
+                end,
+                usage,
+                Placement::DeviceLocal,
+            )?;
+            match Allocation::new(
+                d,
+                &self.memory,
+                &self.counters,
+                end,
+                vk::BufferUsageFlags::TRANSFER_SRC,
+                Placement::Staging,
+            ) {
+                Ok(s) => (dev, Some(s)),
+                Err(e) => {
+                    unsafe { dev.destroy(d, &self.counters) };
+                    return Err(e);
+                }
+            }
+        };
+        let host = staging.as_ref().unwrap_or(&device);
+        if let Some(p) = host.mapped {
+            for (c, (_, off, _)) in constants.iter().zip(&ranges) {
+                // SAFETY: the allocation spans `end` bytes and each range lies inside it.
+                unsafe { copy_bytes(c.bytes.as_ptr(), p.as_ptr().add(*off as usize), c.bytes.len()) };
+            }
+        }
+        let flushed = host.flush(d);
+        let copy_pending = staging.is_some();
+        let consts = Constants {
+            device,
+            staging,
+            ranges,
+            copy_pending,
+        };
+        if let Err(e) = flushed {
+            self.free_constants(consts);
+            return Err(e);
+        }
+        if consts.staging.as_ref().unwrap_or(&consts.device).mapped.is_none() {
+            self.free_constants(consts);
+            return Err(Error::Unsupported {
+                what: "mapped memory for constant data".into(),
+            });
+        }
+        Ok(Some(consts))
+    }
+
+    fn free_constants(&self, c: Constants) {
+        unsafe {
+            c.device.destroy(&self.device, &self.counters);
+            if let Some(s) = &c.staging {
+                s.destroy(&self.device, &self.counters);
+            }
+        }
+    }
+
     /// Chunking of `job`: chunk size, chunk count and the layout of one chunk in a slot.
     fn plan(&self, job: &Job<'_>) -> Result<Plan> {
         let n = job.items;
@@ -128,6 +244,7 @@ impl Gpu {
             .iter()
             .map(|i| i.binding)
             .chain(job.outputs.iter().map(|o| o.binding))
+            .chain(job.constants.iter().map(|c| c.binding))
             .max()
             .unwrap_or(0) as usize;
         if nbind + 1 > MAX_BINDINGS as usize || job.params.len() + PUSH_HEADER_BYTES > PUSH_BYTES as usize {
@@ -145,6 +262,18 @@ impl Gpu {
             .iter()
             .map(|i| (i.binding, i.stride))
             .chain(job.outputs.iter().map(|o| (o.binding, o.stride)));
+        for c in &job.constants {
+            if c.bytes.len() as u64 > self.limits.max_binding_bytes {
+                return Err(Error::Unsupported {
+                    what: format!(
+                        "{:?}: {} bytes of constant data exceed the device's maxStorageBufferRange of {} bytes",
+                        job.kernel,
+                        c.bytes.len(),
+                        self.limits.max_binding_bytes
+                    ),
+                });
+            }
+        }
         for (b, stride) in bindings {
             match strides.get_mut((b as usize).wrapping_sub(1)) {
                 Some(s) if *s == 0 && stride > 0 => *s = stride as u64,
@@ -156,9 +285,10 @@ impl Gpu {
             }
         }
         let padded_n = align_up(n.max(1) as u64, unit);
-        let mut chunk = self.chunk_items(&strides, unit, 2);
+        let constant_bytes = self.constant_bytes(&job.constants);
+        let mut chunk = self.chunk_items(&strides, unit, 2, constant_bytes);
         if chunk == 0 {
-            chunk = self.chunk_items(&strides, unit, 1);
+            chunk = self.chunk_items(&strides, unit, 1, constant_bytes);
         }
         if chunk == 0 {
             return Err(Error::invalid(
@@ -194,6 +324,8 @@ impl Gpu {
             items,
             inputs,
             outputs,
+            constants,
+            per_chunk,
             bad_item,
         } = job;
         let mut temps: Vec<Vec<u8>> = outputs.iter().map(|o| vec![0u8; o.bytes.len()]).collect();
@@ -212,6 +344,8 @@ impl Gpu {
             items,
             inputs,
             outputs: staged,
+            constants,
+            per_chunk,
             bad_item,
         })?;
         for (o, t) in outputs.into_iter().zip(temps) {
@@ -236,23 +370,38 @@ impl Gpu {
             capacity,
         } = self.plan(&job)?;
 
+        let mut constants = self.upload_constants(&job.constants)?;
         let mut slots: Vec<InFlight> = Vec::with_capacity(2);
-        let first = self.pool.acquire(self, capacity, true)?;
+        let first = match self.pool.acquire(self, capacity, true) {
+            Ok(s) => s,
+            Err(e) => {
+                if let Some(c) = constants {
+                    self.free_constants(c);
+                }
+                return Err(e);
+            }
+        };
         slots.extend(first.map(|slot| InFlight { slot, pending: None }));
+        let mut result = Ok(());
         if chunks > 1 {
-            if let Some(slot) = self.pool.acquire(self, capacity, false)? {
-                slots.push(InFlight { slot, pending: None });
+            match self.pool.acquire(self, capacity, false) {
+                Ok(Some(slot)) => slots.push(InFlight { slot, pending: None }),
+                Ok(None) => {}
+                Err(e) => result = Err(e),
             }
         }
         let mut job = job;
-        let result = self.stream(&mut job, &layout, chunk, chunks, &mut slots);
+        if result.is_ok() {
+            result = self.stream(&mut job, &layout, chunk, chunks, &mut slots, constants.as_mut());
+        }
         // Whatever happened, no slot goes back while the device may still use it.
-        let mut result = result;
+        let mut stuck = false;
         for s in slots {
             if s.pending.is_some() {
                 match self.wait(&s.slot, "finishing after an error") {
                     Ok(()) => self.pool.release(s.slot),
                     Err(e) => {
+                        stuck = true;
                         self.pool.release_stuck(s.slot);
                         if result.is_ok() {
                             result = Err(e);
@@ -261,6 +410,17 @@ impl Gpu {
                 }
             } else {
                 self.pool.release(s.slot);
+            }
+        }
+        if let Some(c) = constants {
+            if stuck {
+                // The device may still read them; they are freed when the `Gpu` is dropped.
+                if let Ok(mut v) = self.stuck_constants.lock() {
+                    v.push(c.device);
+                    v.extend(c.staging);
+                }
+            } else {
+                self.free_constants(c);
             }
         }
         result
@@ -273,6 +433,7 @@ impl Gpu {
         chunk: usize,
         chunks: usize,
         slots: &mut [InFlight],
+        mut constants: Option<&mut Constants>,
     ) -> Result<()> {
         let n = job.items;
         for c in 0..chunks {
@@ -282,7 +443,7 @@ impl Gpu {
             }
             let start = c * chunk;
             let len = chunk.min(n - start);
-            self.submit(job, layout, &slots[s].slot, start, len)?;
+            self.submit(job, layout, &slots[s].slot, start, len, constants.as_deref_mut())?;
             slots[s].pending = Some((start, len));
         }
         // Finish in submission order so the lowest bad index is the one reported.
@@ -316,6 +477,7 @@ impl Gpu {
         slot: &Slot,
         start: usize,
         len: usize,
+        constants: Option<&mut Constants>,
     ) -> Result<()> {
         let during = "submitting a chunk";
         let d = &self.device;
@@ -355,9 +517,20 @@ impl Gpu {
                 .range(vk::WHOLE_SIZE),
         );
         for k in 0..nbind {
+            let constant = constants.as_ref().and_then(|c| {
+                c.ranges
+                    .iter()
+                    .find(|r| r.0 as usize == k + 1)
+                    .map(|r| (c.device.buffer, r.1, r.2))
+            });
             // A binding the job leaves out (stride 0) points at the status buffer; the kernel
             // does not read it for this job.
-            infos.push(if layout.strides[k] == 0 {
+            infos.push(if let Some((buffer, offset, range)) = constant {
+                vk::DescriptorBufferInfo::default()
+                    .buffer(buffer)
+                    .offset(offset)
+                    .range(range)
+            } else if layout.strides[k] == 0 {
                 infos[0]
             } else {
                 vk::DescriptorBufferInfo::default()
@@ -391,7 +564,33 @@ impl Gpu {
                 &vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
             )
             .ctx("vkBeginCommandBuffer", during)?;
-            if let Some(staging) = &slot.staging {
+            if let Some(c) = constants {
+                if let (true, Some(staging)) = (c.copy_pending, &c.staging) {
+                    let regions: Vec<_> = c
+                        .ranges
+                        .iter()
+                        .map(|r| {
+                            vk::BufferCopy::default()
+                                .src_offset(r.1)
+                                .dst_offset(r.1)
+                                .size(r.2)
+                        })
+                        .collect();
+                    d.cmd_copy_buffer(cmd, staging.buffer, c.device.buffer, &regions);
+                    // Later submissions on this queue are ordered after this barrier too.
+                    barrier(
+                        d,
+                        cmd,
+                        (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_WRITE),
+                        (
+                            vk::PipelineStageFlags::COMPUTE_SHADER,
+                            vk::AccessFlags::SHADER_READ,
+                        ),
+                    );
+                    c.copy_pending = false;
+                }
+            }
+            if let (Some(staging), false) = (&slot.staging, job.inputs.is_empty()) {
                 let regions: Vec<_> = job
                     .inputs
                     .iter()
@@ -433,6 +632,9 @@ impl Gpu {
             let mut push = [0u8; PUSH_BYTES as usize];
             push[4..8].copy_from_slice(&(len as u32).to_ne_bytes());
             push[PUSH_HEADER_BYTES..PUSH_HEADER_BYTES + job.params.len()].copy_from_slice(job.params);
+            if let Some(hook) = job.per_chunk {
+                hook(start, &mut push[PUSH_HEADER_BYTES..]);
+            }
             let mut base = 0;
             while base < units {
                 if base > 0 {

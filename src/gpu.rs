@@ -49,6 +49,8 @@ pub struct Gpu {
     pub(crate) memory: MemoryModel,
     pub(crate) counters: MemoryCounters,
     pub(crate) pool: SlotPool,
+    /// Constant buffers of calls whose work ran past the timeout; freed on drop.
+    pub(crate) stuck_constants: Mutex<Vec<crate::memory::Allocation>>,
     pub(crate) limits: Limits,
     pub(crate) options: GpuOptions,
 }
@@ -240,6 +242,7 @@ impl Gpu {
             memory,
             counters: MemoryCounters::default(),
             pool: SlotPool::new(),
+            stuck_constants: Mutex::new(Vec::new()),
             limits,
             options,
         })
@@ -303,6 +306,11 @@ impl Drop for Gpu {
             // Errors here mean the device is lost; everything is destroyed regardless.
             let _ = self.device.device_wait_idle();
             self.pool.destroy(self);
+            if let Ok(mut v) = self.stuck_constants.lock() {
+                for a in v.drain(..) {
+                    a.destroy(&self.device, &self.counters);
+                }
+            }
             self.kernels.destroy(&self.device);
             self.device.destroy_device(None);
             if let Some(m) = &self.messenger {

@@ -8,7 +8,7 @@ use crate::options::ShaderVariant;
 use ash::vk;
 
 /// Storage-buffer bindings in the shared set layout (status + streams).
-pub(crate) const MAX_BINDINGS: u32 = 6;
+pub(crate) const MAX_BINDINGS: u32 = 8;
 /// Push-constant bytes every kernel may use (the Vulkan minimum guarantee).
 pub(crate) const PUSH_BYTES: u32 = 128;
 /// Bytes of the push-constant header (`base`, `count`, two pads) before kernel parameters.
@@ -40,10 +40,14 @@ pub(crate) enum Kernel {
     QuatFromAxisAngle,
     /// Quaternion to rotation matrix (Mat4 or Mat3).
     QuatToMatrix,
+    /// SLERP or NLERP of quaternion pairs.
+    Slerp,
+    /// Keyframe-track sampling (rotations or whole poses).
+    SampleTracks,
 }
 
 impl Kernel {
-    pub(crate) const ALL: [Kernel; 7] = [
+    pub(crate) const ALL: [Kernel; 9] = [
         Kernel::Affine,
         Kernel::AffineEach,
         Kernel::Rotate,
@@ -51,6 +55,8 @@ impl Kernel {
         Kernel::QuatUnary,
         Kernel::QuatFromAxisAngle,
         Kernel::QuatToMatrix,
+        Kernel::Slerp,
+        Kernel::SampleTracks,
     ];
 
     fn spirv(self) -> (&'static [u8], &'static [u8]) {
@@ -62,6 +68,8 @@ impl Kernel {
             Kernel::QuatUnary => spirv!("quat_unary"),
             Kernel::QuatFromAxisAngle => spirv!("quat_from_axis_angle"),
             Kernel::QuatToMatrix => spirv!("quat_to_matrix"),
+            Kernel::Slerp => spirv!("slerp"),
+            Kernel::SampleTracks => spirv!("sample_tracks"),
         }
     }
 
@@ -69,7 +77,11 @@ impl Kernel {
     fn wide_items(self) -> u32 {
         match self {
             Kernel::Affine | Kernel::AffineEach | Kernel::Rotate | Kernel::RotateEach => 4,
-            Kernel::QuatUnary | Kernel::QuatFromAxisAngle | Kernel::QuatToMatrix => 1,
+            Kernel::QuatUnary
+            | Kernel::QuatFromAxisAngle
+            | Kernel::QuatToMatrix
+            | Kernel::Slerp
+            | Kernel::SampleTracks => 1,
         }
     }
 

@@ -39,6 +39,8 @@ mod memory;
 mod options;
 pub mod quat;
 pub mod row_vector;
+pub mod slerp;
+pub mod tracks;
 mod validation;
 mod working_set;
 
@@ -50,6 +52,7 @@ pub use options::{
     parse_size, DeviceSelector, GpuOptions, MemoryStrategy, ShaderVariant, DEFAULT_LOCAL_SIZE,
     DEFAULT_MEMORY_BUDGET, DEFAULT_TIMEOUT,
 };
+pub use tracks::{Extrapolation, Interpolation, RotationTracks, SampleOptions, TransformTracks, Vec3Tracks};
 pub use validation::{Severity, ValidationMessage};
 
 pub use glam;

@@ -83,6 +83,8 @@ fn rotate_job<'a>(q: &'a Quat, v: &'a [Vec3], out: &'a mut [Vec3]) -> Job<'a> {
         items: v.len(),
         inputs: vec![input(1, v)],
         outputs: vec![output(2, out)],
+        constants: Vec::new(),
+        per_chunk: None,
         bad_item: None,
     }
 }
@@ -106,6 +108,8 @@ fn rotate_each_job<'a>(
         items: v.len(),
         inputs,
         outputs: vec![output(3, out)],
+        constants: Vec::new(),
+        per_chunk: None,
         bad_item: Some(BadItem {
             argument: if trans.is_some() { "rot" } else { "qs" },
             reason: BAD_QUAT,
@@ -218,6 +222,8 @@ impl Gpu {
             items: a.len(),
             inputs,
             outputs: vec![output(3, &mut out)],
+            constants: Vec::new(),
+            per_chunk: None,
             bad_item: Some(BadItem {
                 argument,
                 reason: BAD_QUAT,
@@ -260,6 +266,8 @@ impl Gpu {
             items: axes.len(),
             inputs: vec![input(1, axes), input(2, angles)],
             outputs: vec![output(3, &mut out)],
+            constants: Vec::new(),
+            per_chunk: None,
             bad_item: Some(BadItem {
                 argument: "axes",
                 reason: "axis is zero or not finite",
@@ -287,6 +295,8 @@ impl Gpu {
             items: q.len(),
             inputs: vec![input(1, q)],
             outputs: vec![output(2, &mut out)],
+            constants: Vec::new(),
+            per_chunk: None,
             bad_item: Some(BadItem {
                 argument: "q",
                 reason: BAD_QUAT,

@@ -110,3 +110,5 @@ pub mod bound {
 }
 
 pub mod quat;
+pub mod sample;
+pub mod slerp;

@@ -13,12 +13,13 @@ use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::time::Instant;
-use vkxform::{cpu, Gpu, GpuOptions};
+use vkxform::{cpu, Gpu, GpuOptions, RotationTracks, SampleOptions};
 
 /// Arguments of `vkxform bench`.
 #[derive(Args)]
 pub struct BenchArgs {
-    /// Operations: affine, rotate, rigid, all (comma-separated).
+    /// Operations: affine, rotate, rigid, slerp, sample, all (comma-separated). `sample` samples
+    /// 1,000 rotation tracks of 1,000 keys each at n / 1,000 times (n samples in all).
     #[arg(long, default_value = "all")]
     op: String,
     /// Sizes, comma-separated, with optional K/M suffix (decimal: 1M = 1,000,000).
@@ -36,7 +37,7 @@ pub struct BenchArgs {
 }
 
 /// Operations the benchmark knows.
-const OPS: [&str; 3] = ["affine", "rotate", "rigid"];
+const OPS: [&str; 5] = ["affine", "rotate", "rigid", "slerp", "sample"];
 
 /// One measured (or unavailable) path.
 #[derive(Serialize, Clone)]
@@ -343,6 +344,116 @@ fn bench_rigid(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResu
     ms.memcpy()
 }
 
+fn quat_err(got: &[Quat], want: impl Fn(usize) -> glam::DQuat) -> f64 {
+    let step = (got.len() / 1_000_000).max(1);
+    (0..got.len())
+        .step_by(step)
+        .map(|i| {
+            let g = glam::Vec4::from(got[i]).as_dvec4();
+            let w = want(i);
+            let w = glam::DVec4::new(w.x, w.y, w.z, w.w);
+            (g - w).abs().max_element().min((g + w).abs().max_element())
+        })
+        .fold(0.0, f64::max)
+}
+
+fn unit_quats(n: usize, seed: u64) -> Vec<Quat> {
+    let axes = points(n, seed, 1.0);
+    let angles = points(n, seed + 1, 3.0);
+    axes.iter()
+        .zip(&angles)
+        .map(|(a, g)| Quat::from_axis_angle((*a + Vec3::new(0.0, 0.0, 1.01)).normalize(), g.x))
+        .collect()
+}
+
+fn bench_slerp(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResult {
+    let a = unit_quats(n, 6);
+    let b = unit_quats(n, 8);
+    let t: Vec<f32> = points(n, 10, 0.5).iter().map(|v| v.x + 0.5).collect();
+    let got = gpu.slerp_each(&a, &b, &t)?;
+    let err = quat_err(&got, |i| {
+        cpu::slerp::slerp_f64(a[i].as_dquat(), b[i].as_dquat(), f64::from(t[i]))
+    });
+    drop(got);
+    let mut out = vec![Quat::IDENTITY; n];
+    let mut ms = Measured {
+        rows,
+        op: "slerp",
+        n,
+        bytes: (16 + 16 + 4 + 16) * n as u64,
+        runs,
+    };
+    ms.add("gpu_plain", Some(err), || {
+        std::hint::black_box(gpu.slerp_each(&a, &b, &t)?);
+        Ok(())
+    })?;
+    ms.unavailable(
+        "gpu_resident",
+        "resident device buffers are not part of the library yet",
+    );
+    ms.add("glam_1t", None, || {
+        for i in 0..n {
+            out[i] = a[i].slerp(b[i], t[i]);
+        }
+        std::hint::black_box(&mut out);
+        Ok(())
+    })?;
+    ms.add("glam_rayon", None, || {
+        out.par_iter_mut()
+            .enumerate()
+            .with_min_len(1 << 14)
+            .for_each(|(i, o)| *o = a[i].slerp(b[i], t[i]));
+        std::hint::black_box(&mut out);
+        Ok(())
+    })?;
+    ms.memcpy()
+}
+
+/// 1,000 tracks of 1,000 keys, sampled at n / 1,000 times spread over (and past) their range.
+fn bench_sample(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResult {
+    let (ntracks, nkeys) = (1000usize, 1000usize);
+    let keys = unit_quats(ntracks * nkeys, 12);
+    let times: Vec<f32> = (0..nkeys).map(|k| k as f32 * 0.04).collect();
+    let tracks = RotationTracks::new((0..ntracks).map(|i| (&times[..], &keys[i * nkeys..(i + 1) * nkeys])))?;
+    let nt = (n / ntracks).max(1);
+    let sample_times: Vec<f32> = (0..nt).map(|j| -1.0 + 42.0 * j as f32 / nt as f32).collect();
+    let n = nt * ntracks;
+    let opts = SampleOptions::default();
+    let got = gpu.sample_tracks(&tracks, &sample_times, opts)?;
+    let step = (n / 200_000).max(1);
+    let subset: Vec<usize> = (0..n).step_by(step).collect();
+    let want = cpu::sample::sample_tracks_f64(&tracks, &sample_times, opts)?;
+    let err = subset
+        .iter()
+        .map(|&k| quat_err(&got[k..=k], |_| want[k]))
+        .fold(0.0, f64::max);
+    drop((got, want));
+    let mut ms = Measured {
+        rows,
+        op: "sample",
+        n,
+        bytes: 16 * n as u64,
+        runs,
+    };
+    ms.add("gpu_plain", Some(err), || {
+        std::hint::black_box(gpu.sample_tracks(&tracks, &sample_times, opts)?);
+        Ok(())
+    })?;
+    ms.unavailable(
+        "gpu_resident",
+        "resident device buffers are not part of the library yet",
+    );
+    ms.add("glam_1t", None, || {
+        std::hint::black_box(cpu::sample::sample_tracks(&tracks, &sample_times, opts)?);
+        Ok(())
+    })?;
+    ms.add("glam_rayon", None, || {
+        std::hint::black_box(cpu::sample::sample_tracks_rayon(&tracks, &sample_times, opts)?);
+        Ok(())
+    })?;
+    ms.memcpy()
+}
+
 fn print_table(report: &Report) {
     println!("device: {}", report.device);
     println!("driver: {}", report.driver);
@@ -437,6 +548,8 @@ pub fn run(args: &BenchArgs) -> CliResult {
                 "affine" => bench_affine(&gpu, n, args.runs, &mut rows)?,
                 "rotate" => bench_rotate(&gpu, n, args.runs, &mut rows)?,
                 "rigid" => bench_rigid(&gpu, n, args.runs, &mut rows)?,
+                "slerp" => bench_slerp(&gpu, n, args.runs, &mut rows)?,
+                "sample" => bench_sample(&gpu, n, args.runs, &mut rows)?,
                 _ => unreachable!("checked above"),
             }
             bar.inc(1);

@@ -1,0 +1,131 @@
+#version 450
+// Samples keyframe tracks. Tracks are flat: track k owns times[offsets[k] .. offsets[k + 1]]
+// and the same range of keys (quaternions, or xyz in vec4 for translation and scale tracks).
+// Rotation tracks are 0 .. ntracks-1; for poses, translation tracks follow as ntracks ..
+// 2 ntracks - 1 and scale tracks as 2 ntracks .. 3 ntracks - 1 in the same arrays.
+//
+// Item i of the chunk is either (at_mode = 0) track (i0 + i) % ntracks at time
+// sample_times[j0 + (i0 + i) / ntracks], the pose layout out[j * ntracks + k]; or (at_mode = 1)
+// track track_index[i] at sample_times[i]. Out-of-range track indices and non-finite times are
+// reported through the status buffer.
+#extension GL_GOOGLE_include_directive : require
+#include "common.glsl"
+#include "math.glsl"
+#include "quat.glsl"
+
+layout(push_constant) uniform Push {
+    PUSH_HEADER;
+    uint ntracks;
+    uint interpolation; // 0 slerp, 1 nlerp, 2 step
+    uint extrapolation; // 0 clamp, 1 loop
+    uint poses;         // 0: quaternion out, 1: T * R * S matrix out
+    uint at_mode;
+    uint i0;
+    uint j0;
+} pc;
+
+layout(std430, set = 0, binding = 1) readonly buffer Offsets { uint offsets[]; };
+layout(std430, set = 0, binding = 2) readonly buffer Times { float times[]; };
+layout(std430, set = 0, binding = 3) readonly buffer Keys { vec4 keys[]; };
+layout(std430, set = 0, binding = 4) readonly buffer SampleTimes { float sample_times[]; };
+layout(std430, set = 0, binding = 5) readonly buffer TrackIndex { uint track_index[]; };
+layout(std430, set = 0, binding = 6) writeonly buffer Dst { vec4 dst[]; };
+
+// Largest float below 1.
+const float ONE_BELOW = 1.0 - 5.96046448e-8;
+
+// Finds the key segment of track k at time t: returns (key index, u) packed, u in [0, 1).
+void locate(uint k, float t, out uint key, out float u) {
+    uint lo = offsets[k];
+    uint hi = offsets[k + 1u] - 1u; // last key
+    float first = times[lo];
+    float last = times[hi];
+    if (pc.extrapolation == 1u && hi > lo && !(t >= first && t < last)) {
+        float period = last - first;
+        float rel = t - first;
+        float m = rel - period * floor(rel / period);
+        m = (m >= 0.0 && m < period) ? m : 0.0;
+        float mapped = first + m;
+        t = mapped < last ? mapped : first;
+    }
+    if (t <= first) {
+        key = lo;
+        u = 0.0;
+        return;
+    }
+    if (t >= last) {
+        key = hi;
+        u = 0.0;
+        return;
+    }
+    // times[a] <= t < times[b]
+    uint a = lo;
+    uint b = hi;
+    while (b - a > 1u) {
+        uint mid = (a + b) / 2u;
+        if (times[mid] <= t) {
+            a = mid;
+        } else {
+            b = mid;
+        }
+    }
+    key = a;
+    u = min((t - times[a]) / (times[a + 1u] - times[a]), ONE_BELOW);
+}
+
+vec4 sample_rotation(uint k, float t) {
+    uint key;
+    float u;
+    locate(k, t, key, u);
+    vec4 a = keys[key];
+    if (u == 0.0 || pc.interpolation == 2u) {
+        return a;
+    }
+    vec4 b = keys[key + 1u];
+    return pc.interpolation == 1u ? quat_nlerp(a, b, u) : quat_slerp(a, b, u);
+}
+
+vec3 sample_vec3(uint k, float t) {
+    uint key;
+    float u;
+    locate(k, t, key, u);
+    vec3 a = keys[key].xyz;
+    if (u == 0.0 || pc.interpolation == 2u) {
+        return a;
+    }
+    return a * (1.0 - u) + keys[key + 1u].xyz * u;
+}
+
+void main() {
+    uint i = unit_index(pc.base);
+    if (i >= pc.count) {
+        return;
+    }
+    uint k;
+    float t;
+    if (pc.at_mode != 0u) {
+        k = track_index[i];
+        t = sample_times[i];
+        if (k >= pc.ntracks || non_finite(t)) {
+            report_bad(i);
+            k = 0u;
+            t = 0.0;
+        }
+    } else {
+        uint q = pc.i0 + i;
+        k = q % pc.ntracks;
+        t = sample_times[pc.j0 + q / pc.ntracks];
+    }
+    vec4 r = sample_rotation(k, t);
+    if (pc.poses == 0u) {
+        dst[i] = r;
+        return;
+    }
+    vec3 tr = sample_vec3(pc.ntracks + k, t);
+    vec3 s = sample_vec3(2u * pc.ntracks + k, t);
+    mat3 m = quat_to_mat3(r);
+    dst[4u * i] = vec4(m[0] * s.x, 0.0);
+    dst[4u * i + 1u] = vec4(m[1] * s.y, 0.0);
+    dst[4u * i + 2u] = vec4(m[2] * s.z, 0.0);
+    dst[4u * i + 3u] = vec4(tr, 1.0);
+}

@@ -1,0 +1,356 @@
+//! SLERP, NLERP and keyframe-track sampling on the device.
+//!
+//! Conventions (the same in [`crate::cpu::slerp`] and [`crate::cpu::sample`]):
+//! - SLERP(a, b, t) = sin((1-t)θ)/sin θ · a + sin(tθ)/sin θ · b, θ = arccos(a·b), along the
+//!   shorter arc (b is negated when a·b < 0), for any t: outside [0, 1] it extrapolates at
+//!   constant angular speed. When θ < 1.41e-3 (a·b > 1 - 1e-6) the LERP weights are used,
+//!   which differ from SLERP by less than 1e-10 there. Results are unit length. arccos and sin
+//!   are polynomial implementations accurate to ~2e-7 on every device (GLSL's `acos` on
+//!   lavapipe is off by 1.6e-4).
+//! - NLERP is normalised LERP along the shorter arc. It moves at constant speed along the
+//!   chord, not the arc, so the rotation is slower near the keys and faster between them.
+//! - Inputs need not be unit: they are normalised first. Zero or non-finite quaternions and
+//!   non-finite parameters are [`Error::InvalidInput`] with the index.
+//! - Track sampling: see [`crate::tracks`] for building tracks and [`crate::cpu::sample`] for the
+//!   exact time mapping (Clamp as glTF, Loop by floor-mod; a time equal to a key time returns
+//!   that key exactly, the last key included).
+
+use crate::dispatch::{BadItem, Constant, Input, Job, Output};
+use crate::error::{Error, Result};
+use crate::gpu::Gpu;
+use crate::kernels::Kernel;
+use crate::tracks::{
+    Extrapolation, Interpolation, RotationTracks, SampleOptions, TransformTracks, Vec3Tracks,
+};
+use glam::{Mat4, Quat, Vec4};
+
+fn check_len(argument: &'static str, got: usize, other: &'static str, expected: usize) -> Result<()> {
+    if got != expected {
+        return Err(Error::invalid(
+            argument,
+            None,
+            format!("has {got} elements but `{other}` has {expected}"),
+        ));
+    }
+    Ok(())
+}
+
+/// Push parameters of the `sample_tracks` kernel (after the header).
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct SampleParams {
+    ntracks: u32,
+    interpolation: u32,
+    extrapolation: u32,
+    poses: u32,
+    at_mode: u32,
+    i0: u32,
+    j0: u32,
+}
+
+impl SampleParams {
+    fn new(ntracks: usize, opts: SampleOptions, poses: bool, at_mode: bool) -> Self {
+        SampleParams {
+            ntracks: ntracks as u32,
+            interpolation: match opts.interpolation {
+                Interpolation::Slerp => 0,
+                Interpolation::Nlerp => 1,
+                Interpolation::Step => 2,
+            },
+            extrapolation: match opts.extrapolation {
+                Extrapolation::Clamp => 0,
+                Extrapolation::Loop => 1,
+            },
+            poses: u32::from(poses),
+            at_mode: u32::from(at_mode),
+            i0: 0,
+            j0: 0,
+        }
+    }
+}
+
+/// Byte offsets of `i0` and `j0` inside [`SampleParams`].
+const I0_OFFSET: usize = 20;
+const J0_OFFSET: usize = 24;
+
+/// Flat track arrays as the kernel reads them.
+struct PackedTracks {
+    offsets: Vec<u32>,
+    times: Vec<f32>,
+    keys: Vec<Vec4>,
+}
+
+impl PackedTracks {
+    fn rotations(t: &RotationTracks) -> Self {
+        PackedTracks {
+            offsets: t.offsets().to_vec(),
+            times: t.times().to_vec(),
+            keys: t.keys().iter().map(|q| Vec4::from(*q)).collect(),
+        }
+    }
+
+    fn append_vec3(&mut self, t: &Vec3Tracks) -> Result<()> {
+        let base = u32::try_from(self.keys.len())
+            .map_err(|_| Error::invalid("tracks", None, "more than u32::MAX keys in all"))?;
+        self.offsets.pop();
+        for o in t.offsets() {
+            let o = o
+                .checked_add(base)
+                .ok_or_else(|| Error::invalid("tracks", None, "more than u32::MAX keys in all"))?;
+            self.offsets.push(o);
+        }
+        self.times.extend_from_slice(t.times());
+        self.keys.extend(t.keys().iter().map(|v| v.extend(0.0)));
+        Ok(())
+    }
+}
+
+fn check_times(argument: &str, times: &[f32]) -> Result<()> {
+    match times.iter().position(|t| !t.is_finite()) {
+        Some(j) => Err(Error::invalid(
+            argument,
+            Some(j),
+            format!("sample time {} is not finite", times[j]),
+        )),
+        None => Ok(()),
+    }
+}
+
+impl Gpu {
+    fn interpolate_each(&self, op: u32, a: &[Quat], b: &[Quat], t: &[f32]) -> Result<Vec<Quat>> {
+        check_len("b", b.len(), "a", a.len())?;
+        check_len("t", t.len(), "a", a.len())?;
+        let mut out = bytemuck::zeroed_vec(a.len());
+        let op = [op];
+        self.run(Job {
+            kernel: Kernel::Slerp,
+            params: bytemuck::cast_slice(&op),
+            items: a.len(),
+            inputs: vec![
+                Input {
+                    binding: 1,
+                    bytes: bytemuck::cast_slice(a),
+                    stride: 16,
+                },
+                Input {
+                    binding: 2,
+                    bytes: bytemuck::cast_slice(b),
+                    stride: 16,
+                },
+                Input {
+                    binding: 3,
+                    bytes: bytemuck::cast_slice(t),
+                    stride: 4,
+                },
+            ],
+            outputs: vec![Output {
+                binding: 4,
+                bytes: bytemuck::cast_slice_mut(&mut out),
+                stride: 16,
+            }],
+            constants: Vec::new(),
+            per_chunk: None,
+            bad_item: Some(BadItem {
+                argument: "a",
+                reason: "",
+            }),
+        })
+        .map_err(|e| match e {
+            Error::InvalidInput { index: Some(i), .. } => {
+                let bad = |q: Quat| !q.is_finite() || q.length_squared() == 0.0;
+                let (argument, reason) = if bad(a[i]) {
+                    ("a", "quaternion is zero or has a NaN or infinite component")
+                } else if bad(b[i]) {
+                    ("b", "quaternion is zero or has a NaN or infinite component")
+                } else {
+                    ("t", "interpolation parameter is NaN or infinite")
+                };
+                Error::invalid(argument, Some(i), reason)
+            }
+            e => e,
+        })?;
+        Ok(out)
+    }
+
+    /// SLERP of each pair: `out[i] = slerp(a[i], b[i], t[i])`, shorter arc, any t, unit output
+    /// (see the module doc). All three lengths must match.
+    pub fn slerp_each(&self, a: &[Quat], b: &[Quat], t: &[f32]) -> Result<Vec<Quat>> {
+        self.interpolate_each(0, a, b, t)
+    }
+
+    /// Normalised LERP of each pair, shorter arc. Cheaper than SLERP but not constant speed.
+    pub fn nlerp_each(&self, a: &[Quat], b: &[Quat], t: &[f32]) -> Result<Vec<Quat>> {
+        self.interpolate_each(1, a, b, t)
+    }
+
+    fn sample_packed<T: bytemuck::Pod>(
+        &self,
+        packed: &PackedTracks,
+        ntracks: usize,
+        times: &[f32],
+        opts: SampleOptions,
+        poses: bool,
+    ) -> Result<Vec<T>> {
+        check_times("times", times)?;
+        let items = ntracks
+            .checked_mul(times.len())
+            .ok_or_else(|| Error::invalid("times", None, "tracks x times overflows"))?;
+        if items == 0 {
+            return Ok(Vec::new());
+        }
+        if u32::try_from(times.len()).is_err() {
+            return Err(Error::invalid("times", None, "more than u32::MAX sample times"));
+        }
+        let mut out: Vec<T> = Vec::new();
+        out.try_reserve_exact(items).map_err(|_| Error::OutOfMemory {
+            kind: "host",
+            during: "allocating the sampled output".into(),
+        })?;
+        out = bytemuck::zeroed_vec(items);
+        let params = SampleParams::new(ntracks, opts, poses, false);
+        let hook = move |start: usize, p: &mut [u8]| {
+            let i0 = (start % ntracks) as u32;
+            let j0 = (start / ntracks) as u32;
+            p[I0_OFFSET..I0_OFFSET + 4].copy_from_slice(&i0.to_ne_bytes());
+            p[J0_OFFSET..J0_OFFSET + 4].copy_from_slice(&j0.to_ne_bytes());
+        };
+        let stride = std::mem::size_of::<T>();
+        self.run(Job {
+            kernel: Kernel::SampleTracks,
+            params: bytemuck::bytes_of(&params),
+            items,
+            inputs: Vec::new(),
+            outputs: vec![Output {
+                binding: 6,
+                bytes: bytemuck::cast_slice_mut(&mut out),
+                stride,
+            }],
+            constants: vec![
+                Constant {
+                    binding: 1,
+                    bytes: bytemuck::cast_slice(&packed.offsets),
+                },
+                Constant {
+                    binding: 2,
+                    bytes: bytemuck::cast_slice(&packed.times),
+                },
+                Constant {
+                    binding: 3,
+                    bytes: bytemuck::cast_slice(&packed.keys),
+                },
+                Constant {
+                    binding: 4,
+                    bytes: bytemuck::cast_slice(times),
+                },
+            ],
+            per_chunk: Some(&hook),
+            bad_item: None,
+        })?;
+        Ok(out)
+    }
+
+    /// Samples every track at every time: `out[j * tracks.len() + i]` is track `i` at
+    /// `times[j]` (one pose per time). Non-finite times are an error naming the index.
+    pub fn sample_tracks(
+        &self,
+        tracks: &RotationTracks,
+        times: &[f32],
+        opts: SampleOptions,
+    ) -> Result<Vec<Quat>> {
+        let packed = PackedTracks::rotations(tracks);
+        self.sample_packed(&packed, tracks.len(), times, opts, false)
+    }
+
+    /// Samples one (track, time) pair per output: `out[i]` is track `track[i]` at `time[i]`.
+    /// An out-of-range track index or a non-finite time is an error naming the element.
+    pub fn sample_tracks_at(
+        &self,
+        tracks: &RotationTracks,
+        track: &[u32],
+        time: &[f32],
+        opts: SampleOptions,
+    ) -> Result<Vec<Quat>> {
+        check_len("time", time.len(), "track", track.len())?;
+        if track.is_empty() {
+            return Ok(Vec::new());
+        }
+        if tracks.is_empty() {
+            return Err(Error::invalid("track", Some(0), "there are no tracks to sample"));
+        }
+        let packed = PackedTracks::rotations(tracks);
+        let mut out = bytemuck::zeroed_vec(track.len());
+        let params = SampleParams::new(tracks.len(), opts, false, true);
+        let ntracks = tracks.len();
+        self.run(Job {
+            kernel: Kernel::SampleTracks,
+            params: bytemuck::bytes_of(&params),
+            items: track.len(),
+            inputs: vec![
+                Input {
+                    binding: 4,
+                    bytes: bytemuck::cast_slice(time),
+                    stride: 4,
+                },
+                Input {
+                    binding: 5,
+                    bytes: bytemuck::cast_slice(track),
+                    stride: 4,
+                },
+            ],
+            outputs: vec![Output {
+                binding: 6,
+                bytes: bytemuck::cast_slice_mut(&mut out),
+                stride: 16,
+            }],
+            constants: vec![
+                Constant {
+                    binding: 1,
+                    bytes: bytemuck::cast_slice(&packed.offsets),
+                },
+                Constant {
+                    binding: 2,
+                    bytes: bytemuck::cast_slice(&packed.times),
+                },
+                Constant {
+                    binding: 3,
+                    bytes: bytemuck::cast_slice(&packed.keys),
+                },
+            ],
+            per_chunk: None,
+            bad_item: Some(BadItem {
+                argument: "track",
+                reason: "",
+            }),
+        })
+        .map_err(|e| match e {
+            Error::InvalidInput { index: Some(i), .. } if (track[i] as usize) >= ntracks => Error::invalid(
+                "track",
+                Some(i),
+                format!(
+                    "track index {} is out of range (there are {ntracks} tracks)",
+                    track[i]
+                ),
+            ),
+            Error::InvalidInput { index: Some(i), .. } => {
+                Error::invalid("time", Some(i), format!("sample time {} is not finite", time[i]))
+            }
+            e => e,
+        })?;
+        Ok(out)
+    }
+
+    /// Samples whole poses: for every time and track, T * R * S with translation and scale
+    /// LERPed (held with `Step`) and rotation as `opts` say, composed on the device in one pass
+    /// (glam's `Mat4::from_scale_rotation_translation`). Layout as [`Gpu::sample_tracks`].
+    pub fn sample_poses(
+        &self,
+        tracks: &TransformTracks,
+        times: &[f32],
+        opts: SampleOptions,
+    ) -> Result<Vec<Mat4>> {
+        let mut packed = PackedTracks::rotations(tracks.rotations());
+        packed.append_vec3(tracks.translations())?;
+        packed.append_vec3(tracks.scales())?;
+        self.sample_packed(&packed, tracks.len(), times, opts, true)
+    }
+}

@@ -1,0 +1,626 @@
+//! Validated keyframe-track storage in a flat, GPU-friendly layout.
+//!
+//! A set of tracks is stored as three flat arrays: `offsets` (`len + 1`
+//! entries, `u32`), `times` and `keys`; track `i` owns
+//! `times[offsets[i]..offsets[i + 1]]` and the same range of `keys`.
+
+use glam::{Quat, Vec3};
+
+use crate::Error;
+
+/// How values between two keys are computed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Interpolation {
+    /// Spherical linear interpolation for rotations (constant angular speed);
+    /// linear for translation and scale.
+    #[default]
+    Slerp,
+    /// Normalised linear interpolation for rotations (cheaper, not constant
+    /// speed); linear for translation and scale.
+    Nlerp,
+    /// Hold the value of the key at or before the sample time.
+    Step,
+}
+
+/// How sample times outside a track's key range are mapped.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Extrapolation {
+    /// Hold the first key before the first time and the last key after the
+    /// last time (glTF behaviour).
+    #[default]
+    Clamp,
+    /// Repeat the track with period `last time - first time`; the last key's
+    /// time maps back onto the first key.
+    Loop,
+}
+
+/// Interpolation and extrapolation modes used when sampling.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct SampleOptions {
+    /// How values between keys are computed.
+    pub interpolation: Interpolation,
+    /// How times outside a track's key range are mapped.
+    pub extrapolation: Extrapolation,
+}
+
+/// A set of rotation tracks in flat layout.
+///
+/// Invariants established by [`RotationTracks::new`]: every track has at least
+/// one key, its times are finite and strictly increasing with a finite span,
+/// its keys are unit quaternions, and consecutive keys lie in the same
+/// hemisphere (`dot >= 0`), so interpolation never takes the long arc.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RotationTracks {
+    offsets: Vec<u32>,
+    times: Vec<f32>,
+    keys: Vec<Quat>,
+}
+
+impl RotationTracks {
+    /// Validates and packs `(times, keys)` pairs, one per track.
+    ///
+    /// Keys are normalised (any finite non-zero quaternion is accepted,
+    /// however small or large) and each key is negated when its dot product
+    /// with the previous (already fixed) key is negative.
+    ///
+    /// Errors (`Error::InvalidInput`, `argument` is `"tracks[i].times"` or
+    /// `"tracks[i].keys"`, `index` the key index where there is one): length
+    /// mismatch, no keys, non-finite time, times not strictly increasing, time
+    /// span overflowing `f32`, non-finite key, zero key, more than `u32::MAX`
+    /// keys in total (`argument` `"tracks"`, `index` the track).
+    pub fn new<'a, I>(tracks: I) -> Result<Self, Error>
+    where
+        I: IntoIterator<Item = (&'a [f32], &'a [Quat])>,
+    {
+        let (offsets, times, keys) = build_flat(tracks, |k, prev: Option<Quat>| {
+            if !k.is_finite() {
+                return Err(format!("key {k:?} is not finite"));
+            }
+            let q = normalize_robust(k).ok_or_else(|| format!("key {k:?} has zero length"))?;
+            Ok(match prev {
+                Some(p) if p.dot(q) < 0.0 => -q,
+                _ => q,
+            })
+        })?;
+        Ok(Self { offsets, times, keys })
+    }
+
+    /// Number of tracks.
+    pub fn len(&self) -> usize {
+        self.offsets.len() - 1
+    }
+
+    /// Whether there are no tracks.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Total number of keys over all tracks.
+    pub fn key_count(&self) -> usize {
+        self.keys.len()
+    }
+
+    /// Start offset of each track into [`times`](Self::times) and
+    /// [`keys`](Self::keys), plus the total key count at the end (`len + 1` entries).
+    pub fn offsets(&self) -> &[u32] {
+        &self.offsets
+    }
+
+    /// Key times of all tracks, concatenated.
+    pub fn times(&self) -> &[f32] {
+        &self.times
+    }
+
+    /// Normalised, hemisphere-fixed keys of all tracks, concatenated.
+    pub fn keys(&self) -> &[Quat] {
+        &self.keys
+    }
+
+    /// Times and keys of track `i`, or `None` when `i >= len()`.
+    pub fn track(&self, i: usize) -> Option<(&[f32], &[Quat])> {
+        let r = track_range(&self.offsets, i)?;
+        Some((&self.times[r.clone()], &self.keys[r]))
+    }
+}
+
+/// A set of `Vec3` tracks (translation or scale) in flat layout.
+///
+/// Invariants established by [`Vec3Tracks::new`]: every track has at least one
+/// key, its times are finite and strictly increasing with a finite span, and
+/// its values are finite (any finite value, zero and negative included).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Vec3Tracks {
+    offsets: Vec<u32>,
+    times: Vec<f32>,
+    keys: Vec<Vec3>,
+}
+
+impl Vec3Tracks {
+    /// Validates and packs `(times, values)` pairs, one per track.
+    ///
+    /// Errors as for [`RotationTracks::new`] (`"tracks[i].times"`,
+    /// `"tracks[i].keys"`), except that values only need to be finite.
+    pub fn new<'a, I>(tracks: I) -> Result<Self, Error>
+    where
+        I: IntoIterator<Item = (&'a [f32], &'a [Vec3])>,
+    {
+        let (offsets, times, keys) = build_flat(tracks, |v: Vec3, _prev| {
+            if v.is_finite() {
+                Ok(v)
+            } else {
+                Err(format!("value {v:?} is not finite"))
+            }
+        })?;
+        Ok(Self { offsets, times, keys })
+    }
+
+    /// Number of tracks.
+    pub fn len(&self) -> usize {
+        self.offsets.len() - 1
+    }
+
+    /// Whether there are no tracks.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Total number of keys over all tracks.
+    pub fn key_count(&self) -> usize {
+        self.keys.len()
+    }
+
+    /// Start offset of each track plus the total key count (`len + 1` entries).
+    pub fn offsets(&self) -> &[u32] {
+        &self.offsets
+    }
+
+    /// Key times of all tracks, concatenated.
+    pub fn times(&self) -> &[f32] {
+        &self.times
+    }
+
+    /// Values of all tracks, concatenated.
+    pub fn keys(&self) -> &[Vec3] {
+        &self.keys
+    }
+
+    /// Times and values of track `i`, or `None` when `i >= len()`.
+    pub fn track(&self, i: usize) -> Option<(&[f32], &[Vec3])> {
+        let r = track_range(&self.offsets, i)?;
+        Some((&self.times[r.clone()], &self.keys[r]))
+    }
+}
+
+/// Rotation, translation and scale channels for the same set of tracks
+/// (e.g. joints); each channel has its own key times.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TransformTracks {
+    rotations: RotationTracks,
+    translations: Vec3Tracks,
+    scales: Vec3Tracks,
+}
+
+impl TransformTracks {
+    /// Combines the three channels; all must have the same number of tracks.
+    ///
+    /// Errors: `argument` `"translations"` or `"scales"` when its track count
+    /// differs from that of `rotations` (the reason names both counts).
+    pub fn new(
+        rotations: RotationTracks,
+        translations: Vec3Tracks,
+        scales: Vec3Tracks,
+    ) -> Result<Self, Error> {
+        for (name, n) in [("translations", translations.len()), ("scales", scales.len())] {
+            if n != rotations.len() {
+                return Err(Error::InvalidInput {
+                    argument: name.to_string(),
+                    index: None,
+                    reason: format!(
+                        "{name} has {n} tracks but rotations has {} tracks",
+                        rotations.len()
+                    ),
+                });
+            }
+        }
+        Ok(Self {
+            rotations,
+            translations,
+            scales,
+        })
+    }
+
+    /// Number of tracks (equal in all channels).
+    pub fn len(&self) -> usize {
+        self.rotations.len()
+    }
+
+    /// Whether there are no tracks.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The rotation channel.
+    pub fn rotations(&self) -> &RotationTracks {
+        &self.rotations
+    }
+
+    /// The translation channel.
+    pub fn translations(&self) -> &Vec3Tracks {
+        &self.translations
+    }
+
+    /// The scale channel.
+    pub fn scales(&self) -> &Vec3Tracks {
+        &self.scales
+    }
+}
+
+/// Range of track `i` in the flat arrays.
+fn track_range(offsets: &[u32], i: usize) -> Option<std::ops::Range<usize>> {
+    let start = *offsets.get(i)? as usize;
+    let end = *offsets.get(i.checked_add(1)?)? as usize;
+    Some(start..end)
+}
+
+/// Shared validation and packing; `fix_key(key, previous_fixed_key)` validates
+/// and transforms one key or returns the reason it is invalid.
+fn build_flat<'a, K, I, F>(tracks: I, mut fix_key: F) -> Result<FlatParts<K>, Error>
+where
+    K: Copy + 'a,
+    I: IntoIterator<Item = (&'a [f32], &'a [K])>,
+    F: FnMut(K, Option<K>) -> Result<K, String>,
+{
+    let mut offsets = vec![0u32];
+    let mut times: Vec<f32> = Vec::new();
+    let mut keys: Vec<K> = Vec::new();
+    for (i, (ts, ks)) in tracks.into_iter().enumerate() {
+        let times_arg = || format!("tracks[{i}].times");
+        let keys_arg = || format!("tracks[{i}].keys");
+        if ts.len() != ks.len() {
+            return Err(invalid(
+                keys_arg(),
+                None,
+                format!("{} times but {} keys", ts.len(), ks.len()),
+            ));
+        }
+        if ts.is_empty() {
+            return Err(invalid(times_arg(), None, "track has no keys".into()));
+        }
+        for (k, &t) in ts.iter().enumerate() {
+            if !t.is_finite() {
+                return Err(invalid(times_arg(), Some(k), format!("time {t} is not finite")));
+            }
+            if k > 0 && t <= ts[k - 1] {
+                return Err(invalid(
+                    times_arg(),
+                    Some(k),
+                    format!("time {t} is not greater than the previous time {}", ts[k - 1]),
+                ));
+            }
+        }
+        let last = ts.len() - 1;
+        if !(ts[last] - ts[0]).is_finite() {
+            return Err(invalid(
+                times_arg(),
+                Some(last),
+                format!("time span {} .. {} overflows f32", ts[0], ts[last]),
+            ));
+        }
+        let base = keys.len();
+        let end = offset_u32(base + ks.len(), i)?;
+        keys.reserve(ks.len());
+        for (k, &key) in ks.iter().enumerate() {
+            let prev = if k > 0 { Some(keys[base + k - 1]) } else { None };
+            match fix_key(key, prev) {
+                Ok(fixed) => keys.push(fixed),
+                Err(reason) => return Err(invalid(keys_arg(), Some(k), reason)),
+            }
+        }
+        times.extend_from_slice(ts);
+        offsets.push(end);
+    }
+    Ok((offsets, times, keys))
+}
+
+/// `(offsets, times, keys)` of a flat track set.
+type FlatParts<K> = (Vec<u32>, Vec<f32>, Vec<K>);
+
+/// Converts the running key total after track `track` into a `u32` offset.
+fn offset_u32(total: usize, track: usize) -> Result<u32, Error> {
+    u32::try_from(total).map_err(|_| {
+        invalid(
+            "tracks".into(),
+            Some(track),
+            format!("total key count {total} exceeds u32::MAX"),
+        )
+    })
+}
+
+/// Normalises a finite quaternion of any magnitude; `None` for zero.
+///
+/// Dividing by the largest component first keeps `|q|^2` in `[1, 4]`, so
+/// neither tiny (subnormal) nor huge components under- or overflow.
+fn normalize_robust(q: Quat) -> Option<Quat> {
+    let v = glam::Vec4::from(q);
+    let m = v.abs().max_element();
+    if m.is_nan() || m <= 0.0 {
+        return None;
+    }
+    let s = v / m;
+    let n = s / s.length();
+    n.is_finite().then(|| Quat::from_vec4(n))
+}
+
+fn invalid(argument: String, index: Option<usize>, reason: String) -> Error {
+    Error::InvalidInput {
+        argument,
+        index,
+        reason,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `(argument, index, reason)` of an `InvalidInput` error.
+    fn parts(e: Error) -> (String, Option<usize>, String) {
+        match e {
+            Error::InvalidInput {
+                argument,
+                index,
+                reason,
+            } => (argument, index, reason),
+            other => panic!("expected InvalidInput, got {other}"),
+        }
+    }
+
+    fn q(x: f32, y: f32, z: f32, w: f32) -> Quat {
+        Quat::from_xyzw(x, y, z, w)
+    }
+
+    fn rot_err(tracks: &[(&[f32], &[Quat])]) -> (String, Option<usize>, String) {
+        parts(RotationTracks::new(tracks.iter().copied()).unwrap_err())
+    }
+
+    fn vec_err(tracks: &[(&[f32], &[Vec3])]) -> (String, Option<usize>, String) {
+        parts(Vec3Tracks::new(tracks.iter().copied()).unwrap_err())
+    }
+
+    const ID: Quat = Quat::IDENTITY;
+    const GOOD_T: &[f32] = &[0.0, 1.0];
+    const GOOD_Q: &[Quat] = &[Quat::IDENTITY, Quat::IDENTITY];
+
+    #[test]
+    fn builds_flat_layout() {
+        let t0 = [0.0f32];
+        let k0 = [q(0.0, 0.0, 0.0, 2.0)];
+        let t1 = [0.0f32, 0.5, 2.0];
+        let k1 = [ID, q(1.0, 0.0, 0.0, 1.0), q(0.0, 1.0, 0.0, 0.0)];
+        let tr = RotationTracks::new([(&t0[..], &k0[..]), (&t1[..], &k1[..])]).unwrap();
+        assert_eq!(tr.len(), 2);
+        assert!(!tr.is_empty());
+        assert_eq!(tr.key_count(), 4);
+        assert_eq!(tr.offsets(), &[0, 1, 4]);
+        assert_eq!(tr.times(), &[0.0, 0.0, 0.5, 2.0]);
+        assert_eq!(tr.keys()[0], ID);
+        let (ts, ks) = tr.track(1).unwrap();
+        assert_eq!(ts, &t1);
+        assert!((ks[1].length() - 1.0).abs() < 1e-6);
+        assert!(tr.track(2).is_none());
+        assert!(tr.track(usize::MAX).is_none());
+        // Keys are Pod and can be uploaded as a flat f32 array.
+        let flat: &[f32] = bytemuck::cast_slice(tr.keys());
+        assert_eq!(flat.len(), 16);
+        assert_eq!(&flat[..4], &[0.0, 0.0, 0.0, 1.0]);
+    }
+
+    #[test]
+    fn empty_set_is_valid() {
+        let tr = RotationTracks::new(std::iter::empty()).unwrap();
+        assert!(tr.is_empty());
+        assert_eq!(tr.offsets(), &[0]);
+        assert_eq!(tr.key_count(), 0);
+    }
+
+    #[test]
+    fn hemisphere_fixed_at_build_time() {
+        let a = q(0.0, 0.0, 0.0, 1.0);
+        let b = q(0.0, 0.0, 0.3, -0.9).normalize(); // dot with a < 0
+        let c = q(0.0, 0.0, -0.8, -0.2).normalize(); // dot with -b < 0
+        let t = [0.0f32, 1.0, 2.0];
+        let tr = RotationTracks::new([(&t[..], &[a, b, c][..])]).unwrap();
+        let k = tr.keys();
+        assert_eq!(k[0], a);
+        assert!(k[1].abs_diff_eq(-b, 1e-7), "{:?}", k[1]);
+        assert!(k[2].abs_diff_eq(c, 1e-7), "{:?}", k[2]); // -b . c > 0: c keeps its sign
+        assert!(k[0].dot(k[1]) >= 0.0 && k[1].dot(k[2]) >= 0.0);
+    }
+
+    #[test]
+    fn tiny_and_huge_keys_normalise() {
+        let t = [0.0f32, 1.0, 2.0];
+        let k = [
+            q(1e-30, 0.0, 0.0, 1e-30),
+            q(f32::from_bits(1), 0.0, 0.0, 0.0),
+            q(3e38, 3e38, 3e38, 3e38),
+        ];
+        let tr = RotationTracks::new([(&t[..], &k[..])]).unwrap();
+        for key in tr.keys() {
+            assert!((key.length() - 1.0).abs() < 1e-6, "{key:?}");
+        }
+    }
+
+    #[test]
+    fn error_length_mismatch() {
+        let (a, i, r) = rot_err(&[(GOOD_T, GOOD_Q), (&[0.0, 1.0, 2.0], GOOD_Q)]);
+        assert_eq!((a.as_str(), i), ("tracks[1].keys", None));
+        assert!(r.contains("3 times but 2 keys"), "{r}");
+    }
+
+    #[test]
+    fn error_zero_keys() {
+        let (a, i, r) = rot_err(&[(GOOD_T, GOOD_Q), (GOOD_T, GOOD_Q), (&[], &[])]);
+        assert_eq!((a.as_str(), i), ("tracks[2].times", None));
+        assert!(r.contains("no keys"), "{r}");
+    }
+
+    #[test]
+    fn error_nan_time() {
+        let (a, i, r) = rot_err(&[(&[0.0, f32::NAN], GOOD_Q)]);
+        assert_eq!((a.as_str(), i), ("tracks[0].times", Some(1)));
+        assert!(r.contains("not finite"), "{r}");
+    }
+
+    #[test]
+    fn error_infinite_time() {
+        let (a, i, r) = rot_err(&[(GOOD_T, GOOD_Q), (&[f32::NEG_INFINITY, 0.0], GOOD_Q)]);
+        assert_eq!((a.as_str(), i), ("tracks[1].times", Some(0)));
+        assert!(r.contains("not finite"), "{r}");
+    }
+
+    #[test]
+    fn error_equal_times() {
+        let (a, i, r) = rot_err(&[(&[0.0, 1.0, 1.0], &[ID; 3])]);
+        assert_eq!((a.as_str(), i), ("tracks[0].times", Some(2)));
+        assert!(r.contains("not greater"), "{r}");
+    }
+
+    #[test]
+    fn error_decreasing_times() {
+        let (a, i, r) = rot_err(&[(&[0.0, 2.0, 1.0, 3.0], &[ID; 4])]);
+        assert_eq!((a.as_str(), i), ("tracks[0].times", Some(2)));
+        assert!(r.contains("not greater"), "{r}");
+    }
+
+    #[test]
+    fn error_time_span_overflow() {
+        let (a, i, r) = rot_err(&[(&[-3e38, 3e38], GOOD_Q)]);
+        assert_eq!((a.as_str(), i), ("tracks[0].times", Some(1)));
+        assert!(r.contains("overflows"), "{r}");
+    }
+
+    #[test]
+    fn error_nan_key() {
+        let (a, i, r) = rot_err(&[(GOOD_T, &[ID, q(0.0, f32::NAN, 0.0, 1.0)])]);
+        assert_eq!((a.as_str(), i), ("tracks[0].keys", Some(1)));
+        assert!(r.contains("not finite"), "{r}");
+    }
+
+    #[test]
+    fn error_infinite_key() {
+        let (a, i, r) = rot_err(&[(GOOD_T, &[q(f32::INFINITY, 0.0, 0.0, 1.0), ID])]);
+        assert_eq!((a.as_str(), i), ("tracks[0].keys", Some(0)));
+        assert!(r.contains("not finite"), "{r}");
+    }
+
+    #[test]
+    fn error_zero_key() {
+        let (a, i, r) = rot_err(&[(GOOD_T, GOOD_Q), (GOOD_T, &[ID, q(0.0, -0.0, 0.0, 0.0)])]);
+        assert_eq!((a.as_str(), i), ("tracks[1].keys", Some(1)));
+        assert!(r.contains("zero length"), "{r}");
+    }
+
+    #[test]
+    #[cfg(target_pointer_width = "64")]
+    fn error_total_keys_exceed_u32() {
+        assert_eq!(offset_u32(u32::MAX as usize, 3).unwrap(), u32::MAX);
+        let (a, i, r) = parts(offset_u32(u32::MAX as usize + 1, 3).unwrap_err());
+        assert_eq!((a.as_str(), i), ("tracks", Some(3)));
+        assert!(r.contains("u32::MAX"), "{r}");
+    }
+
+    const V: Vec3 = Vec3::ZERO;
+
+    #[test]
+    fn vec3_builds_and_accepts_any_finite_scale() {
+        let t = [0.0f32, 1.0];
+        let v = [Vec3::new(-2.0, 0.0, 1e30), Vec3::ZERO];
+        let tr = Vec3Tracks::new([(&t[..], &v[..]), (&t[..1], &v[1..])]).unwrap();
+        assert_eq!(tr.len(), 2);
+        assert_eq!(tr.key_count(), 3);
+        assert_eq!(tr.offsets(), &[0, 2, 3]);
+        assert_eq!(tr.keys(), &[v[0], v[1], v[1]]);
+        assert_eq!(tr.times(), &[0.0, 1.0, 0.0]);
+        assert_eq!(tr.track(0).unwrap().1, &v);
+        assert!(tr.track(2).is_none());
+    }
+
+    #[test]
+    fn vec3_error_length_mismatch() {
+        let (a, i, _) = vec_err(&[(&[0.0], &[V, V])]);
+        assert_eq!((a.as_str(), i), ("tracks[0].keys", None));
+    }
+
+    #[test]
+    fn vec3_error_zero_keys() {
+        let (a, i, r) = vec_err(&[(&[0.0], &[V]), (&[], &[])]);
+        assert_eq!((a.as_str(), i), ("tracks[1].times", None));
+        assert!(r.contains("no keys"), "{r}");
+    }
+
+    #[test]
+    fn vec3_error_non_finite_time() {
+        let (a, i, _) = vec_err(&[(&[0.0, f32::INFINITY], &[V, V])]);
+        assert_eq!((a.as_str(), i), ("tracks[0].times", Some(1)));
+    }
+
+    #[test]
+    fn vec3_error_not_increasing() {
+        let (a, i, _) = vec_err(&[(&[1.0, 0.5], &[V, V])]);
+        assert_eq!((a.as_str(), i), ("tracks[0].times", Some(1)));
+    }
+
+    #[test]
+    fn vec3_error_non_finite_value() {
+        let (a, i, r) = vec_err(&[(&[0.0, 1.0], &[V, Vec3::new(0.0, 0.0, f32::NAN)])]);
+        assert_eq!((a.as_str(), i), ("tracks[0].keys", Some(1)));
+        assert!(r.contains("not finite"), "{r}");
+    }
+
+    fn rot(n: usize) -> RotationTracks {
+        let t = [0.0f32];
+        RotationTracks::new((0..n).map(|_| (&t[..], &[ID][..]))).unwrap()
+    }
+
+    fn vec(n: usize) -> Vec3Tracks {
+        let t = [0.0f32];
+        Vec3Tracks::new((0..n).map(|_| (&t[..], &[V][..]))).unwrap()
+    }
+
+    #[test]
+    fn transform_tracks_build() {
+        let tt = TransformTracks::new(rot(3), vec(3), vec(3)).unwrap();
+        assert_eq!(tt.len(), 3);
+        assert!(!tt.is_empty());
+        assert_eq!(tt.rotations().len(), 3);
+        assert_eq!(tt.translations().len(), 3);
+        assert_eq!(tt.scales().len(), 3);
+    }
+
+    #[test]
+    fn transform_error_translation_count() {
+        let (a, i, r) = parts(TransformTracks::new(rot(3), vec(2), vec(3)).unwrap_err());
+        assert_eq!((a.as_str(), i), ("translations", None));
+        assert!(
+            r.contains("translations has 2") && r.contains("rotations has 3"),
+            "{r}"
+        );
+    }
+
+    #[test]
+    fn transform_error_scale_count() {
+        let (a, i, r) = parts(TransformTracks::new(rot(3), vec(3), vec(4)).unwrap_err());
+        assert_eq!((a.as_str(), i), ("scales", None));
+        assert!(r.contains("scales has 4") && r.contains("rotations has 3"), "{r}");
+    }
+
+    #[test]
+    fn error_display() {
+        let e = RotationTracks::new([(&[0.0f32, 0.0][..], GOOD_Q)]).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "invalid input: `tracks[0].times` at index 1: time 0 is not greater than the previous time 0"
+        );
+    }
+}
