@@ -1,9 +1,11 @@
 //! `vkxform`: list Vulkan devices, benchmark the transforms, transform point files.
 
+mod apply;
 mod bench;
 mod info;
+mod pointio;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use std::process::ExitCode;
 
 /// Bulk 3D transforms on any Vulkan device.
@@ -20,16 +22,24 @@ enum Command {
     Info(info::InfoArgs),
     /// Measure GPU transforms against glam (one thread and all cores) and a memcpy.
     Bench(bench::BenchArgs),
+    /// Transform every point of a PLY, NPY or xyz32 file on the GPU (transforms in the order given).
+    Apply(apply::ApplyArgs),
 }
 
 /// Exit code when no Vulkan device is usable.
 pub const EXIT_NO_DEVICE: u8 = 2;
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    // Parsed through `ArgMatches` so that `apply` can recover the order of its options.
+    let matches = Cli::command().get_matches();
+    let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
     let result = match cli.command {
         Command::Info(a) => info::run(&a),
         Command::Bench(a) => bench::run(&a),
+        Command::Apply(a) => match matches.subcommand_matches("apply") {
+            Some(m) => apply::run(&a, m),
+            None => Err("internal error: no matches for `apply`".into()),
+        },
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
