@@ -60,11 +60,16 @@ pub fn normal_matrix(m: &Mat4) -> Result<Mat4> {
 }
 
 /// `m` with its translation removed: what vectors (w = 0) see.
-fn linear_part(m: &Mat4) -> Mat4 {
+pub(crate) fn linear_part(m: &Mat4) -> Mat4 {
     Mat4::from_cols(m.x_axis, m.y_axis, m.z_axis, Vec4::W)
 }
 
-fn check_len(argument: &'static str, got: usize, other: &'static str, expected: usize) -> Result<()> {
+pub(crate) fn check_len(
+    argument: &'static str,
+    got: usize,
+    other: &'static str,
+    expected: usize,
+) -> Result<()> {
     if got != expected {
         return Err(Error::invalid(
             argument,
@@ -75,21 +80,14 @@ fn check_len(argument: &'static str, got: usize, other: &'static str, expected: 
     Ok(())
 }
 
-fn affine_job<'a>(m: &'a Mat4, src: &'a [Vec3], dst: &'a mut [Vec3]) -> Job<'a> {
+/// The one-matrix kernel over `items` items from `src` to `dst`.
+pub(crate) fn affine_job<'a>(m: &'a Mat4, items: usize, src: Input<'a>, dst: Output<'a>) -> Job<'a> {
     Job {
         kernel: Kernel::Affine,
         params: bytemuck::bytes_of(m),
-        items: src.len(),
-        inputs: vec![Input {
-            binding: 1,
-            bytes: bytemuck::cast_slice(src),
-            stride: 12,
-        }],
-        outputs: vec![Output {
-            binding: 2,
-            bytes: bytemuck::cast_slice_mut(dst),
-            stride: 12,
-        }],
+        items,
+        inputs: vec![src],
+        outputs: vec![dst],
         constants: Vec::new(),
         per_chunk: None,
         bad_item: None,
@@ -99,12 +97,22 @@ fn affine_job<'a>(m: &'a Mat4, src: &'a [Vec3], dst: &'a mut [Vec3]) -> Job<'a> 
 impl Gpu {
     /// Runs the one-matrix kernel from `src` into the caller's `dst` (same length).
     fn affine_into(&self, m: &Mat4, src: &[Vec3], dst: &mut [Vec3]) -> Result<()> {
-        self.run_all_or_nothing(affine_job(m, src, dst))
+        self.run_all_or_nothing(affine_job(
+            m,
+            src.len(),
+            Input::host(1, src),
+            Output::host(2, dst),
+        ))
     }
 
     fn affine_vec(&self, m: &Mat4, src: &[Vec3]) -> Result<Vec<Vec3>> {
         let mut out = bytemuck::zeroed_vec(src.len());
-        self.run(affine_job(m, src, &mut out))?;
+        self.run(affine_job(
+            m,
+            src.len(),
+            Input::host(1, src),
+            Output::host(2, &mut out),
+        ))?;
         Ok(out)
     }
 
@@ -178,7 +186,12 @@ impl Gpu {
     pub fn transform_points_each(&self, ms: &[Mat4], points: &[Vec3]) -> Result<Vec<Vec3>> {
         check_len("ms", ms.len(), "points", points.len())?;
         let mut out = bytemuck::zeroed_vec(points.len());
-        self.run(each_job(ms, points, &mut out))?;
+        self.run(each_job(
+            points.len(),
+            Input::host(2, ms),
+            Input::host(1, points),
+            Output::host(3, &mut out),
+        ))?;
         Ok(out)
     }
 
@@ -197,32 +210,23 @@ impl Gpu {
 
     fn each_into(&self, ms: &[Mat4], points: &[Vec3], out: &mut [Vec3]) -> Result<()> {
         check_len("ms", ms.len(), "points", points.len())?;
-        self.run_all_or_nothing(each_job(ms, points, out))
+        self.run_all_or_nothing(each_job(
+            points.len(),
+            Input::host(2, ms),
+            Input::host(1, points),
+            Output::host(3, out),
+        ))
     }
 }
 
-fn each_job<'a>(ms: &'a [Mat4], points: &'a [Vec3], out: &'a mut [Vec3]) -> Job<'a> {
+/// The per-item-matrix kernel: matrices at binding 2, points at 1, output at 3.
+pub(crate) fn each_job<'a>(items: usize, ms: Input<'a>, points: Input<'a>, out: Output<'a>) -> Job<'a> {
     Job {
         kernel: Kernel::AffineEach,
         params: &[],
-        items: points.len(),
-        inputs: vec![
-            Input {
-                binding: 1,
-                bytes: bytemuck::cast_slice(points),
-                stride: 12,
-            },
-            Input {
-                binding: 2,
-                bytes: bytemuck::cast_slice(ms),
-                stride: 64,
-            },
-        ],
-        outputs: vec![Output {
-            binding: 3,
-            bytes: bytemuck::cast_slice_mut(out),
-            stride: 12,
-        }],
+        items,
+        inputs: vec![points, ms],
+        outputs: vec![out],
         constants: Vec::new(),
         per_chunk: None,
         bad_item: Some(BadItem {

@@ -14,25 +14,88 @@
 //!
 //! Outputs are written only after their chunk succeeded; a failed call discards the rest.
 
+use crate::buffer::GpuBuffer;
 use crate::error::{Error, Result, VkContext};
 use crate::gpu::Gpu;
 use crate::kernels::{Kernel, MAX_BINDINGS, PUSH_BYTES, PUSH_HEADER_BYTES};
 use crate::memory::{align_up, Allocation, Placement};
 use crate::working_set::Slot;
 use ash::vk;
+use std::sync::atomic::Ordering;
 
-/// A streamed input: `bytes.len() / stride` items at descriptor binding `binding` (1..).
+/// A streamed input at descriptor binding `binding` (1..): the caller's bytes, or (when
+/// `resident` is set, and `bytes` is empty) a device buffer bound in place chunk by chunk.
 pub(crate) struct Input<'a> {
     pub(crate) binding: u32,
     pub(crate) bytes: &'a [u8],
     pub(crate) stride: usize,
+    pub(crate) resident: Option<&'a Allocation>,
 }
 
-/// A streamed output at descriptor binding `binding` (1..).
+/// A streamed output at descriptor binding `binding` (1..), host bytes or a resident buffer.
 pub(crate) struct Output<'a> {
     pub(crate) binding: u32,
     pub(crate) bytes: &'a mut [u8],
     pub(crate) stride: usize,
+    pub(crate) resident: Option<&'a Allocation>,
+}
+
+impl<'a> Input<'a> {
+    /// The caller's slice at `binding`.
+    pub(crate) fn host<T: bytemuck::Pod>(binding: u32, data: &'a [T]) -> Self {
+        Input {
+            binding,
+            bytes: bytemuck::cast_slice(data),
+            stride: std::mem::size_of::<T>(),
+            resident: None,
+        }
+    }
+
+    /// A resident buffer at `binding`.
+    pub(crate) fn buffer<T: bytemuck::Pod>(binding: u32, b: &'a GpuBuffer<'_, T>) -> Self {
+        Input {
+            binding,
+            bytes: &[],
+            stride: std::mem::size_of::<T>(),
+            resident: Some(&b.alloc),
+        }
+    }
+}
+
+impl<'a> Output<'a> {
+    /// The caller's slice at `binding`.
+    pub(crate) fn host<T: bytemuck::Pod>(binding: u32, data: &'a mut [T]) -> Self {
+        Output {
+            binding,
+            stride: std::mem::size_of::<T>(),
+            bytes: bytemuck::cast_slice_mut(data),
+            resident: None,
+        }
+    }
+
+    /// A resident buffer at `binding` (taken `&mut` by the public API).
+    pub(crate) fn buffer<T: bytemuck::Pod>(binding: u32, b: &'a GpuBuffer<'_, T>) -> Self {
+        Output {
+            binding,
+            bytes: &mut [],
+            stride: std::mem::size_of::<T>(),
+            resident: Some(&b.alloc),
+        }
+    }
+}
+
+impl Job<'_> {
+    /// `(binding, stride, resident buffer)` of every streamed binding.
+    fn streams(&self) -> impl Iterator<Item = (u32, usize, Option<&Allocation>)> + '_ {
+        self.inputs
+            .iter()
+            .map(|i| (i.binding, i.stride, i.resident))
+            .chain(self.outputs.iter().map(|o| (o.binding, o.stride, o.resident)))
+    }
+
+    fn has_resident(&self) -> bool {
+        self.streams().any(|s| s.2.is_some())
+    }
 }
 
 /// Data every item may read (e.g. keyframe tracks), bound whole at `binding` for the whole call.
@@ -124,13 +187,24 @@ struct InFlight {
 impl Gpu {
     /// Chunk size in items for a job with these strides: the largest multiple of `unit` such
     /// that every binding fits `maxStorageBufferRange` and `slots` slots fit the budget.
-    fn chunk_items(&self, strides: &[u64], unit: u64, slots: u64, constant_bytes: u64) -> u64 {
+    fn chunk_items(
+        &self,
+        strides: &[u64],
+        host_strides: &[u64],
+        unit: u64,
+        slots: u64,
+        constant_bytes: u64,
+    ) -> u64 {
         let by_binding = strides
             .iter()
             .filter(|s| **s > 0)
             .map(|s| self.limits.max_binding_bytes / s)
             .min()
             .unwrap_or(0);
+        let host_bytes: u64 = host_strides.iter().sum();
+        if host_bytes == 0 {
+            return by_binding.min(1 << 28) / unit * unit;
+        }
         let per_slot = self.options.memory_budget.saturating_sub(constant_bytes) / slots;
         let status_and_slack = 256 + self.limits.offset_align * (strides.len() as u64 + 1);
         let capacity = if self.memory.direct {
@@ -138,7 +212,7 @@ impl Gpu {
         } else {
             per_slot / 2
         };
-        let by_budget = capacity.saturating_sub(status_and_slack) / strides.iter().sum::<u64>().max(1);
+        let by_budget = capacity.saturating_sub(status_and_slack) / host_bytes;
         let items = by_binding.min(by_budget).min(1 << 28);
         items / unit * unit
     }
@@ -284,11 +358,22 @@ impl Gpu {
                 }
             }
         }
-        let padded_n = align_up(n.max(1) as u64, unit);
+        // Resident buffers are bound at `chunk start * stride`, which must be a multiple of
+        // minStorageBufferOffsetAlignment: make chunks a multiple of the items that takes.
+        let mut unit = unit;
+        let mut host_strides = strides.clone();
+        for (b, stride, resident) in job.streams() {
+            if resident.is_some() {
+                let stride = stride as u64;
+                let a = self.limits.storage_align;
+                unit = lcm(unit, a / gcd(a, stride));
+                host_strides[b as usize - 1] = 0;
+            }
+        }
         let constant_bytes = self.constant_bytes(&job.constants);
-        let mut chunk = self.chunk_items(&strides, unit, 2, constant_bytes);
+        let mut chunk = self.chunk_items(&strides, &host_strides, unit, 2, constant_bytes);
         if chunk == 0 {
-            chunk = self.chunk_items(&strides, unit, 1, constant_bytes);
+            chunk = self.chunk_items(&strides, &host_strides, unit, 1, constant_bytes);
         }
         if chunk == 0 {
             return Err(Error::invalid(
@@ -301,8 +386,8 @@ impl Gpu {
                 ),
             ));
         }
-        let chunk = chunk.min(padded_n) as usize;
-        let (layout, capacity) = ChunkLayout::new(&strides, chunk as u64, self.limits.offset_align);
+        let chunk = chunk.min(align_up(n.max(1) as u64, unit)) as usize;
+        let (layout, capacity) = ChunkLayout::new(&host_strides, chunk as u64, self.limits.offset_align);
         Ok(Plan {
             chunk,
             chunks: n.div_ceil(chunk),
@@ -336,6 +421,7 @@ impl Gpu {
                 binding: o.binding,
                 bytes: t.as_mut_slice(),
                 stride: o.stride,
+                resident: o.resident,
             })
             .collect();
         self.run(Job {
@@ -361,8 +447,14 @@ impl Gpu {
         if n == 0 {
             return Ok(());
         }
-        debug_assert!(job.inputs.iter().all(|i| i.bytes.len() == n * i.stride));
-        debug_assert!(job.outputs.iter().all(|o| o.bytes.len() == n * o.stride));
+        debug_assert!(job
+            .inputs
+            .iter()
+            .all(|i| i.resident.is_some() || i.bytes.len() == n * i.stride));
+        debug_assert!(job
+            .outputs
+            .iter()
+            .all(|o| o.resident.is_some() || o.bytes.len() == n * o.stride));
         let Plan {
             chunk,
             chunks,
@@ -461,10 +553,13 @@ impl Gpu {
         let ns = u64::try_from(self.options.timeout.as_nanos()).unwrap_or(u64::MAX);
         match unsafe { self.device.wait_for_fences(&[slot.fence], true, ns) } {
             Ok(()) => Ok(()),
-            Err(vk::Result::TIMEOUT) => Err(Error::Timeout {
-                timeout: self.options.timeout,
-                during: during.to_string(),
-            }),
+            Err(vk::Result::TIMEOUT) => {
+                self.timed_out.store(true, Ordering::SeqCst);
+                Err(Error::Timeout {
+                    timeout: self.options.timeout,
+                    during: during.to_string(),
+                })
+            }
             Err(r) => Err(Error::vk("vkWaitForFences", during, r)),
         }
     }
@@ -487,7 +582,7 @@ impl Gpu {
                 what: "mapped streaming memory".into(),
             });
         };
-        for input in &job.inputs {
+        for input in job.inputs.iter().filter(|i| i.resident.is_none()) {
             let k = input.binding as usize - 1;
             let src = &input.bytes[start * input.stride..(start + len) * input.stride];
             // SAFETY: the slot's mapping spans `capacity` bytes and the layout keeps every binding
@@ -501,6 +596,11 @@ impl Gpu {
             }
         }
         host.flush(d)?;
+        for (_, _, resident) in job.streams() {
+            if let Some(r) = resident {
+                r.flush(d)?;
+            }
+        }
         if let Some(p) = slot.status.mapped {
             unsafe { p.as_ptr().cast::<u32>().write(u32::MAX) };
         }
@@ -517,11 +617,19 @@ impl Gpu {
                 .range(vk::WHOLE_SIZE),
         );
         for k in 0..nbind {
-            let constant = constants.as_ref().and_then(|c| {
-                c.ranges
-                    .iter()
-                    .find(|r| r.0 as usize == k + 1)
-                    .map(|r| (c.device.buffer, r.1, r.2))
+            let resident = job
+                .streams()
+                .find(|s| s.0 as usize == k + 1)
+                .and_then(|(_, stride, r)| {
+                    r.map(|r| (r.buffer, (start * stride) as u64, (padded * stride) as u64))
+                });
+            let constant = resident.or_else(|| {
+                constants.as_ref().and_then(|c| {
+                    c.ranges
+                        .iter()
+                        .find(|r| r.0 as usize == k + 1)
+                        .map(|r| (c.device.buffer, r.1, r.2))
+                })
             });
             // A binding the job leaves out (stride 0) points at the status buffer; the kernel
             // does not read it for this job.
@@ -590,9 +698,24 @@ impl Gpu {
                     c.copy_pending = false;
                 }
             }
-            if let (Some(staging), false) = (&slot.staging, job.inputs.is_empty()) {
-                let regions: Vec<_> = job
-                    .inputs
+            if job.has_resident() {
+                // Earlier calls may have written these buffers (or read them, for outputs).
+                barrier(
+                    d,
+                    cmd,
+                    (
+                        vk::PipelineStageFlags::COMPUTE_SHADER | vk::PipelineStageFlags::TRANSFER,
+                        vk::AccessFlags::SHADER_WRITE | vk::AccessFlags::TRANSFER_WRITE,
+                    ),
+                    (
+                        vk::PipelineStageFlags::COMPUTE_SHADER,
+                        vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
+                    ),
+                );
+            }
+            let host_inputs: Vec<&Input<'_>> = job.inputs.iter().filter(|i| i.resident.is_none()).collect();
+            if let (Some(staging), false) = (&slot.staging, host_inputs.is_empty()) {
+                let regions: Vec<_> = host_inputs
                     .iter()
                     .map(|i| {
                         let k = i.binding as usize - 1;
@@ -657,7 +780,9 @@ impl Gpu {
                 d.cmd_dispatch(cmd, this.div_ceil(local) as u32, 1, 1);
                 base += this;
             }
-            if let Some(staging) = &slot.staging {
+            let host_outputs: Vec<&Output<'_>> =
+                job.outputs.iter().filter(|o| o.resident.is_none()).collect();
+            if let (Some(staging), false) = (&slot.staging, host_outputs.is_empty()) {
                 barrier(
                     d,
                     cmd,
@@ -667,8 +792,7 @@ impl Gpu {
                     ),
                     (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_READ),
                 );
-                let regions: Vec<_> = job
-                    .outputs
+                let regions: Vec<_> = host_outputs
                     .iter()
                     .map(|o| {
                         let k = o.binding as usize - 1;
@@ -739,6 +863,10 @@ impl Gpu {
             });
         };
         for out in job.outputs.iter_mut() {
+            if let Some(r) = out.resident {
+                r.invalidate(d)?;
+                continue;
+            }
             let k = out.binding as usize - 1;
             let dst = &mut out.bytes[start * out.stride..(start + len) * out.stride];
             // SAFETY: as in `submit`; the fence wait above made the device writes available and
@@ -757,6 +885,18 @@ impl Gpu {
 
 fn slot_status_invalidate(d: &ash::Device, slot: &Slot) -> Result<()> {
     slot.status.invalidate(d)
+}
+
+fn gcd(a: u64, b: u64) -> u64 {
+    if b == 0 {
+        a.max(1)
+    } else {
+        gcd(b, a % b)
+    }
+}
+
+fn lcm(a: u64, b: u64) -> u64 {
+    a / gcd(a, b) * b
 }
 
 /// A global memory barrier between two (stage, access) scopes.

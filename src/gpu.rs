@@ -21,6 +21,8 @@ pub(crate) struct Limits {
     pub(crate) max_groups: u32,
     /// Alignment of binding offsets inside a slot.
     pub(crate) offset_align: u64,
+    /// `minStorageBufferOffsetAlignment`.
+    pub(crate) storage_align: u64,
 }
 
 /// Device memory held by a [`Gpu`] for streaming, in bytes.
@@ -51,6 +53,8 @@ pub struct Gpu {
     pub(crate) pool: SlotPool,
     /// Constant buffers of calls whose work ran past the timeout; freed on drop.
     pub(crate) stuck_constants: Mutex<Vec<crate::memory::Allocation>>,
+    /// Set once any wait ran past the timeout (work may still be running).
+    pub(crate) timed_out: std::sync::atomic::AtomicBool,
     pub(crate) limits: Limits,
     pub(crate) options: GpuOptions,
 }
@@ -227,6 +231,7 @@ impl Gpu {
                 .min_storage_buffer_offset_alignment
                 .max(props.limits.non_coherent_atom_size)
                 .max(64),
+            storage_align: props.limits.min_storage_buffer_offset_alignment.max(1),
         };
         let (entry, instance, messenger, device) = partial.take();
         Ok(Gpu {
@@ -243,6 +248,7 @@ impl Gpu {
             counters: MemoryCounters::default(),
             pool: SlotPool::new(),
             stuck_constants: Mutex::new(Vec::new()),
+            timed_out: std::sync::atomic::AtomicBool::new(false),
             limits,
             options,
         })

@@ -29,6 +29,8 @@
 //! element index; a failed call leaves the caller's buffers as they were.
 
 pub mod affine;
+mod buffer;
+mod buffer_ops;
 pub mod cpu;
 mod device_select;
 mod dispatch;
@@ -45,6 +47,7 @@ mod validation;
 mod working_set;
 
 pub use affine::AFFINE_TOLERANCE;
+pub use buffer::GpuBuffer;
 pub use device_select::{choose as choose_device, Choice, DeviceInfo, HeapInfo};
 pub use error::{Error, Result, INSTALL_HINT};
 pub use gpu::{enumerate_devices, Gpu, MemoryStats};

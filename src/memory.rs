@@ -207,6 +207,11 @@ impl Allocation {
         })
     }
 
+    /// Bytes of the memory behind the buffer.
+    pub(crate) fn size(&self) -> u64 {
+        self.alloc_size
+    }
+
     /// Makes host writes visible to the device (no-op on coherent memory).
     pub(crate) fn flush(&self, device: &ash::Device) -> Result<()> {
         if self.coherent || self.mapped.is_none() {

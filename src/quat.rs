@@ -58,31 +58,16 @@ fn check_len(argument: &'static str, got: usize, other: &'static str, expected: 
     Ok(())
 }
 
-const BAD_QUAT: &str = "quaternion is zero or has a NaN or infinite component";
+pub(crate) const BAD_QUAT: &str = "quaternion is zero or has a NaN or infinite component";
 
-fn input<'a, T: bytemuck::Pod>(binding: u32, data: &'a [T]) -> Input<'a> {
-    Input {
-        binding,
-        bytes: bytemuck::cast_slice(data),
-        stride: std::mem::size_of::<T>(),
-    }
-}
-
-fn output<'a, T: bytemuck::Pod>(binding: u32, data: &'a mut [T]) -> Output<'a> {
-    Output {
-        binding,
-        stride: std::mem::size_of::<T>(),
-        bytes: bytemuck::cast_slice_mut(data),
-    }
-}
-
-fn rotate_job<'a>(q: &'a Quat, v: &'a [Vec3], out: &'a mut [Vec3]) -> Job<'a> {
+/// The one-quaternion rotation kernel (q already normalised).
+pub(crate) fn rotate_job<'a>(q: &'a Quat, items: usize, v: Input<'a>, out: Output<'a>) -> Job<'a> {
     Job {
         kernel: Kernel::Rotate,
         params: bytemuck::bytes_of(q),
-        items: v.len(),
-        inputs: vec![input(1, v)],
-        outputs: vec![output(2, out)],
+        items,
+        inputs: vec![v],
+        outputs: vec![out],
         constants: Vec::new(),
         per_chunk: None,
         bad_item: None,
@@ -92,26 +77,28 @@ fn rotate_job<'a>(q: &'a Quat, v: &'a [Vec3], out: &'a mut [Vec3]) -> Job<'a> {
 const RIGID_OFF: [u32; 1] = [0];
 const RIGID_ON: [u32; 1] = [1];
 
-fn rotate_each_job<'a>(
-    qs: &'a [Quat],
-    trans: Option<&'a [Vec3]>,
-    v: &'a [Vec3],
-    out: &'a mut [Vec3],
+/// The per-item rotation kernel: vectors at binding 1, quaternions at 2, output at 3 and, for
+/// rigid transforms, translations at 4.
+pub(crate) fn rotate_each_job<'a>(
+    items: usize,
+    qs: Input<'a>,
+    trans: Option<Input<'a>>,
+    v: Input<'a>,
+    out: Output<'a>,
 ) -> Job<'a> {
-    let mut inputs = vec![input(1, v), input(2, qs)];
-    if let Some(t) = trans {
-        inputs.push(input(4, t));
-    }
+    let rigid = trans.is_some();
+    let mut inputs = vec![v, qs];
+    inputs.extend(trans);
     Job {
         kernel: Kernel::RotateEach,
-        params: bytemuck::cast_slice(if trans.is_some() { &RIGID_ON } else { &RIGID_OFF }),
-        items: v.len(),
+        params: bytemuck::cast_slice(if rigid { &RIGID_ON } else { &RIGID_OFF }),
+        items,
         inputs,
-        outputs: vec![output(3, out)],
+        outputs: vec![out],
         constants: Vec::new(),
         per_chunk: None,
         bad_item: Some(BadItem {
-            argument: if trans.is_some() { "rot" } else { "qs" },
+            argument: if rigid { "rot" } else { "qs" },
             reason: BAD_QUAT,
         }),
     }
@@ -128,7 +115,12 @@ impl Gpu {
     pub fn rotate_vectors(&self, q: Quat, v: &[Vec3]) -> Result<Vec<Vec3>> {
         let q = unit_quat(q, "q", None)?;
         let mut out = bytemuck::zeroed_vec(v.len());
-        self.run(rotate_job(&q, v, &mut out))?;
+        self.run(rotate_job(
+            &q,
+            v.len(),
+            Input::host(1, v),
+            Output::host(2, &mut out),
+        ))?;
         Ok(out)
     }
 
@@ -136,7 +128,7 @@ impl Gpu {
     pub fn rotate_vectors_into(&self, q: Quat, v: &[Vec3], out: &mut [Vec3]) -> Result<()> {
         let q = unit_quat(q, "q", None)?;
         check_len("out", out.len(), "v", v.len())?;
-        self.run_all_or_nothing(rotate_job(&q, v, out))
+        self.run_all_or_nothing(rotate_job(&q, v.len(), Input::host(1, v), Output::host(2, out)))
     }
 
     /// [`Gpu::rotate_vectors`] in place. On error `v` is unchanged.
@@ -150,7 +142,13 @@ impl Gpu {
     pub fn rotate_vectors_each(&self, qs: &[Quat], v: &[Vec3]) -> Result<Vec<Vec3>> {
         check_len("qs", qs.len(), "v", v.len())?;
         let mut out = bytemuck::zeroed_vec(v.len());
-        self.run(rotate_each_job(qs, None, v, &mut out))?;
+        self.run(rotate_each_job(
+            v.len(),
+            Input::host(2, qs),
+            None,
+            Input::host(1, v),
+            Output::host(3, &mut out),
+        ))?;
         Ok(out)
     }
 
@@ -158,7 +156,13 @@ impl Gpu {
     pub fn rotate_vectors_each_into(&self, qs: &[Quat], v: &[Vec3], out: &mut [Vec3]) -> Result<()> {
         check_len("qs", qs.len(), "v", v.len())?;
         check_len("out", out.len(), "v", v.len())?;
-        self.run_all_or_nothing(rotate_each_job(qs, None, v, out))
+        self.run_all_or_nothing(rotate_each_job(
+            v.len(),
+            Input::host(2, qs),
+            None,
+            Input::host(1, v),
+            Output::host(3, out),
+        ))
     }
 
     /// [`Gpu::rotate_vectors_each`] in place. On error `v` is unchanged.
@@ -174,7 +178,13 @@ impl Gpu {
         check_len("rot", rot.len(), "p", p.len())?;
         check_len("trans", trans.len(), "p", p.len())?;
         let mut out = bytemuck::zeroed_vec(p.len());
-        self.run(rotate_each_job(rot, Some(trans), p, &mut out))?;
+        self.run(rotate_each_job(
+            p.len(),
+            Input::host(2, rot),
+            Some(Input::host(4, trans)),
+            Input::host(1, p),
+            Output::host(3, &mut out),
+        ))?;
         Ok(out)
     }
 
@@ -189,7 +199,13 @@ impl Gpu {
         check_len("rot", rot.len(), "p", p.len())?;
         check_len("trans", trans.len(), "p", p.len())?;
         check_len("out", out.len(), "p", p.len())?;
-        self.run_all_or_nothing(rotate_each_job(rot, Some(trans), p, out))
+        self.run_all_or_nothing(rotate_each_job(
+            p.len(),
+            Input::host(2, rot),
+            Some(Input::host(4, trans)),
+            Input::host(1, p),
+            Output::host(3, out),
+        ))
     }
 
     /// [`Gpu::transform_points_rigid_each`] in place. On error `p` is unchanged.
@@ -212,16 +228,16 @@ impl Gpu {
         argument: &'static str,
     ) -> Result<Vec<Quat>> {
         let mut out = bytemuck::zeroed_vec(a.len());
-        let mut inputs = vec![input(1, a)];
+        let mut inputs = vec![Input::host(1, a)];
         if let Some(b) = b {
-            inputs.push(input(2, b));
+            inputs.push(Input::host(2, b));
         }
         self.run(Job {
             kernel: Kernel::QuatUnary,
             params: bytemuck::cast_slice(op),
             items: a.len(),
             inputs,
-            outputs: vec![output(3, &mut out)],
+            outputs: vec![Output::host(3, &mut out)],
             constants: Vec::new(),
             per_chunk: None,
             bad_item: Some(BadItem {
@@ -264,8 +280,8 @@ impl Gpu {
             kernel: Kernel::QuatFromAxisAngle,
             params: &[],
             items: axes.len(),
-            inputs: vec![input(1, axes), input(2, angles)],
-            outputs: vec![output(3, &mut out)],
+            inputs: vec![Input::host(1, axes), Input::host(2, angles)],
+            outputs: vec![Output::host(3, &mut out)],
             constants: Vec::new(),
             per_chunk: None,
             bad_item: Some(BadItem {
@@ -293,8 +309,8 @@ impl Gpu {
             kernel: Kernel::QuatToMatrix,
             params: bytemuck::cast_slice(&mode),
             items: q.len(),
-            inputs: vec![input(1, q)],
-            outputs: vec![output(2, &mut out)],
+            inputs: vec![Input::host(1, q)],
+            outputs: vec![Output::host(2, &mut out)],
             constants: Vec::new(),
             per_chunk: None,
             bad_item: Some(BadItem {

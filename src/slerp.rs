@@ -15,6 +15,7 @@
 //!   exact time mapping (Clamp as glTF, Loop by floor-mod; a time equal to a key time returns
 //!   that key exactly, the last key included).
 
+use crate::buffer::GpuBuffer;
 use crate::dispatch::{BadItem, Constant, Input, Job, Output};
 use crate::error::{Error, Result};
 use crate::gpu::Gpu;
@@ -116,45 +117,40 @@ fn check_times(argument: &str, times: &[f32]) -> Result<()> {
     }
 }
 
+/// The SLERP/NLERP kernel (`op` 0 or 1): a, b, t at bindings 1-3, output at 4.
+pub(crate) fn interpolate_job<'a>(
+    op: &'a [u32; 1],
+    items: usize,
+    inputs: [Input<'a>; 3],
+    out: Output<'a>,
+) -> Job<'a> {
+    Job {
+        kernel: Kernel::Slerp,
+        params: bytemuck::cast_slice(op),
+        items,
+        inputs: inputs.into(),
+        outputs: vec![out],
+        constants: Vec::new(),
+        per_chunk: None,
+        bad_item: Some(BadItem {
+            argument: "a, b or t",
+            reason: "zero or non-finite quaternion, or non-finite t",
+        }),
+    }
+}
+
 impl Gpu {
     fn interpolate_each(&self, op: u32, a: &[Quat], b: &[Quat], t: &[f32]) -> Result<Vec<Quat>> {
         check_len("b", b.len(), "a", a.len())?;
         check_len("t", t.len(), "a", a.len())?;
         let mut out = bytemuck::zeroed_vec(a.len());
         let op = [op];
-        self.run(Job {
-            kernel: Kernel::Slerp,
-            params: bytemuck::cast_slice(&op),
-            items: a.len(),
-            inputs: vec![
-                Input {
-                    binding: 1,
-                    bytes: bytemuck::cast_slice(a),
-                    stride: 16,
-                },
-                Input {
-                    binding: 2,
-                    bytes: bytemuck::cast_slice(b),
-                    stride: 16,
-                },
-                Input {
-                    binding: 3,
-                    bytes: bytemuck::cast_slice(t),
-                    stride: 4,
-                },
-            ],
-            outputs: vec![Output {
-                binding: 4,
-                bytes: bytemuck::cast_slice_mut(&mut out),
-                stride: 16,
-            }],
-            constants: Vec::new(),
-            per_chunk: None,
-            bad_item: Some(BadItem {
-                argument: "a",
-                reason: "",
-            }),
-        })
+        self.run(interpolate_job(
+            &op,
+            a.len(),
+            [Input::host(1, a), Input::host(2, b), Input::host(3, t)],
+            Output::host(4, &mut out),
+        ))
         .map_err(|e| match e {
             Error::InvalidInput { index: Some(i), .. } => {
                 let bad = |q: Quat| !q.is_finite() || q.length_squared() == 0.0;
@@ -183,30 +179,31 @@ impl Gpu {
         self.interpolate_each(1, a, b, t)
     }
 
-    fn sample_packed<T: bytemuck::Pod>(
+    /// Number of samples of `ntracks` tracks at `times`, after checking the times.
+    fn sample_count(ntracks: usize, times: &[f32]) -> Result<usize> {
+        check_times("times", times)?;
+        if u32::try_from(times.len()).is_err() {
+            return Err(Error::invalid("times", None, "more than u32::MAX sample times"));
+        }
+        ntracks
+            .checked_mul(times.len())
+            .ok_or_else(|| Error::invalid("times", None, "tracks x times overflows"))
+    }
+
+    /// Samples `packed` at every time into `out` (`items` = tracks x times, already checked).
+    fn sample_into(
         &self,
         packed: &PackedTracks,
         ntracks: usize,
         times: &[f32],
         opts: SampleOptions,
         poses: bool,
-    ) -> Result<Vec<T>> {
-        check_times("times", times)?;
-        let items = ntracks
-            .checked_mul(times.len())
-            .ok_or_else(|| Error::invalid("times", None, "tracks x times overflows"))?;
+        out: Output<'_>,
+    ) -> Result<()> {
+        let items = ntracks * times.len();
         if items == 0 {
-            return Ok(Vec::new());
+            return Ok(());
         }
-        if u32::try_from(times.len()).is_err() {
-            return Err(Error::invalid("times", None, "more than u32::MAX sample times"));
-        }
-        let mut out: Vec<T> = Vec::new();
-        out.try_reserve_exact(items).map_err(|_| Error::OutOfMemory {
-            kind: "host",
-            during: "allocating the sampled output".into(),
-        })?;
-        out = bytemuck::zeroed_vec(items);
         let params = SampleParams::new(ntracks, opts, poses, false);
         let hook = move |start: usize, p: &mut [u8]| {
             let i0 = (start % ntracks) as u32;
@@ -214,17 +211,12 @@ impl Gpu {
             p[I0_OFFSET..I0_OFFSET + 4].copy_from_slice(&i0.to_ne_bytes());
             p[J0_OFFSET..J0_OFFSET + 4].copy_from_slice(&j0.to_ne_bytes());
         };
-        let stride = std::mem::size_of::<T>();
         self.run(Job {
             kernel: Kernel::SampleTracks,
             params: bytemuck::bytes_of(&params),
             items,
             inputs: Vec::new(),
-            outputs: vec![Output {
-                binding: 6,
-                bytes: bytemuck::cast_slice_mut(&mut out),
-                stride,
-            }],
+            outputs: vec![out],
             constants: vec![
                 Constant {
                     binding: 1,
@@ -245,8 +237,62 @@ impl Gpu {
             ],
             per_chunk: Some(&hook),
             bad_item: None,
+        })
+    }
+
+    fn sample_packed<T: bytemuck::Pod>(
+        &self,
+        packed: &PackedTracks,
+        ntracks: usize,
+        times: &[f32],
+        opts: SampleOptions,
+        poses: bool,
+    ) -> Result<Vec<T>> {
+        let items = Self::sample_count(ntracks, times)?;
+        let mut out: Vec<T> = Vec::new();
+        out.try_reserve_exact(items).map_err(|_| Error::OutOfMemory {
+            kind: "host",
+            during: "allocating the sampled output".into(),
         })?;
+        out = bytemuck::zeroed_vec(items);
+        self.sample_into(packed, ntracks, times, opts, poses, Output::host(6, &mut out))?;
         Ok(out)
+    }
+
+    /// [`Gpu::sample_tracks`] into a device buffer of `tracks.len() * times.len()` elements.
+    pub fn sample_tracks_buf(
+        &self,
+        tracks: &RotationTracks,
+        times: &[f32],
+        opts: SampleOptions,
+        dst: &mut GpuBuffer<'_, Quat>,
+    ) -> Result<()> {
+        let items = Self::sample_count(tracks.len(), times)?;
+        check_len("dst", dst.len(), "tracks x times", items)?;
+        if !std::ptr::eq(dst.gpu(), self) {
+            return Err(Error::invalid("dst", None, "buffer belongs to another Gpu"));
+        }
+        let packed = PackedTracks::rotations(tracks);
+        self.sample_into(&packed, tracks.len(), times, opts, false, Output::buffer(6, dst))
+    }
+
+    /// [`Gpu::sample_poses`] into a device buffer of `tracks.len() * times.len()` matrices.
+    pub fn sample_poses_buf(
+        &self,
+        tracks: &TransformTracks,
+        times: &[f32],
+        opts: SampleOptions,
+        dst: &mut GpuBuffer<'_, Mat4>,
+    ) -> Result<()> {
+        let items = Self::sample_count(tracks.len(), times)?;
+        check_len("dst", dst.len(), "tracks x times", items)?;
+        if !std::ptr::eq(dst.gpu(), self) {
+            return Err(Error::invalid("dst", None, "buffer belongs to another Gpu"));
+        }
+        let mut packed = PackedTracks::rotations(tracks.rotations());
+        packed.append_vec3(tracks.translations())?;
+        packed.append_vec3(tracks.scales())?;
+        self.sample_into(&packed, tracks.len(), times, opts, true, Output::buffer(6, dst))
     }
 
     /// Samples every track at every time: `out[j * tracks.len() + i]` is track `i` at
@@ -288,17 +334,20 @@ impl Gpu {
             inputs: vec![
                 Input {
                     binding: 4,
+                    resident: None,
                     bytes: bytemuck::cast_slice(time),
                     stride: 4,
                 },
                 Input {
                     binding: 5,
+                    resident: None,
                     bytes: bytemuck::cast_slice(track),
                     stride: 4,
                 },
             ],
             outputs: vec![Output {
                 binding: 6,
+                resident: None,
                 bytes: bytemuck::cast_slice_mut(&mut out),
                 stride: 16,
             }],

@@ -1,7 +1,7 @@
 //! `vkxform bench`: every operation, on the device and on the CPU, measured in the same run.
 //!
 //! Paths per operation and size: `gpu_plain` (host slices in, a new `Vec` out), `gpu_resident`
-//! (data already on the device, where the library offers it), `glam_1t` (glam on one thread,
+//! (inputs and output in `GpuBuffer`s already on the device; for `sample`, the output buffer), `glam_1t` (glam on one thread,
 //! into a preallocated buffer), `glam_rayon` (the same on all cores) and `memcpy` (one thread
 //! copying as many bytes as the operation reads, into a preallocated buffer: the memory
 //! ceiling). Times are medians of `--runs` after one warm-up.
@@ -163,20 +163,6 @@ impl Measured<'_> {
         Ok(())
     }
 
-    fn unavailable(&mut self, path: &'static str, why: &str) {
-        self.rows.push(Row {
-            op: self.op.into(),
-            n: self.n,
-            path,
-            median_s: None,
-            min_s: None,
-            max_s: None,
-            max_rel_err: None,
-            unavailable: Some(why.into()),
-            bytes: self.bytes,
-        });
-    }
-
     /// The memcpy ceiling: one thread copying `self.bytes / 2` bytes (read + write = bytes).
     fn memcpy(&mut self) -> CliResult {
         let len = (self.bytes / 2) as usize;
@@ -212,10 +198,13 @@ fn bench_affine(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliRes
         std::hint::black_box(gpu.transform_points(&m, &p)?);
         Ok(())
     })?;
-    ms.unavailable(
-        "gpu_resident",
-        "resident device buffers are not part of the library yet",
-    );
+    {
+        let src = gpu.buffer_from(&p)?;
+        let mut dst = gpu.buffer::<Vec3>(n)?;
+        ms.add("gpu_resident", Some(err), || {
+            Ok(gpu.transform_points_buf(&m, &src, &mut dst)?)
+        })?;
+    }
     ms.add("glam_1t", None, || {
         for (o, q) in out.iter_mut().zip(&p) {
             *o = m.transform_point3(*q);
@@ -273,10 +262,13 @@ fn bench_rotate(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliRes
         std::hint::black_box(gpu.rotate_vectors(q, &p)?);
         Ok(())
     })?;
-    ms.unavailable(
-        "gpu_resident",
-        "resident device buffers are not part of the library yet",
-    );
+    {
+        let src = gpu.buffer_from(&p)?;
+        let mut dst = gpu.buffer::<Vec3>(n)?;
+        ms.add("gpu_resident", Some(err), || {
+            Ok(gpu.rotate_vectors_buf(q, &src, &mut dst)?)
+        })?;
+    }
     ms.add("glam_1t", None, || {
         for (o, v) in out.iter_mut().zip(&p) {
             *o = q * *v;
@@ -320,10 +312,13 @@ fn bench_rigid(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResu
         std::hint::black_box(gpu.transform_points_rigid_each(&q, &t, &p)?);
         Ok(())
     })?;
-    ms.unavailable(
-        "gpu_resident",
-        "resident device buffers are not part of the library yet",
-    );
+    {
+        let (qb, tb, pb) = (gpu.buffer_from(&q)?, gpu.buffer_from(&t)?, gpu.buffer_from(&p)?);
+        let mut dst = gpu.buffer::<Vec3>(n)?;
+        ms.add("gpu_resident", Some(err), || {
+            Ok(gpu.transform_points_rigid_each_buf(&qb, &tb, &pb, &mut dst)?)
+        })?;
+    }
     ms.add("glam_1t", None, || {
         for i in 0..n {
             out[i] = q[i] * p[i] + t[i];
@@ -387,10 +382,13 @@ fn bench_slerp(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResu
         std::hint::black_box(gpu.slerp_each(&a, &b, &t)?);
         Ok(())
     })?;
-    ms.unavailable(
-        "gpu_resident",
-        "resident device buffers are not part of the library yet",
-    );
+    {
+        let (ab, bb, tb) = (gpu.buffer_from(&a)?, gpu.buffer_from(&b)?, gpu.buffer_from(&t)?);
+        let mut dst = gpu.buffer::<Quat>(n)?;
+        ms.add("gpu_resident", Some(err), || {
+            Ok(gpu.slerp_each_buf(&ab, &bb, &tb, &mut dst)?)
+        })?;
+    }
     ms.add("glam_1t", None, || {
         for i in 0..n {
             out[i] = a[i].slerp(b[i], t[i]);
@@ -439,10 +437,12 @@ fn bench_sample(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliRes
         std::hint::black_box(gpu.sample_tracks(&tracks, &sample_times, opts)?);
         Ok(())
     })?;
-    ms.unavailable(
-        "gpu_resident",
-        "resident device buffers are not part of the library yet",
-    );
+    {
+        let mut dst = gpu.buffer::<Quat>(n)?;
+        ms.add("gpu_resident", Some(err), || {
+            Ok(gpu.sample_tracks_buf(&tracks, &sample_times, opts, &mut dst)?)
+        })?;
+    }
     ms.add("glam_1t", None, || {
         std::hint::black_box(cpu::sample::sample_tracks(&tracks, &sample_times, opts)?);
         Ok(())

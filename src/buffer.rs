@@ -1,0 +1,350 @@
+//! Resident device buffers: data that stays on the device across operations.
+//!
+//! On devices whose memory is host-visible and cached (lavapipe, integrated GPUs) a
+//! [`GpuBuffer`] is mapped, and [`GpuBuffer::as_slice`] / [`GpuBuffer::as_mut_slice`] read and
+//! write it in place with no copy at all. Elsewhere it lives in device-local memory and
+//! [`GpuBuffer::write`] / [`GpuBuffer::read`] copy through a staging buffer.
+//!
+//! Every operation has a `_buf` form that reads and writes `GpuBuffer`s, e.g.
+//! [`Gpu::transform_points_buf`]. Those calls check their input like the slice forms; when an
+//! input element is rejected, a destination buffer may have been partly written (the sources
+//! are never modified).
+
+use crate::error::{Error, Result, VkContext};
+use crate::gpu::Gpu;
+use crate::memory::{Allocation, Placement};
+use ash::vk;
+use std::marker::PhantomData;
+
+/// Items a buffer's capacity is padded to (the widest kernel unit).
+const PAD_ITEMS: usize = 4;
+
+/// A typed buffer of `len` elements on the device of a [`Gpu`], which it borrows.
+pub struct GpuBuffer<'g, T: bytemuck::Pod> {
+    gpu: &'g Gpu,
+    pub(crate) alloc: Allocation,
+    len: usize,
+    _t: PhantomData<T>,
+}
+
+impl<T: bytemuck::Pod> std::fmt::Debug for GpuBuffer<'_, T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("GpuBuffer")
+            .field("len", &self.len)
+            .field("mapped", &self.alloc.mapped.is_some())
+            .finish()
+    }
+}
+
+impl Gpu {
+    /// A zero-filled device buffer of `len` elements of `T`.
+    pub fn buffer<T: bytemuck::Pod>(&self, len: usize) -> Result<GpuBuffer<'_, T>> {
+        let size = std::mem::size_of::<T>();
+        let bytes = len
+            .checked_next_multiple_of(PAD_ITEMS)
+            .and_then(|n| n.checked_mul(size))
+            .ok_or_else(|| {
+                Error::invalid("len", None, format!("{len} elements overflow the address space"))
+            })?;
+        if size == 0 || size % 4 != 0 {
+            return Err(Error::invalid(
+                "T",
+                None,
+                "element size must be a non-zero multiple of 4 bytes",
+            ));
+        }
+        let usage = vk::BufferUsageFlags::STORAGE_BUFFER
+            | vk::BufferUsageFlags::TRANSFER_SRC
+            | vk::BufferUsageFlags::TRANSFER_DST;
+        let place = if self.memory.direct {
+            Placement::Direct
+        } else {
+            Placement::DeviceLocal
+        };
+        let alloc = Allocation::new(
+            &self.device,
+            &self.memory,
+            &self.counters,
+            bytes.max(16) as u64,
+            usage,
+            place,
+        )?;
+        let mut b = GpuBuffer {
+            gpu: self,
+            alloc,
+            len,
+            _t: PhantomData,
+        };
+        if let Some(p) = b.mapped() {
+            // SAFETY: the mapping spans at least `bytes` bytes and nothing else uses it yet.
+            unsafe { std::ptr::write_bytes(p.as_ptr(), 0, bytes) };
+            b.alloc.flush(&self.device)?;
+        } else {
+            b.fill_zero()?;
+        }
+        Ok(b)
+    }
+
+    /// A device buffer holding a copy of `data`.
+    pub fn buffer_from<T: bytemuck::Pod>(&self, data: &[T]) -> Result<GpuBuffer<'_, T>> {
+        let mut b = self.buffer(data.len())?;
+        b.write(data)?;
+        Ok(b)
+    }
+
+    /// Runs `record` in a one-off command buffer and waits for it (with the timeout).
+    pub(crate) fn one_off(&self, during: &str, record: impl FnOnce(vk::CommandBuffer)) -> Result<()> {
+        let d = &self.device;
+        let pool_info = vk::CommandPoolCreateInfo::default()
+            .queue_family_index(self.queue_family)
+            .flags(vk::CommandPoolCreateFlags::TRANSIENT);
+        let pool = unsafe { d.create_command_pool(&pool_info, None) }.ctx("vkCreateCommandPool", during)?;
+        let result = (|| -> Result<bool> {
+            let alloc = vk::CommandBufferAllocateInfo::default()
+                .command_pool(pool)
+                .level(vk::CommandBufferLevel::PRIMARY)
+                .command_buffer_count(1);
+            let cmd =
+                unsafe { d.allocate_command_buffers(&alloc) }.ctx("vkAllocateCommandBuffers", during)?[0];
+            unsafe {
+                d.begin_command_buffer(
+                    cmd,
+                    &vk::CommandBufferBeginInfo::default()
+                        .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
+                )
+                .ctx("vkBeginCommandBuffer", during)?;
+            }
+            record(cmd);
+            unsafe { d.end_command_buffer(cmd) }.ctx("vkEndCommandBuffer", during)?;
+            let fence = unsafe { d.create_fence(&vk::FenceCreateInfo::default(), None) }
+                .ctx("vkCreateFence", during)?;
+            let cmds = [cmd];
+            let submit = vk::SubmitInfo::default().command_buffers(&cmds);
+            let submitted = match self.queue.lock() {
+                Ok(q) => unsafe { d.queue_submit(*q, &[submit], fence) }.ctx("vkQueueSubmit", during),
+                Err(_) => Err(Error::Unsupported {
+                    what: "queue lock poisoned".into(),
+                }),
+            };
+            if let Err(e) = submitted {
+                unsafe { d.destroy_fence(fence, None) };
+                return Err(e);
+            }
+            let ns = u64::try_from(self.options.timeout.as_nanos()).unwrap_or(u64::MAX);
+            match unsafe { d.wait_for_fences(&[fence], true, ns) } {
+                Ok(()) => {
+                    unsafe { d.destroy_fence(fence, None) };
+                    Ok(true)
+                }
+                Err(vk::Result::TIMEOUT) => {
+                    self.timed_out.store(true, std::sync::atomic::Ordering::SeqCst);
+                    Err(Error::Timeout {
+                        timeout: self.options.timeout,
+                        during: during.to_string(),
+                    })
+                }
+                Err(r) => Err(Error::vk("vkWaitForFences", during, r)),
+            }
+        })();
+        match result {
+            Ok(_) => {
+                unsafe { d.destroy_command_pool(pool, None) };
+                Ok(())
+            }
+            // After a timeout the command buffer may still run: the pool (and fence) are leaked
+            // rather than freed under it.
+            Err(e @ Error::Timeout { .. }) => Err(e),
+            Err(e) => {
+                unsafe {
+                    let _ = d.device_wait_idle();
+                    d.destroy_command_pool(pool, None);
+                }
+                Err(e)
+            }
+        }
+    }
+}
+
+/// Staging copy direction.
+enum Copy {
+    ToDevice,
+    ToHost,
+}
+
+impl<'g, T: bytemuck::Pod> GpuBuffer<'g, T> {
+    /// Number of elements.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether the buffer has no elements.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// The `Gpu` the buffer belongs to.
+    pub fn gpu(&self) -> &'g Gpu {
+        self.gpu
+    }
+
+    /// The mapping, used only where the memory model maps streaming memory directly (with
+    /// `MemoryStrategy::Staging` even host-visible memory is reached through copies).
+    fn mapped(&self) -> Option<crate::memory::MappedPtr> {
+        self.alloc.mapped.filter(|_| self.gpu.memory.direct)
+    }
+
+    /// Bytes the elements take.
+    fn bytes(&self) -> usize {
+        self.len * std::mem::size_of::<T>()
+    }
+
+    /// The elements in place, where device memory is host-visible (no copy); `None` elsewhere.
+    pub fn as_slice(&self) -> Option<&[T]> {
+        let p = self.mapped()?;
+        // Device writes were made visible (and invalidated) when the operation that wrote them
+        // finished; `&self` excludes a concurrent device write through this crate.
+        Some(unsafe { std::slice::from_raw_parts(p.as_ptr().cast::<T>(), self.len) })
+    }
+
+    /// The elements in place, mutable, where device memory is host-visible; `None` elsewhere.
+    /// Writes are flushed to the device before the next operation that reads the buffer.
+    pub fn as_mut_slice(&mut self) -> Option<&mut [T]> {
+        let p = self.mapped()?;
+        Some(unsafe { std::slice::from_raw_parts_mut(p.as_ptr().cast::<T>(), self.len) })
+    }
+
+    /// Copies `data` (same length) into the buffer.
+    pub fn write(&mut self, data: &[T]) -> Result<()> {
+        if data.len() != self.len {
+            return Err(Error::invalid(
+                "data",
+                None,
+                format!("has {} elements but the buffer has {}", data.len(), self.len),
+            ));
+        }
+        if let Some(s) = self.as_mut_slice() {
+            s.copy_from_slice(data);
+            return self.alloc.flush(&self.gpu.device);
+        }
+        self.staged(
+            Copy::ToDevice,
+            bytemuck::cast_slice::<T, u8>(data).as_ptr() as *mut u8,
+        )
+    }
+
+    /// Copies the buffer into `out` (same length).
+    pub fn read_into(&self, out: &mut [T]) -> Result<()> {
+        if out.len() != self.len {
+            return Err(Error::invalid(
+                "out",
+                None,
+                format!("has {} elements but the buffer has {}", out.len(), self.len),
+            ));
+        }
+        if let Some(s) = self.as_slice() {
+            out.copy_from_slice(s);
+            return Ok(());
+        }
+        self.staged(Copy::ToHost, bytemuck::cast_slice_mut(out).as_mut_ptr())
+    }
+
+    /// A copy of the elements.
+    pub fn read(&self) -> Result<Vec<T>> {
+        let mut v = bytemuck::zeroed_vec(self.len);
+        self.read_into(&mut v)?;
+        Ok(v)
+    }
+
+    fn fill_zero(&mut self) -> Result<()> {
+        let (buffer, size) = (self.alloc.buffer, self.alloc.size());
+        let d = &self.gpu.device;
+        self.gpu.one_off("zeroing a device buffer", |cmd| unsafe {
+            d.cmd_fill_buffer(cmd, buffer, 0, size, 0);
+        })
+    }
+
+    /// Copies through a temporary staging buffer; `host` points at `self.bytes()` bytes.
+    fn staged(&self, dir: Copy, host: *mut u8) -> Result<()> {
+        let gpu = self.gpu;
+        let d = &gpu.device;
+        let bytes = self.bytes();
+        if bytes == 0 {
+            return Ok(());
+        }
+        let usage = vk::BufferUsageFlags::TRANSFER_SRC | vk::BufferUsageFlags::TRANSFER_DST;
+        let staging = Allocation::new(
+            d,
+            &gpu.memory,
+            &gpu.counters,
+            bytes as u64,
+            usage,
+            Placement::Staging,
+        )?;
+        let result = (|| {
+            let p = staging.mapped.ok_or_else(|| Error::Unsupported {
+                what: "mapped staging memory".into(),
+            })?;
+            if let Copy::ToDevice = dir {
+                // SAFETY: both ranges span `bytes` bytes.
+                unsafe { std::ptr::copy_nonoverlapping(host, p.as_ptr(), bytes) };
+                staging.flush(d)?;
+            }
+            let region = [vk::BufferCopy::default().size(bytes as u64)];
+            let (src, dst) = match dir {
+                Copy::ToDevice => (staging.buffer, self.alloc.buffer),
+                Copy::ToHost => (self.alloc.buffer, staging.buffer),
+            };
+            gpu.one_off("copying a device buffer", |cmd| unsafe {
+                let all = vk::MemoryBarrier::default()
+                    .src_access_mask(vk::AccessFlags::SHADER_WRITE | vk::AccessFlags::TRANSFER_WRITE)
+                    .dst_access_mask(vk::AccessFlags::TRANSFER_READ | vk::AccessFlags::TRANSFER_WRITE);
+                d.cmd_pipeline_barrier(
+                    cmd,
+                    vk::PipelineStageFlags::COMPUTE_SHADER | vk::PipelineStageFlags::TRANSFER,
+                    vk::PipelineStageFlags::TRANSFER,
+                    vk::DependencyFlags::empty(),
+                    &[all],
+                    &[],
+                    &[],
+                );
+                d.cmd_copy_buffer(cmd, src, dst, &region);
+                let done = vk::MemoryBarrier::default()
+                    .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
+                    .dst_access_mask(vk::AccessFlags::HOST_READ | vk::AccessFlags::SHADER_READ);
+                d.cmd_pipeline_barrier(
+                    cmd,
+                    vk::PipelineStageFlags::TRANSFER,
+                    vk::PipelineStageFlags::HOST | vk::PipelineStageFlags::COMPUTE_SHADER,
+                    vk::DependencyFlags::empty(),
+                    &[done],
+                    &[],
+                    &[],
+                );
+            })?;
+            if let Copy::ToHost = dir {
+                staging.invalidate(d)?;
+                unsafe { std::ptr::copy_nonoverlapping(p.as_ptr(), host, bytes) };
+            }
+            Ok(())
+        })();
+        match &result {
+            // The copy may still run after a timeout: leave the staging memory allocated.
+            Err(Error::Timeout { .. }) => {}
+            _ => unsafe { staging.destroy(d, &gpu.counters) },
+        }
+        result
+    }
+}
+
+impl<T: bytemuck::Pod> Drop for GpuBuffer<'_, T> {
+    fn drop(&mut self) {
+        // Operations on the buffer finished before they returned, except one that timed out:
+        // after any timeout, wait for the device before freeing.
+        unsafe {
+            if self.gpu.timed_out.load(std::sync::atomic::Ordering::SeqCst) {
+                let _ = self.gpu.device.device_wait_idle();
+            }
+            self.alloc.destroy(&self.gpu.device, &self.gpu.counters);
+        }
+    }
+}
