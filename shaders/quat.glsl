@@ -17,14 +17,33 @@ vec3 quat_sandwich(vec4 q, vec3 v) {
     return v * (q.w * q.w - b2) + q.xyz * (dot(v, q.xyz) * 2.0) + cross(q.xyz, v) * (q.w * 2.0);
 }
 
-// True when q cannot be a rotation: zero length or a NaN/infinity in a component.
+// Largest |component| of q.
+float max_abs4(vec4 q) {
+    vec4 a = abs(q);
+    return max(max(a.x, a.y), max(a.z, a.w));
+}
+
+// True when q cannot be a rotation: all components zero, or a NaN/infinity in one.
 bool quat_bad(vec4 q) {
-    return dot(q, q) == 0.0 || any_non_finite(q);
+    return any_non_finite(q) || max_abs4(q) == 0.0;
+}
+
+// q divided by its largest |component|: same rotation, and |q|^2 in [1, 4], so squared lengths
+// neither overflow (|q| > 1.8e19) nor lose precision to denormals (|q| < 1e-19).
+vec4 quat_scaled(vec4 q) {
+    return q / max_abs4(q);
 }
 
 // q v q^-1 for any non-zero q: q^-1 = conj(q) / |q|^2.
 vec3 quat_rotate(vec4 q, vec3 v) {
-    return quat_sandwich(q, v) / dot(q, q);
+    vec4 s = quat_scaled(q);
+    return quat_sandwich(s, v) / dot(s, s);
+}
+
+// q / |q| for any non-zero finite q.
+vec4 quat_unit(vec4 q) {
+    vec4 s = quat_scaled(q);
+    return s * inversesqrt(dot(s, s));
 }
 
 // Above this |a.b| SLERP uses the LERP weights: theta < 1.41e-3, where the difference is below

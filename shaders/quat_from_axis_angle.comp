@@ -20,10 +20,13 @@ void main() {
     }
     vec3 axis = vec3(axes[3u * i], axes[3u * i + 1u], axes[3u * i + 2u]);
     float angle = angles[i];
-    float len2 = dot(axis, axis);
-    if (len2 == 0.0 || any_non_finite(vec4(axis, angle)) || non_finite(len2)) {
+    // Scale by the largest |component| first so that |axis|^2 neither overflows nor underflows.
+    float m = max(max(abs(axis.x), abs(axis.y)), abs(axis.z));
+    if (m == 0.0 || any_non_finite(vec4(axis, angle))) {
         report_bad(i);
     }
+    axis /= m;
+    float len2 = dot(axis, axis);
     vec2 sc = sin_cos(angle * 0.5);
     dst[i] = vec4(axis * (sc.x / sqrt(len2)), sc.y);
 }

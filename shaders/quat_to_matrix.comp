@@ -24,7 +24,7 @@ void main() {
     if (quat_bad(q)) {
         report_bad(i);
     }
-    q /= sqrt(dot(q, q));
+    q = quat_unit(q);
     float x = q.x, y = q.y, z = q.z, w = q.w;
     vec3 r0 = vec3(1.0 - 2.0 * y * y - 2.0 * z * z, 2.0 * x * y + 2.0 * z * w, 2.0 * x * z - 2.0 * y * w);
     vec3 r1 = vec3(2.0 * x * y - 2.0 * z * w, 1.0 - 2.0 * x * x - 2.0 * z * z, 2.0 * y * z + 2.0 * x * w);

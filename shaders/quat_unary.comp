@@ -28,9 +28,11 @@ void main() {
         bad = any_non_finite(q) || any_non_finite(b);
         r = quat_mul(q, b);
     } else {
-        float n2 = dot(q, q);
+        // conj(q) / |q|^2 = conj(s) / (m |s|^2) with s = q / m.
+        float m = max_abs4(q);
+        vec4 s = q / m;
         bad = quat_bad(q);
-        r = pc.op == 0u ? q / sqrt(n2) : vec4(-q.xyz, q.w) / n2;
+        r = pc.op == 0u ? s * inversesqrt(dot(s, s)) : vec4(-s.xyz, s.w) / (dot(s, s) * m);
     }
     if (bad) {
         report_bad(i);

@@ -41,9 +41,11 @@ void locate(uint k, float t, out uint key, out float u) {
     float first = times[lo];
     float last = times[hi];
     if (pc.extrapolation == 1u && hi > lo && !(t >= first && t < last)) {
-        float period = last - first;
-        float rel = t - first;
-        float m = rel - period * floor(rel / period);
+        // `precise`: no fused multiply-add here, so that a time near the loop seam lands on the
+        // same side as in the f32 CPU reference.
+        precise float period = last - first;
+        precise float rel = t - first;
+        precise float m = rel - period * floor(rel / period);
         m = (m >= 0.0 && m < period) ? m : 0.0;
         float mapped = first + m;
         t = mapped < last ? mapped : first;
@@ -70,7 +72,8 @@ void locate(uint k, float t, out uint key, out float u) {
         }
     }
     key = a;
-    u = min((t - times[a]) / (times[a + 1u] - times[a]), ONE_BELOW);
+    precise float du = t - times[a];
+    u = min(du / (times[a + 1u] - times[a]), ONE_BELOW);
 }
 
 vec4 sample_rotation(uint k, float t) {

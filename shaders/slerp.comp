@@ -27,7 +27,7 @@ void main() {
     if (quat_bad(a) || quat_bad(b) || non_finite(t)) {
         report_bad(i);
     }
-    a = normalize4(a);
-    b = normalize4(b);
+    a = quat_unit(a);
+    b = quat_unit(b);
     dst[i] = pc.op == 0u ? quat_slerp(a, b, t) : quat_nlerp(a, b, t);
 }

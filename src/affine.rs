@@ -12,7 +12,7 @@ use crate::dispatch::{BadItem, Input, Job, Output};
 use crate::error::{Error, Result};
 use crate::gpu::Gpu;
 use crate::kernels::Kernel;
-use glam::{Mat3, Mat4, Vec3, Vec4};
+use glam::{Mat4, Vec3, Vec4};
 
 /// Largest accepted deviation of a matrix's bottom row from (0, 0, 0, 1).
 pub const AFFINE_TOLERANCE: f32 = 1e-6;
@@ -42,19 +42,20 @@ pub fn check_affine(m: &Mat4, argument: &str, index: Option<usize>) -> Result<()
 /// of its column lengths (f32 cannot invert it meaningfully), or not finite.
 pub fn normal_matrix(m: &Mat4) -> Result<Mat4> {
     check_affine(m, "m", None)?;
-    let m3 = Mat3::from_mat4(*m);
+    // In f64, so that large or small scales neither overflow nor underflow the determinant.
+    let m3 = glam::DMat3::from_mat4(m.as_dmat4());
     let det = m3.determinant();
     let scale = m3.x_axis.length() * m3.y_axis.length() * m3.z_axis.length();
-    if !det.is_finite() || det.abs() <= 1e-7 * scale || scale == 0.0 {
+    if !det.is_finite() || scale == 0.0 || det.abs() <= 1e-7 * scale {
         return Err(Error::invalid(
             "m",
             None,
             format!("upper 3x3 is singular (det {det}), normals are undefined"),
         ));
     }
-    let n = m3.inverse().transpose();
+    let n = m3.inverse().transpose().as_mat3();
     if !n.is_finite() {
-        return Err(Error::invalid("m", None, "upper 3x3 inverse overflows"));
+        return Err(Error::invalid("m", None, "the normal matrix overflows f32"));
     }
     Ok(Mat4::from_mat3(n))
 }

@@ -49,7 +49,9 @@ pub struct DeviceInfo {
     pub external_memory_host: bool,
     /// Whether the device has a compute-capable queue family.
     pub has_compute_queue: bool,
-    /// Whether vkxform can use it (Vulkan >= 1.1 and a compute queue).
+    /// `maxPerStageDescriptorStorageBuffers` (vkxform binds 8).
+    pub max_storage_buffers_per_stage: u32,
+    /// Whether vkxform can use it (Vulkan >= 1.1, a compute queue, 8 storage buffers per stage).
     pub usable: bool,
 }
 
@@ -147,7 +149,8 @@ pub(crate) fn describe(instance: &ash::Instance, pd: vk::PhysicalDevice, index: 
         subgroup_size: if v11 { subgroup.subgroup_size } else { 0 },
         external_memory_host,
         has_compute_queue,
-        usable: v11 && has_compute_queue,
+        max_storage_buffers_per_stage: base.limits.max_per_stage_descriptor_storage_buffers,
+        usable: v11 && has_compute_queue && base.limits.max_per_stage_descriptor_storage_buffers >= 8,
     })
 }
 
@@ -170,10 +173,15 @@ pub fn choose(devices: &[DeviceInfo], selector: Option<&DeviceSelector>) -> Resu
         });
     }
     let unusable = |d: &DeviceInfo| {
-        if d.has_compute_queue {
-            format!("Vulkan {} is older than the 1.1 vkxform needs", d.api_version)
-        } else {
+        if !d.has_compute_queue {
             "no compute queue".to_string()
+        } else if d.max_storage_buffers_per_stage < 8 {
+            format!(
+                "maxPerStageDescriptorStorageBuffers is {}, vkxform needs 8",
+                d.max_storage_buffers_per_stage
+            )
+        } else {
+            format!("Vulkan {} is older than the 1.1 vkxform needs", d.api_version)
         }
     };
     let matches = |d: &DeviceInfo| match selector {
@@ -248,6 +256,7 @@ mod tests {
             subgroup_size: 8,
             external_memory_host: true,
             has_compute_queue: true,
+            max_storage_buffers_per_stage: 8,
             usable,
         }
     }

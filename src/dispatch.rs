@@ -212,6 +212,8 @@ impl Gpu {
         } else {
             per_slot / 2
         };
+        // One slot is one allocation: keep it within maxMemoryAllocationSize.
+        let capacity = capacity.min(self.limits.max_allocation);
         let by_budget = capacity.saturating_sub(status_and_slack) / host_bytes;
         let items = by_binding.min(by_budget).min(1 << 28);
         items / unit * unit
@@ -462,7 +464,19 @@ impl Gpu {
             capacity,
         } = self.plan(&job)?;
 
-        let mut constants = self.upload_constants(&job.constants)?;
+        let constant_bytes = if job.constants.is_empty() {
+            0
+        } else {
+            self.constant_bytes(&job.constants)
+        };
+        self.pool.reserve_bytes(self, constant_bytes)?;
+        let mut constants = match self.upload_constants(&job.constants) {
+            Ok(c) => c,
+            Err(e) => {
+                self.pool.unreserve_bytes(constant_bytes);
+                return Err(e);
+            }
+        };
         let mut slots: Vec<InFlight> = Vec::with_capacity(2);
         let first = match self.pool.acquire(self, capacity, true) {
             Ok(s) => s,
@@ -470,6 +484,7 @@ impl Gpu {
                 if let Some(c) = constants {
                     self.free_constants(c);
                 }
+                self.pool.unreserve_bytes(constant_bytes);
                 return Err(e);
             }
         };
@@ -490,7 +505,17 @@ impl Gpu {
         let mut stuck = false;
         for s in slots {
             if s.pending.is_some() {
-                match self.wait(&s.slot, "finishing after an error") {
+                // After a timeout, do not wait a second time: keep the slot aside until its
+                // fence signals.
+                let waited = if matches!(result, Err(Error::Timeout { .. })) {
+                    Err(Error::Timeout {
+                        timeout: self.options.timeout,
+                        during: "a chunk".into(),
+                    })
+                } else {
+                    self.wait(&s.slot, "finishing after an error")
+                };
+                match waited {
                     Ok(()) => self.pool.release(s.slot),
                     Err(e) => {
                         stuck = true;
@@ -513,6 +538,7 @@ impl Gpu {
                 }
             } else {
                 self.free_constants(c);
+                self.pool.unreserve_bytes(constant_bytes);
             }
         }
         result

@@ -23,6 +23,8 @@ pub(crate) struct Limits {
     pub(crate) offset_align: u64,
     /// `minStorageBufferOffsetAlignment`.
     pub(crate) storage_align: u64,
+    /// `maxMemoryAllocationSize` (or unlimited where not reported).
+    pub(crate) max_allocation: u64,
 }
 
 /// Device memory held by a [`Gpu`] for streaming, in bytes.
@@ -160,6 +162,9 @@ impl Gpu {
         if options.local_size == 0 {
             return Err(Error::invalid("local_size", None, "must be at least 1"));
         }
+        if options.timeout.is_zero() {
+            return Err(Error::invalid("timeout", None, "must be longer than zero"));
+        }
         let entry = load_entry()?;
         let log = Box::<ValidationLog>::default();
         let instance = create_instance(&entry, options.validation, &log)?;
@@ -203,6 +208,19 @@ impl Gpu {
         let queue = unsafe { device.get_device_queue(queue_family, 0) };
 
         let props = unsafe { instance.get_physical_device_properties(physical) };
+        let lim = &props.limits;
+        if options.local_size > lim.max_compute_work_group_size[0]
+            || options.local_size > lim.max_compute_work_group_invocations
+        {
+            return Err(Error::invalid(
+                "local_size",
+                None,
+                format!(
+                    "{} exceeds the device's maxComputeWorkGroupSize[0] ({}) or maxComputeWorkGroupInvocations ({})",
+                    options.local_size, lim.max_compute_work_group_size[0], lim.max_compute_work_group_invocations
+                ),
+            ));
+        }
         let variant = match options.variant {
             ShaderVariant::Auto if info.device_type == "cpu" => ShaderVariant::Wide,
             ShaderVariant::Auto => ShaderVariant::Lane,
@@ -232,6 +250,11 @@ impl Gpu {
                 .max(props.limits.non_coherent_atom_size)
                 .max(64),
             storage_align: props.limits.min_storage_buffer_offset_alignment.max(1),
+            max_allocation: if info.max_allocation_size > 0 {
+                info.max_allocation_size
+            } else {
+                u64::MAX
+            },
         };
         let (entry, instance, messenger, device) = partial.take();
         Ok(Gpu {
@@ -353,12 +376,16 @@ impl Drop for Partial {
             if let Some(d) = self.device.take() {
                 d.destroy_device(None);
             }
-            if let Some(m) = self.messenger.take() {
+            // The messenger's log must outlive the instance: the layer may still report while
+            // the instance is destroyed.
+            let messenger = self.messenger.take();
+            if let Some(m) = &messenger {
                 m.destroy();
             }
             if let Some(i) = self.instance.take() {
                 i.destroy_instance(None);
             }
+            drop(messenger);
         }
     }
 }

@@ -32,7 +32,7 @@ pub fn unit_quat(q: Quat, argument: &str, index: Option<usize>) -> Result<Quat> 
         ));
     }
     let n2 = q.length_squared();
-    if n2 == 0.0 {
+    if glam::Vec4::from(q) == glam::Vec4::ZERO {
         return Err(Error::invalid(
             argument,
             index,
@@ -290,7 +290,9 @@ impl Gpu {
             }),
         })
         .map_err(|e| match e {
-            Error::InvalidInput { index: Some(i), .. } if !angles[i].is_finite() => {
+            Error::InvalidInput { index: Some(i), .. }
+                if axes[i].is_finite() && axes[i] != Vec3::ZERO && !angles[i].is_finite() =>
+            {
                 Error::invalid("angles", Some(i), "angle is NaN or infinite")
             }
             e => e,

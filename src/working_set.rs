@@ -285,6 +285,52 @@ impl SlotPool {
         }
     }
 
+    /// Counts `bytes` of other device memory (a call's constant data) against the budget,
+    /// waiting (up to the timeout) while other calls hold it; free slots are released first.
+    pub(crate) fn reserve_bytes(&self, gpu: &Gpu, bytes: u64) -> Result<()> {
+        let budget = gpu.options.memory_budget;
+        if bytes > budget {
+            return Err(Error::invalid(
+                "memory_budget",
+                None,
+                format!("{budget} bytes cannot hold the call's {bytes} bytes of constant data"),
+            ));
+        }
+        let deadline = Instant::now() + gpu.options.timeout;
+        let mut st = self.state.lock().map_err(|_| poisoned())?;
+        loop {
+            if st.reserved + bytes <= budget {
+                st.reserved += bytes;
+                return Ok(());
+            }
+            if let Some(s) = st.free.pop() {
+                st.reserved -= s.cost;
+                unsafe { s.destroy(gpu) };
+                continue;
+            }
+            let now = Instant::now();
+            if now >= deadline {
+                return Err(Error::Timeout {
+                    timeout: gpu.options.timeout,
+                    during: "waiting for working-set memory held by other calls".into(),
+                });
+            }
+            st = self
+                .returned
+                .wait_timeout(st, deadline - now)
+                .map_err(|_| poisoned())?
+                .0;
+        }
+    }
+
+    /// Gives back bytes taken with [`SlotPool::reserve_bytes`].
+    pub(crate) fn unreserve_bytes(&self, bytes: u64) {
+        if let Ok(mut st) = self.state.lock() {
+            st.reserved = st.reserved.saturating_sub(bytes);
+        }
+        self.returned.notify_all();
+    }
+
     /// Returns a slot whose work has finished.
     pub(crate) fn release(&self, slot: Slot) {
         if let Ok(mut st) = self.state.lock() {

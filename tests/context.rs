@@ -59,3 +59,43 @@ fn enumerate_lists_the_chosen_device() {
     assert_eq!(devices.len(), choice.reasons.len());
     assert_eq!(devices[choice.chosen].name, gpu.device_info().name);
 }
+
+#[test]
+fn local_size_and_timeout_are_checked_against_the_device() {
+    if gpu().is_none() {
+        return;
+    }
+    let err = vkxform::Gpu::with_options(GpuOptions {
+        local_size: 1 << 20,
+        ..test_options()
+    })
+    .unwrap_err();
+    assert!(
+        matches!(&err, Error::InvalidInput { argument, .. } if argument == "local_size"),
+        "{err}"
+    );
+    assert!(err.to_string().contains("maxComputeWorkGroup"), "{err}");
+    let err = vkxform::Gpu::with_options(GpuOptions {
+        timeout: std::time::Duration::ZERO,
+        ..test_options()
+    })
+    .unwrap_err();
+    assert!(
+        matches!(&err, Error::InvalidInput { argument, .. } if argument == "timeout"),
+        "{err}"
+    );
+}
+
+#[test]
+fn normals_under_very_large_and_small_scales() {
+    let Some(gpu) = gpu() else { return };
+    for s in [1e13f32, 1e-16] {
+        let m = glam::Mat4::from_scale(glam::Vec3::splat(s));
+        let n = gpu.transform_normals(&m, &[glam::Vec3::X]).unwrap();
+        assert!(
+            (n[0].normalize() - glam::Vec3::X).length() < 1e-6,
+            "scale {s}: {}",
+            n[0]
+        );
+    }
+}

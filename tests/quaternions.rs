@@ -711,3 +711,88 @@ fn chunked_and_threaded() {
     assert!(gpu.memory_stats().peak <= 1 << 20);
     assert_no_validation_errors(&gpu);
 }
+
+#[test]
+fn very_large_and_very_small_quaternions_and_axes() {
+    let Some(gpu) = gpu() else { return };
+    let v = vec![Vec3::new(1.0, 2.0, 3.0); 4];
+    let base = Quat::from_axis_angle(Vec3::new(1.0, -2.0, 0.5).normalize(), 0.8);
+    for s in [1e-30f32, 1e-20, 1e20, 1e30, 1e38] {
+        let q = Quat::from_vec4(Vec4::from(base) * s);
+        let qs = vec![q; 4];
+        let want = cq::exact::rotate(base, v[0]);
+        let got = gpu.rotate_vectors_each(&qs, &v).unwrap();
+        let one = gpu.rotate_vectors(q, &v).unwrap();
+        for i in 0..4 {
+            assert_vec_close(
+                &format!("rotate_each scale {s}"),
+                i,
+                got[i],
+                want,
+                cq::bound::rotate(v[i]),
+            );
+            assert_vec_close(
+                &format!("rotate scale {s}"),
+                i,
+                one[i],
+                want,
+                cq::bound::rotate(v[i]),
+            );
+        }
+        let n = gpu.quat_normalize_each(&qs).unwrap();
+        assert_quat_close(
+            &format!("normalize scale {s}"),
+            0,
+            n[0],
+            base.as_dquat(),
+            cq::bound::UNIT,
+        );
+        let m = gpu.quats_to_mat4(&qs).unwrap();
+        let d = (m[0] - Mat4::from_quat(base))
+            .abs()
+            .to_cols_array()
+            .into_iter()
+            .fold(0.0f32, f32::max);
+        assert!(d <= 2.0 * cq::bound::UNIT, "to_mat4 scale {s}: {d}");
+        let inv = gpu.quat_inverse_each(&qs).unwrap();
+        let cpu_inv = cq::quat_inverse_each(&qs).unwrap();
+        let w = cq::exact::inverse(q);
+        let w = glam::DVec4::new(w.x, w.y, w.z, w.w);
+        for (what, got) in [("gpu", inv[0]), ("cpu", cpu_inv[0])] {
+            // Below the f32 normal range (|q| >= 1e20 gives |q^-1| <= 1e-20, normal; 1e38 gives
+            // denormal results) bits are lost; the relative bound holds where results are normal.
+            if w.abs().max_element() > 1e-36 {
+                let rel = (Vec4::from(got).as_dvec4() - w).abs().max_element() / w.abs().max_element();
+                assert!(rel <= 1e-6, "{what} inverse scale {s}: relative error {rel}");
+            }
+        }
+        let sl = gpu
+            .slerp_each(&qs, &[Quat::from_vec4(Vec4::W * s); 4], &[0.0; 4])
+            .unwrap();
+        assert!(sl[0].dot(base).abs() > 1.0 - 1e-6, "slerp scale {s}: {}", sl[0]);
+        let axes = vec![Vec3::new(s, -2.0 * s, 0.5 * s); 4];
+        let aa = gpu.quats_from_axis_angle(&axes, &[0.8; 4]).unwrap();
+        let cpu_aa = cq::quats_from_axis_angle(&axes, &[0.8; 4]).unwrap();
+        let b = cq::bound::from_axis_angle(0.8);
+        assert_quat_close(&format!("axis-angle scale {s}"), 0, aa[0], base.as_dquat(), b);
+        assert_quat_close(
+            &format!("cpu axis-angle scale {s}"),
+            0,
+            cpu_aa[0],
+            base.as_dquat(),
+            b,
+        );
+    }
+    // Bad axis and bad angle at the same index: the axis is named, on both sides.
+    let err = gpu.quats_from_axis_angle(&[Vec3::ZERO], &[f32::NAN]).unwrap_err();
+    assert!(
+        matches!(&err, Error::InvalidInput { argument, .. } if argument == "axes"),
+        "{err}"
+    );
+    let err = cq::quats_from_axis_angle(&[Vec3::ZERO], &[f32::NAN]).unwrap_err();
+    assert!(
+        matches!(&err, Error::InvalidInput { argument, .. } if argument == "axes"),
+        "{err}"
+    );
+    assert_no_validation_errors(gpu);
+}

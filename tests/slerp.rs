@@ -558,3 +558,42 @@ fn chunked_sampling_on_the_staging_path() {
     assert!(gpu.memory_stats().peak <= 2 << 20, "{:?}", gpu.memory_stats());
     assert_no_validation_errors(&gpu);
 }
+
+#[test]
+fn constant_data_counts_against_the_budget_across_threads() {
+    let budget = 4 << 20;
+    let Some(gpu) = gpu_with(GpuOptions {
+        memory_budget: budget,
+        ..test_options()
+    }) else {
+        return;
+    };
+    let mut r = rng(8);
+    let (times, keys) = random_tracks(&mut r, 50, 100);
+    let tracks = build(&times, &keys);
+    let sample_times: Vec<f32> = (0..200_000).map(|_| r.gen_range(-3.0..40.0)).collect();
+    let want = cs::sample_tracks(&tracks, &sample_times[..2000], SampleOptions::default()).unwrap();
+    std::thread::scope(|s| {
+        for _ in 0..4 {
+            s.spawn(|| {
+                let got = gpu
+                    .sample_tracks(&tracks, &sample_times[..2000], SampleOptions::default())
+                    .unwrap();
+                for k in 0..got.len() {
+                    assert!(diff_up_to_sign(got[k], want[k].as_dquat()) <= 2e-6);
+                }
+                // 800 KB of sample times as constant data in each of four threads.
+                let big = gpu
+                    .sample_tracks(&tracks, &sample_times, SampleOptions::default())
+                    .unwrap();
+                assert_eq!(big.len(), 50 * 200_000);
+            });
+        }
+    });
+    assert!(
+        gpu.memory_stats().peak <= budget,
+        "peak {} over budget {budget}",
+        gpu.memory_stats().peak
+    );
+    assert_no_validation_errors(&gpu);
+}

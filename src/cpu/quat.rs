@@ -76,9 +76,10 @@ pub fn quat_inverse_each(q: &[Quat]) -> Result<Vec<Quat>> {
         .enumerate()
         .map(|(i, q)| {
             unit_quat(*q, "q", Some(i))?;
-            Ok(Quat::from_vec4(
-                glam::Vec4::from(q.conjugate()) / q.length_squared(),
-            ))
+            // conj(q) / |q|^2 = conj(s) / (m |s|^2) with s = q / m, m the largest |component|.
+            let m = glam::Vec4::from(*q).abs().max_element();
+            let s = glam::Vec4::from(q.conjugate()) / m;
+            Ok(Quat::from_vec4(s / (s.length_squared() * m)))
         })
         .collect()
 }
@@ -89,9 +90,11 @@ pub fn quats_from_axis_angle(axes: &[Vec3], angles: &[f32]) -> Result<Vec<Quat>>
     (0..axes.len())
         .map(|i| {
             let a = axes[i];
-            if !a.is_finite() || a.length_squared() == 0.0 {
+            if !a.is_finite() || a == Vec3::ZERO {
                 return Err(Error::invalid("axes", Some(i), "axis is zero or not finite"));
             }
+            // Scale first so that |a|^2 neither overflows nor underflows.
+            let a = a / a.abs().max_element();
             if !angles[i].is_finite() {
                 return Err(Error::invalid("angles", Some(i), "angle is NaN or infinite"));
             }

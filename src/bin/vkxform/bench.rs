@@ -81,7 +81,11 @@ fn parse_sizes(s: &str) -> CliResult<Vec<usize>> {
             if !v.is_finite() || v < 0.0 {
                 return Err(format!("--n: `{t}` must be a finite, non-negative number").into());
             }
-            Ok((v * mul as f64) as usize)
+            let n = v * mul as f64;
+            if !(1.0..=4e9).contains(&n) {
+                return Err(format!("--n: `{t}` must be between 1 and 4G").into());
+            }
+            Ok(n as usize)
         })
         .collect()
 }
@@ -413,7 +417,12 @@ fn bench_sample(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliRes
     let keys = unit_quats(ntracks * nkeys, 12);
     let times: Vec<f32> = (0..nkeys).map(|k| k as f32 * 0.04).collect();
     let tracks = RotationTracks::new((0..ntracks).map(|i| (&times[..], &keys[i * nkeys..(i + 1) * nkeys])))?;
-    let nt = (n / ntracks).max(1);
+    if n < ntracks {
+        return Err(
+            format!("--n: sample needs at least {ntracks} samples (one time for every track)").into(),
+        );
+    }
+    let nt = n / ntracks;
     let sample_times: Vec<f32> = (0..nt).map(|j| -1.0 + 42.0 * j as f32 / nt as f32).collect();
     let n = nt * ntracks;
     let opts = SampleOptions::default();
