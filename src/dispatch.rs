@@ -30,6 +30,8 @@ pub(crate) struct Input<'a> {
     pub(crate) bytes: &'a [u8],
     pub(crate) stride: usize,
     pub(crate) resident: Option<&'a Allocation>,
+    /// Byte offset of item 0 inside `resident`.
+    pub(crate) resident_offset: u64,
 }
 
 /// A streamed output at descriptor binding `binding` (1..), host bytes or a resident buffer.
@@ -38,6 +40,8 @@ pub(crate) struct Output<'a> {
     pub(crate) bytes: &'a mut [u8],
     pub(crate) stride: usize,
     pub(crate) resident: Option<&'a Allocation>,
+    /// Byte offset of item 0 inside `resident`.
+    pub(crate) resident_offset: u64,
 }
 
 impl<'a> Input<'a> {
@@ -48,6 +52,7 @@ impl<'a> Input<'a> {
             bytes: bytemuck::cast_slice(data),
             stride: std::mem::size_of::<T>(),
             resident: None,
+            resident_offset: 0,
         }
     }
 
@@ -58,6 +63,7 @@ impl<'a> Input<'a> {
             bytes: &[],
             stride: std::mem::size_of::<T>(),
             resident: Some(&b.alloc),
+            resident_offset: 0,
         }
     }
 }
@@ -70,6 +76,7 @@ impl<'a> Output<'a> {
             stride: std::mem::size_of::<T>(),
             bytes: bytemuck::cast_slice_mut(data),
             resident: None,
+            resident_offset: 0,
         }
     }
 
@@ -80,6 +87,7 @@ impl<'a> Output<'a> {
             bytes: &mut [],
             stride: std::mem::size_of::<T>(),
             resident: Some(&b.alloc),
+            resident_offset: 0,
         }
     }
 }
@@ -91,6 +99,22 @@ impl Job<'_> {
             .iter()
             .map(|i| (i.binding, i.stride, i.resident))
             .chain(self.outputs.iter().map(|o| (o.binding, o.stride, o.resident)))
+    }
+
+    /// Byte offset of item 0 of the resident stream at `binding`.
+    fn resident_offset(&self, binding: u32) -> u64 {
+        self.inputs
+            .iter()
+            .filter(|i| i.binding == binding)
+            .map(|i| i.resident_offset)
+            .chain(
+                self.outputs
+                    .iter()
+                    .filter(|o| o.binding == binding)
+                    .map(|o| o.resident_offset),
+            )
+            .next()
+            .unwrap_or(0)
     }
 
     fn has_resident(&self) -> bool {
@@ -403,7 +427,7 @@ impl Gpu {
     /// the outputs belong to the caller.
     pub(crate) fn run_all_or_nothing(&self, job: Job<'_>) -> Result<()> {
         if self.plan(&job)?.chunks <= 1 {
-            return self.run(job);
+            return self.run_with(job, false);
         }
         let Job {
             kernel,
@@ -424,6 +448,7 @@ impl Gpu {
                 bytes: t.as_mut_slice(),
                 stride: o.stride,
                 resident: o.resident,
+                resident_offset: 0,
             })
             .collect();
         self.run(Job {
@@ -444,7 +469,224 @@ impl Gpu {
 
     /// Runs `job` to completion (see the module doc). Outputs of chunks that finished before an
     /// error stay written.
+    ///
+    /// Where `VK_EXT_external_memory_host` is available, large host slices are imported and read
+    /// or written in place instead of being copied: the items that fill whole kernel units run
+    /// on the imported memory, the remaining tail (fewer than one unit) through the copy path,
+    /// so no kernel touches caller memory past the slice.
     pub(crate) fn run(&self, job: Job<'_>) -> Result<()> {
+        self.run_with(job, true)
+    }
+
+    /// [`Gpu::run`]; `import_outputs: false` keeps outputs on the copy path (used where the
+    /// outputs are the caller's and must stay untouched if the call fails).
+    fn run_with(&self, job: Job<'_>, import_outputs: bool) -> Result<()> {
+        let Some(import) = &self.host_import else {
+            return self.run_streams(job);
+        };
+        let unit = self.kernels.items_per_invocation(job.kernel) as usize;
+        let main = job.items / unit * unit;
+        let min = self.options.zero_copy_min_bytes.max(1);
+        let wanted = |bytes: usize, resident: bool| !resident && bytes >= min;
+        if main == 0
+            || job.per_chunk.is_some()
+            || !(job
+                .inputs
+                .iter()
+                .any(|i| wanted(i.bytes.len(), i.resident.is_some()))
+                || (import_outputs
+                    && job
+                        .outputs
+                        .iter()
+                        .any(|o| wanted(o.bytes.len(), o.resident.is_some()))))
+        {
+            return self.run_streams(job);
+        }
+        let align = self.limits.storage_align.max(16);
+        let try_import = |ptr: *const u8, len: usize| -> Result<Option<(Allocation, u64)>> {
+            // SAFETY: the slice is borrowed for the whole call, and every path out of this
+            // function waits until the device no longer uses the import (see below).
+            match unsafe { Allocation::import_host(&self.device, &self.memory, import, ptr, len) }? {
+                Some((a, off)) if off % align == 0 => Ok(Some((a, off))),
+                Some((a, _)) => {
+                    unsafe { a.destroy(&self.device, &self.counters) };
+                    Ok(None)
+                }
+                None => Ok(None),
+            }
+        };
+        let mut imports: Vec<Option<(Allocation, u64)>> = Vec::new();
+        let mut failed = None;
+        let host_streams = job
+            .inputs
+            .iter()
+            .map(|i| (i.bytes.as_ptr(), i.stride, i.resident.is_some(), i.bytes.len()))
+            .chain(job.outputs.iter().map(|o| {
+                // Outputs that must not be imported count as resident (skipped) here.
+                (
+                    o.bytes.as_ptr(),
+                    o.stride,
+                    o.resident.is_some() || !import_outputs,
+                    o.bytes.len(),
+                )
+            }));
+        for (ptr, stride, resident, len) in host_streams {
+            imports.push(if failed.is_none() && wanted(len, resident) {
+                match try_import(ptr, main * stride) {
+                    Ok(i) => i,
+                    Err(e) => {
+                        failed = Some(e);
+                        None
+                    }
+                }
+            } else {
+                None
+            });
+        }
+        let free_imports = |imports: Vec<Option<(Allocation, u64)>>| {
+            for (a, _) in imports.into_iter().flatten() {
+                unsafe { a.destroy(&self.device, &self.counters) };
+            }
+        };
+        if let Some(e) = failed {
+            free_imports(imports);
+            return Err(e);
+        }
+        if imports.iter().all(Option::is_none) {
+            return self.run_streams(job);
+        }
+        let imported: u64 = imports.iter().flatten().map(|(a, _)| a.size()).sum();
+        self.counters.imported.fetch_add(imported, Ordering::SeqCst);
+
+        let Job {
+            kernel,
+            params,
+            items,
+            inputs,
+            outputs,
+            constants,
+            per_chunk: _,
+            bad_item,
+        } = job;
+        let nin = inputs.len();
+        let mut main_inputs = Vec::with_capacity(nin);
+        let mut tail_inputs = Vec::with_capacity(nin);
+        for (k, i) in inputs.into_iter().enumerate() {
+            let (head, tail) = if i.resident.is_some() {
+                (i.bytes, i.bytes)
+            } else {
+                i.bytes.split_at(main * i.stride)
+            };
+            let (resident, resident_offset) = match &imports[k] {
+                Some((a, off)) => (Some(a), *off),
+                None => (i.resident, i.resident_offset),
+            };
+            let tail_offset = i.resident_offset + (main * i.stride) as u64;
+            main_inputs.push(Input {
+                binding: i.binding,
+                bytes: if imports[k].is_some() { &[] } else { head },
+                stride: i.stride,
+                resident,
+                resident_offset,
+            });
+            tail_inputs.push(Input {
+                binding: i.binding,
+                bytes: tail,
+                stride: i.stride,
+                resident: i.resident,
+                resident_offset: tail_offset,
+            });
+        }
+        let mut main_outputs = Vec::with_capacity(outputs.len());
+        let mut tail_outputs = Vec::with_capacity(outputs.len());
+        for (k, o) in outputs.into_iter().enumerate() {
+            let k = nin + k;
+            let Output {
+                binding,
+                bytes,
+                stride,
+                resident: o_resident,
+                resident_offset: o_offset,
+            } = o;
+            let (head, tail) = if o_resident.is_some() {
+                (&mut [][..], bytes)
+            } else {
+                bytes.split_at_mut(main * stride)
+            };
+            let (resident, resident_offset) = match &imports[k] {
+                Some((a, off)) => (Some(a), *off),
+                None => (o_resident, o_offset),
+            };
+            main_outputs.push(Output {
+                binding,
+                bytes: if imports[k].is_some() { &mut [] } else { head },
+                stride,
+                resident,
+                resident_offset,
+            });
+            tail_outputs.push(Output {
+                binding,
+                bytes: tail,
+                stride,
+                resident: o_resident,
+                resident_offset: o_offset + (main * stride) as u64,
+            });
+        }
+        let tail_constants: Vec<Constant<'_>> = constants
+            .iter()
+            .map(|c| Constant {
+                binding: c.binding,
+                bytes: c.bytes,
+            })
+            .collect();
+        let mut result = self.run_streams(Job {
+            kernel,
+            params,
+            items: main,
+            inputs: main_inputs,
+            outputs: main_outputs,
+            constants,
+            per_chunk: None,
+            bad_item,
+        });
+        if matches!(result, Err(Error::Timeout { .. })) {
+            // The device may still read or write the caller's memory: it must finish before
+            // the borrow ends, however long that takes.
+            unsafe {
+                let _ = self.device.device_wait_idle();
+            }
+        }
+        free_imports(imports);
+        if result.is_ok() && main < items {
+            result = self
+                .run_streams(Job {
+                    kernel,
+                    params,
+                    items: items - main,
+                    inputs: tail_inputs,
+                    outputs: tail_outputs,
+                    constants: tail_constants,
+                    per_chunk: None,
+                    bad_item,
+                })
+                .map_err(|e| match e {
+                    Error::InvalidInput {
+                        argument,
+                        index: Some(i),
+                        reason,
+                    } => Error::InvalidInput {
+                        argument,
+                        index: Some(i + main),
+                        reason,
+                    },
+                    e => e,
+                });
+        }
+        result
+    }
+
+    /// [`Gpu::run`] without imports: every host stream goes through the slots.
+    fn run_streams(&self, job: Job<'_>) -> Result<()> {
         let n = job.items;
         if n == 0 {
             return Ok(());
@@ -646,8 +888,14 @@ impl Gpu {
             let resident = job
                 .streams()
                 .find(|s| s.0 as usize == k + 1)
-                .and_then(|(_, stride, r)| {
-                    r.map(|r| (r.buffer, (start * stride) as u64, (padded * stride) as u64))
+                .and_then(|(b, stride, r)| {
+                    r.map(|r| {
+                        (
+                            r.buffer,
+                            job.resident_offset(b) + (start * stride) as u64,
+                            (padded * stride) as u64,
+                        )
+                    })
                 });
             let constant = resident.or_else(|| {
                 constants.as_ref().and_then(|c| {

@@ -3,7 +3,7 @@
 use crate::device_select::{self, Choice, DeviceInfo};
 use crate::error::{Error, Result, VkContext, INSTALL_HINT};
 use crate::kernels::Kernels;
-use crate::memory::{MemoryCounters, MemoryModel};
+use crate::memory::{HostImport, MemoryCounters, MemoryModel};
 use crate::options::{GpuOptions, MemoryStrategy, ShaderVariant};
 use crate::validation::{Messenger, ValidationLog, ValidationMessage, VALIDATION_LAYER};
 use crate::working_set::SlotPool;
@@ -34,6 +34,9 @@ pub struct MemoryStats {
     pub current: u64,
     /// Most bytes allocated at any one time since creation.
     pub peak: u64,
+    /// Caller memory read or written in place (zero-copy) so far, in bytes; not part of
+    /// `current` or `peak`.
+    pub imported: u64,
 }
 
 /// A Vulkan device ready to transform data. `Send + Sync`: share it between threads by
@@ -59,6 +62,8 @@ pub struct Gpu {
     pub(crate) timed_out: std::sync::atomic::AtomicBool,
     pub(crate) limits: Limits,
     pub(crate) options: GpuOptions,
+    /// Zero-copy import of caller memory, where enabled and offered.
+    pub(crate) host_import: Option<HostImport>,
 }
 
 impl std::fmt::Debug for Gpu {
@@ -200,12 +205,26 @@ impl Gpu {
         let queues = [vk::DeviceQueueCreateInfo::default()
             .queue_family_index(queue_family)
             .queue_priorities(&priorities)];
-        let dinfo = vk::DeviceCreateInfo::default().queue_create_infos(&queues);
+        let use_import = options.zero_copy && info.external_memory_host;
+        let ext_names = [ash::ext::external_memory_host::NAME.as_ptr()];
+        let mut dinfo = vk::DeviceCreateInfo::default().queue_create_infos(&queues);
+        if use_import {
+            dinfo = dinfo.enabled_extension_names(&ext_names);
+        }
         let device = unsafe { instance.create_device(physical, &dinfo, None) }
             .ctx("vkCreateDevice", "opening the device")?;
         partial.device = Some(device);
         let device = partial.device.as_ref().expect("just set");
         let queue = unsafe { device.get_device_queue(queue_family, 0) };
+        let host_import = use_import.then(|| {
+            let mut ext_props = vk::PhysicalDeviceExternalMemoryHostPropertiesEXT::default();
+            let mut props2 = vk::PhysicalDeviceProperties2::default().push_next(&mut ext_props);
+            unsafe { instance.get_physical_device_properties2(physical, &mut props2) };
+            HostImport {
+                fp: ash::ext::external_memory_host::Device::new(instance, device),
+                align: ext_props.min_imported_host_pointer_alignment.max(1),
+            }
+        });
 
         let props = unsafe { instance.get_physical_device_properties(physical) };
         let lim = &props.limits;
@@ -274,6 +293,7 @@ impl Gpu {
             timed_out: std::sync::atomic::AtomicBool::new(false),
             limits,
             options,
+            host_import,
         })
     }
 
@@ -297,6 +317,11 @@ impl Gpu {
         self.kernels.variant
     }
 
+    /// Whether large caller slices are read and written in place (`VK_EXT_external_memory_host`).
+    pub fn uses_zero_copy(&self) -> bool {
+        self.host_import.is_some()
+    }
+
     /// Whether streamed buffers are mapped in place (`true`) or staged through copies.
     pub fn uses_direct_memory(&self) -> bool {
         self.memory.direct
@@ -307,6 +332,7 @@ impl Gpu {
         MemoryStats {
             current: self.counters.current.load(Ordering::SeqCst),
             peak: self.counters.peak.load(Ordering::SeqCst),
+            imported: self.counters.imported.load(Ordering::SeqCst),
         }
     }
 

@@ -30,7 +30,7 @@ impl MappedPtr {
 /// Memory-type choices made once per device.
 #[derive(Debug, Clone)]
 pub(crate) struct MemoryModel {
-    props: vk::PhysicalDeviceMemoryProperties,
+    pub(crate) props: vk::PhysicalDeviceMemoryProperties,
     /// Whether streamed buffers are used mapped in place (no staging).
     pub(crate) direct: bool,
     /// Flush and invalidate even coherent memory.
@@ -117,6 +117,8 @@ impl MemoryModel {
 pub(crate) struct MemoryCounters {
     pub(crate) current: AtomicU64,
     pub(crate) peak: AtomicU64,
+    /// Bytes of caller memory imported (zero-copy) so far.
+    pub(crate) imported: AtomicU64,
 }
 
 impl MemoryCounters {
@@ -138,6 +140,15 @@ pub(crate) struct Allocation {
     alloc_size: u64,
     pub(crate) mapped: Option<MappedPtr>,
     coherent: bool,
+    /// Whether `alloc_size` is counted in the `Gpu`'s memory counters (imports are not).
+    counted: bool,
+}
+
+/// `VK_EXT_external_memory_host` on one device.
+pub(crate) struct HostImport {
+    pub(crate) fp: ash::ext::external_memory_host::Device,
+    /// `minImportedHostPointerAlignment`.
+    pub(crate) align: u64,
 }
 
 impl Allocation {
@@ -204,7 +215,90 @@ impl Allocation {
             alloc_size: req.size,
             mapped,
             coherent: flags.contains(vk::MemoryPropertyFlags::HOST_COHERENT) && !model.force_flush,
+            counted: true,
         })
+    }
+
+    /// Imports the host pages that hold `len` bytes at `ptr` as a storage buffer. Returns the
+    /// buffer and the offset of `ptr` inside it, or `None` where the driver offers no
+    /// host-coherent memory type for the pointer (the caller then copies instead).
+    ///
+    /// # Safety
+    /// The pages must stay valid (and, for device writes, exclusively borrowed) until the device
+    /// no longer uses the buffer.
+    pub(crate) unsafe fn import_host(
+        device: &ash::Device,
+        model: &MemoryModel,
+        import: &HostImport,
+        ptr: *const u8,
+        len: usize,
+    ) -> Result<Option<(Self, u64)>> {
+        let during = "importing host memory";
+        let align = import.align.max(1);
+        let addr = ptr as u64;
+        let base = addr / align * align;
+        let end = align_up(addr + len as u64, align);
+        let size = end - base;
+        let handle = vk::ExternalMemoryHandleTypeFlags::HOST_ALLOCATION_EXT;
+        let mut external = vk::ExternalMemoryBufferCreateInfo::default().handle_types(handle);
+        let info = vk::BufferCreateInfo::default()
+            .size(size)
+            .usage(vk::BufferUsageFlags::STORAGE_BUFFER)
+            .sharing_mode(vk::SharingMode::EXCLUSIVE)
+            .push_next(&mut external);
+        let buffer = unsafe { device.create_buffer(&info, None) }.ctx("vkCreateBuffer", during)?;
+        let req = unsafe { device.get_buffer_memory_requirements(buffer) };
+        let mut host_props = vk::MemoryHostPointerPropertiesEXT::default();
+        let r = unsafe {
+            (import.fp.fp().get_memory_host_pointer_properties_ext)(
+                device.handle(),
+                handle,
+                base as *const std::ffi::c_void,
+                &mut host_props,
+            )
+        };
+        let types = model.props.memory_types_as_slice();
+        let bits = req.memory_type_bits & host_props.memory_type_bits;
+        let pick = (0..types.len()).find(|&i| {
+            bits & (1 << i) != 0
+                && types[i]
+                    .property_flags
+                    .contains(vk::MemoryPropertyFlags::HOST_COHERENT)
+        });
+        let (Some(type_index), vk::Result::SUCCESS, true) = (pick, r, req.size <= size) else {
+            unsafe { device.destroy_buffer(buffer, None) };
+            return Ok(None);
+        };
+        let mut import_info = vk::ImportMemoryHostPointerInfoEXT::default()
+            .handle_type(handle)
+            .host_pointer(base as *mut std::ffi::c_void);
+        let alloc = vk::MemoryAllocateInfo::default()
+            .allocation_size(size)
+            .memory_type_index(type_index as u32)
+            .push_next(&mut import_info);
+        let memory = match unsafe { device.allocate_memory(&alloc, None) } {
+            Ok(m) => m,
+            Err(_) => {
+                unsafe { device.destroy_buffer(buffer, None) };
+                return Ok(None);
+            }
+        };
+        if let Err(r) = unsafe { device.bind_buffer_memory(buffer, memory, 0) } {
+            unsafe {
+                device.destroy_buffer(buffer, None);
+                device.free_memory(memory, None);
+            }
+            return Err(Error::vk("vkBindBufferMemory", during, r));
+        }
+        let a = Allocation {
+            buffer,
+            memory,
+            alloc_size: size,
+            mapped: None,
+            coherent: true,
+            counted: false,
+        };
+        Ok(Some((a, addr - base)))
     }
 
     /// Bytes of the memory behind the buffer.
@@ -247,7 +341,9 @@ impl Allocation {
             device.destroy_buffer(self.buffer, None);
             device.free_memory(self.memory, None);
         }
-        counters.sub(self.alloc_size);
+        if self.counted {
+            counters.sub(self.alloc_size);
+        }
     }
 }
 

@@ -76,7 +76,15 @@ pub struct GpuOptions {
     pub force_flush: bool,
     /// Caps `maxComputeWorkGroupCount[0]` below the device's limit (tests dispatch splitting).
     pub max_workgroups_per_dispatch: Option<u32>,
+    /// Reads and writes large caller slices in place through `VK_EXT_external_memory_host`
+    /// where the device offers it, instead of copying them (see `Gpu::run`'s docs in README).
+    pub zero_copy: bool,
+    /// Smallest slice, in bytes, worth importing instead of copying.
+    pub zero_copy_min_bytes: usize,
 }
+
+/// Default for [`GpuOptions::zero_copy_min_bytes`].
+pub const DEFAULT_ZERO_COPY_MIN_BYTES: usize = 1 << 20;
 
 impl Default for GpuOptions {
     fn default() -> Self {
@@ -90,13 +98,16 @@ impl Default for GpuOptions {
             memory: MemoryStrategy::Auto,
             force_flush: false,
             max_workgroups_per_dispatch: None,
+            zero_copy: true,
+            zero_copy_min_bytes: DEFAULT_ZERO_COPY_MIN_BYTES,
         }
     }
 }
 
 impl GpuOptions {
     /// Defaults, then `VKXFORM_DEVICE` (selector), `VKXFORM_VALIDATION=1`,
-    /// `VKXFORM_MEMORY_BUDGET` (bytes, or with a K/M/G suffix) and `VKXFORM_TIMEOUT_MS`.
+    /// `VKXFORM_MEMORY_BUDGET` (bytes, or with a K/M/G suffix), `VKXFORM_TIMEOUT_MS` and
+    /// `VKXFORM_ZERO_COPY=0` (always copy).
     pub fn from_env() -> Self {
         let mut o = GpuOptions::default();
         if let Ok(s) = std::env::var("VKXFORM_DEVICE") {
@@ -112,6 +123,9 @@ impl GpuOptions {
             .and_then(|s| parse_size(&s))
         {
             o.memory_budget = b;
+        }
+        if let Ok(s) = std::env::var("VKXFORM_ZERO_COPY") {
+            o.zero_copy = !matches!(s.trim(), "0" | "false" | "no" | "off");
         }
         if let Some(ms) = std::env::var("VKXFORM_TIMEOUT_MS")
             .ok()

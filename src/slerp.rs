@@ -335,12 +335,14 @@ impl Gpu {
                 Input {
                     binding: 4,
                     resident: None,
+                    resident_offset: 0,
                     bytes: bytemuck::cast_slice(time),
                     stride: 4,
                 },
                 Input {
                     binding: 5,
                     resident: None,
+                    resident_offset: 0,
                     bytes: bytemuck::cast_slice(track),
                     stride: 4,
                 },
@@ -348,6 +350,7 @@ impl Gpu {
             outputs: vec![Output {
                 binding: 6,
                 resident: None,
+                resident_offset: 0,
                 bytes: bytemuck::cast_slice_mut(&mut out),
                 stride: 16,
             }],
