@@ -60,16 +60,14 @@ void locate(uint k, float t, out uint key, out float u) {
         u = 0.0;
         return;
     }
-    // times[a] <= t < times[b]
+    // Branch-free binary search for the last key time <= t (times[lo] <= t < times[hi]): the
+    // loop runs ceil(log2(keys)) times with a select instead of a branch around the load.
     uint a = lo;
-    uint b = hi;
-    while (b - a > 1u) {
-        uint mid = (a + b) / 2u;
-        if (times[mid] <= t) {
-            a = mid;
-        } else {
-            b = mid;
-        }
+    uint len = hi - lo + 1u;
+    while (len > 1u) {
+        uint step = len / 2u;
+        a = times[a + step] <= t ? a + step : a;
+        len -= step;
     }
     key = a;
     precise float du = t - times[a];

@@ -53,7 +53,7 @@ pub use error::{Error, Result, INSTALL_HINT};
 pub use gpu::{enumerate_devices, Gpu, MemoryStats};
 pub use options::{
     parse_size, DeviceSelector, GpuOptions, MemoryStrategy, ShaderVariant, DEFAULT_LOCAL_SIZE,
-    DEFAULT_MEMORY_BUDGET, DEFAULT_TIMEOUT,
+    DEFAULT_MEMORY_BUDGET, DEFAULT_TIMEOUT, DEFAULT_ZERO_COPY_MIN_BYTES,
 };
 pub use tracks::{Extrapolation, Interpolation, RotationTracks, SampleOptions, TransformTracks, Vec3Tracks};
 pub use validation::{Severity, ValidationMessage};

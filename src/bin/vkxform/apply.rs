@@ -41,6 +41,9 @@ Formats, chosen by extension: .ply (ASCII, binary little- or big-endian), .npy (
 float arrays) and .xyz32 (raw little-endian f32 x, y, z). When IN and OUT have the same
 format everything else in the file is kept (PLY: header, extra properties such as
 colours, faces; NPY: header); otherwise only the positions are converted.
+The arithmetic is f32: double-precision files (PLY double, NPY f8) are read into f32,
+transformed and written back as double, so they keep about 7 significant digits, and
+values beyond the f32 range (magnitude above about 3.4e38) are rejected.
 PLY normals (nx, ny, nz) are unit vectors: they are transformed by the inverse transpose
 of the matrix's upper 3x3 and then renormalised to unit length (zero normals stay zero),
 so with normals the transform must be invertible.

@@ -129,9 +129,11 @@ pub fn inspect(path: &Path) -> Result<FileInfo, FormatError> {
 ///
 /// `f` gets the positions and, where the input has them and the output keeps
 /// them, the normals, as f32 x, y, z triples; f64 input is converted to f32
-/// and back. `progress(done_points, total_points)` is called after each
-/// chunk (never for a file without points). Returns the header information
-/// of the file written.
+/// and back (NaN and infinities pass through; a finite f64 of magnitude above
+/// `f32::MAX` is a [`FormatError::InvalidValue`] naming the file, its byte
+/// offset or line, and the point). `progress(done_points, total_points)` is
+/// called after each chunk (never for a file without points). Returns the
+/// header information of the file written.
 ///
 /// The output format is chosen by `output`'s extension:
 /// * Same format as the input: everything else is kept. PLY keeps its header
@@ -345,18 +347,66 @@ pub(crate) fn encode_triples(pos: &[[f32; 3]], precision: Precision, be: bool, o
 }
 
 /// Decodes f32 or f64 triples (`buf` holds whole triples) into `out`.
-pub(crate) fn decode_triples(buf: &[u8], precision: Precision, be: bool, out: &mut Vec<[f32; 3]>) {
+///
+/// An f64 value outside the f32 range (see [`f64_to_f32`]) stops decoding with
+/// `Err((k, v))`: `k` is the value's index in `buf` (in values, not bytes) and `v` the
+/// value; turn it into a [`FormatError`] with [`triple_range_error`].
+pub(crate) fn decode_triples(
+    buf: &[u8],
+    precision: Precision,
+    be: bool,
+    out: &mut Vec<[f32; 3]>,
+) -> Result<(), (usize, f64)> {
     let size = precision.size();
-    for rec in buf.chunks_exact(3 * size) {
+    for (i, rec) in buf.chunks_exact(3 * size).enumerate() {
         let mut p = [0f32; 3];
         for (k, c) in rec.chunks_exact(size).enumerate() {
             p[k] = match precision {
                 Precision::F32 => get_f32(c, be),
-                Precision::F64 => get_f64(c, be) as f32,
+                Precision::F64 => {
+                    let v = get_f64(c, be);
+                    f64_to_f32(v).ok_or((3 * i + k, v))?
+                }
             };
         }
         out.push(p);
     }
+    Ok(())
+}
+
+/// Converts an f64 coordinate to f32, the precision vkxform computes in. NaN and
+/// infinities pass through as they are; a finite value of magnitude above `f32::MAX`
+/// gives `None` (a plain cast would silently make it infinite).
+pub(crate) fn f64_to_f32(v: f64) -> Option<f32> {
+    (!v.is_finite() || v.abs() <= f64::from(f32::MAX)).then_some(v as f32)
+}
+
+/// The error for a coordinate outside the f32 range: `what` names the coordinate and
+/// its point, `found` is the value as shown to the user.
+pub(crate) fn range_error(path: &Path, at: Location, what: &str, found: &str) -> FormatError {
+    FormatError::InvalidValue {
+        path: path.to_path_buf(),
+        at,
+        expected: format!(
+            "{what} within the f32 range (magnitude at most {:e}) that vkxform computes in",
+            f32::MAX
+        ),
+        found: format!("{found}, which is outside the f32 range"),
+    }
+}
+
+/// The error for the `Err((k, v))` of [`decode_triples`] on a chunk of f64 triples read
+/// from `path` at byte offset `start`, whose first point has index `first`.
+pub(crate) fn triple_range_error(path: &Path, start: u64, first: u64, (k, v): (usize, f64)) -> FormatError {
+    let size = Precision::F64.size() as u64;
+    let axis = ["x", "y", "z"][k % 3];
+    let point = first + (k / 3) as u64;
+    range_error(
+        path,
+        Location::Offset(start + k as u64 * size),
+        &format!("coordinate {axis} (column {}) of point {point}", k % 3),
+        &format!("{v:e}"),
+    )
 }
 
 /// Reads an f32 from the first 4 bytes of `b`.
@@ -664,7 +714,7 @@ mod tests {
                 encode_triples(&pts, prec, be, &mut buf);
                 assert_eq!(buf.len(), 2 * 3 * prec.size());
                 let mut back = Vec::new();
-                decode_triples(&buf, prec, be, &mut back);
+                assert_eq!(decode_triples(&buf, prec, be, &mut back), Ok(()));
                 assert_eq!(back, pts);
             }
         }

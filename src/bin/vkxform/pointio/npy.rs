@@ -2,7 +2,9 @@
 //! float32/float64 arrays, in either byte order, and version 1.0 writing.
 
 use crate::pointio::error::show_bytes;
-use crate::pointio::{decode_triples, encode_triples, FileInfo, Format, FormatError, Input, Location};
+use crate::pointio::{
+    decode_triples, encode_triples, triple_range_error, FileInfo, Format, FormatError, Input, Location,
+};
 use crate::pointio::{Output, PointSource, Precision};
 
 const MAGIC: &[u8; 6] = b"\x93NUMPY";
@@ -576,7 +578,8 @@ impl PointSource for NpySource {
             self.hdr.precision,
             self.hdr.info.big_endian,
             &mut self.pos,
-        );
+        )
+        .map_err(|bad| triple_range_error(&inp.path, start, self.done, bad))?;
         self.done += n as u64;
         Ok(())
     }

@@ -2,7 +2,8 @@
 //! of everything else, in ASCII, binary little-endian and binary big-endian.
 
 use crate::pointio::error::show_bytes;
-use crate::pointio::{get_f32, get_f64, FileInfo, Format, FormatError, Input, Line, Location};
+use crate::pointio::{f64_to_f32, get_f32, get_f64, range_error};
+use crate::pointio::{FileInfo, Format, FormatError, Input, Line, Location};
 use crate::pointio::{Output, PointSource, Precision};
 use std::path::Path;
 
@@ -569,11 +570,15 @@ fn decode_int(b: &[u8], ty: ScalarType, be: bool) -> i64 {
     }
 }
 
-/// Decodes a float or double coordinate.
-fn decode_coord(b: &[u8], ty: ScalarType, be: bool) -> f32 {
+/// Decodes a float or double coordinate; a double outside the f32 range (see
+/// [`f64_to_f32`]) gives `Err` with its value.
+fn decode_coord(b: &[u8], ty: ScalarType, be: bool) -> Result<f32, f64> {
     match ty {
-        ScalarType::Double => get_f64(b, be) as f32,
-        _ => get_f32(b, be),
+        ScalarType::Double => {
+            let v = get_f64(b, be);
+            f64_to_f32(v).ok_or(v)
+        }
+        _ => Ok(get_f32(b, be)),
     }
 }
 
@@ -613,12 +618,24 @@ fn parse_int(tok: &[u8], ty: ScalarType) -> Option<i64> {
     (lo..=hi).contains(&v).then_some(v)
 }
 
+/// Why an ASCII coordinate token was refused.
+#[derive(Debug, PartialEq, Eq)]
+enum BadCoord {
+    /// The token is not a number.
+    NotANumber,
+    /// A double outside the f32 range (see [`f64_to_f32`]).
+    OutOfRange,
+}
+
 /// Parses an ASCII coordinate token of type float or double.
-fn parse_coord(tok: &[u8], ty: ScalarType) -> Option<f32> {
-    let s = std::str::from_utf8(tok).ok()?;
+fn parse_coord(tok: &[u8], ty: ScalarType) -> Result<f32, BadCoord> {
+    let s = std::str::from_utf8(tok).map_err(|_| BadCoord::NotANumber)?;
     match ty {
-        ScalarType::Double => s.parse::<f64>().ok().map(|v| v as f32),
-        _ => s.parse::<f32>().ok(),
+        ScalarType::Double => {
+            let v = s.parse::<f64>().map_err(|_| BadCoord::NotANumber)?;
+            f64_to_f32(v).ok_or(BadCoord::OutOfRange)
+        }
+        _ => s.parse::<f32>().map_err(|_| BadCoord::NotANumber),
     }
 }
 
@@ -935,15 +952,27 @@ impl PlySource {
                 let mut vals = [0f32; 6];
                 for c in &self.hdr.coords {
                     let t = self.tokens[self.prop_tok[c.prop]];
-                    let Some(v) = parse_coord(&raw[t.0..t.1], c.ty) else {
-                        return Err(FormatError::InvalidValue {
-                            path: inp.path.clone(),
-                            at: Location::Line(self.line),
-                            expected: format!("a {} coordinate", c.ty.name()),
-                            found: format!("`{}`", raw[t.0..t.1].escape_ascii()),
-                        });
+                    let tok = &raw[t.0..t.1];
+                    vals[c.slot] = match parse_coord(tok, c.ty) {
+                        Ok(v) => v,
+                        Err(BadCoord::NotANumber) => {
+                            return Err(FormatError::InvalidValue {
+                                path: inp.path.clone(),
+                                at: Location::Line(self.line),
+                                expected: format!("a {} coordinate", c.ty.name()),
+                                found: format!("`{}`", tok.escape_ascii()),
+                            });
+                        }
+                        Err(BadCoord::OutOfRange) => {
+                            let name = &el.properties[c.prop].name;
+                            return Err(range_error(
+                                &inp.path,
+                                Location::Line(self.line),
+                                &format!("coordinate `{name}` of vertex number {}", self.done),
+                                &format!("`{}`", tok.escape_ascii()),
+                            ));
+                        }
                     };
-                    vals[c.slot] = v;
                     self.spans.push(t);
                 }
                 self.take_values(vals);
@@ -974,7 +1003,20 @@ impl PlySource {
             for c in &self.hdr.coords {
                 let s = self.prop_tok[c.prop];
                 let span = (s, s + c.ty.size());
-                vals[c.slot] = decode_coord(&self.raw[span.0..span.1], c.ty, be);
+                vals[c.slot] = match decode_coord(&self.raw[span.0..span.1], c.ty, be) {
+                    Ok(v) => v,
+                    Err(v) => {
+                        // `raw` ends with this record, which ends at `inp.pos`.
+                        let offset = inp.pos - (self.raw.len() - s) as u64;
+                        let name = &self.hdr.info.elements[self.hdr.vertex].properties[c.prop].name;
+                        return Err(range_error(
+                            &inp.path,
+                            Location::Offset(offset),
+                            &format!("coordinate `{name}` of vertex number {idx}"),
+                            &format!("{v:e}"),
+                        ));
+                    }
+                };
                 self.spans.push(span);
             }
             self.take_values(vals);

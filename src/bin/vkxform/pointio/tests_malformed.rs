@@ -609,3 +609,125 @@ fn io_errors_name_the_path() {
     );
     assert_eq!(listing(d.path()), vec!["a.xyz32", "sub.ply"]);
 }
+
+// ---------- f64 values beyond the f32 range ----------
+
+/// The parts every out-of-f32-range message has.
+const OUT_OF_RANGE: [&str; 3] = [
+    "outside the f32 range",
+    "that vkxform computes in",
+    "3.4028235e38",
+];
+
+fn out_of_range(e: &FormatError, loc: Location, parts: &[&str]) {
+    assert!(matches!(e, FormatError::InvalidValue { .. }), "{e}");
+    at(e, loc);
+    contains(e, &OUT_OF_RANGE);
+    contains(e, parts);
+}
+
+/// Binary little-endian PLY of doubles (x red y z): point 0 is in range,
+/// point 1 has `bad` in `prop`.
+fn ply_le_doubles(bad: f64, prop: usize) -> (Vec<u8>, u64) {
+    let h = "ply\nformat binary_little_endian 1.0\nelement vertex 2\nproperty double x\n\
+             property uchar red\nproperty double y\nproperty double z\nend_header\n";
+    let mut b = h.as_bytes().to_vec();
+    for p in 0..2 {
+        for k in 0..3 {
+            let v = if p == 1 && k == prop {
+                bad
+            } else {
+                (p * 3 + k) as f64
+            };
+            b.extend_from_slice(&v.to_le_bytes());
+            if k == 0 {
+                b.push(7);
+            }
+        }
+    }
+    let in_rec = [0, 9, 17][prop];
+    (b, h.len() as u64 + 25 + in_rec)
+}
+
+#[test]
+fn ply_binary_double_beyond_f32_range() {
+    let (b, off) = ply_le_doubles(1e300, 0);
+    for out in ["o.ply", "o.npy", "o.xyz32"] {
+        let e = expect_failure("big.ply", &b, out);
+        out_of_range(&e, Location::Offset(off), &["1e300", "`x`", "vertex number 1"]);
+    }
+    let (b, off) = ply_le_doubles(-3.5e38, 1);
+    let e = expect_failure("big.ply", &b, "o.ply");
+    out_of_range(&e, Location::Offset(off), &["-3.5e38", "`y`", "vertex number 1"]);
+    let (b, off) = ply_le_doubles(f64::MAX, 2);
+    let e = expect_failure("big.ply", &b, "o.ply");
+    out_of_range(&e, Location::Offset(off), &["`z`", "vertex number 1"]);
+}
+
+#[test]
+fn ply_binary_variable_record_double_beyond_f32_range() {
+    let h = "ply\nformat binary_big_endian 1.0\nelement vertex 2\n\
+             property list uchar int idx\nproperty double x\nproperty double y\n\
+             property double z\nend_header\n";
+    let mut b = h.as_bytes().to_vec();
+    // Point 0: 2 list items; point 1: 1 item, then z = 1e300.
+    b.push(2);
+    b.extend_from_slice(&[0u8; 8]);
+    for v in [1.0f64, 2.0, 3.0] {
+        b.extend_from_slice(&v.to_be_bytes());
+    }
+    b.push(1);
+    b.extend_from_slice(&[0u8; 4]);
+    for v in [4.0f64, 5.0, 1e300] {
+        b.extend_from_slice(&v.to_be_bytes());
+    }
+    let off = h.len() as u64 + (1 + 8 + 24) + (1 + 4 + 16);
+    let e = expect_failure("var.ply", &b, "o.ply");
+    out_of_range(&e, Location::Offset(off), &["1e300", "`z`", "vertex number 1"]);
+}
+
+#[test]
+fn ply_ascii_double_beyond_f32_range() {
+    let h = "ply\nformat ascii 1.0\nelement vertex 3\nproperty double x\nproperty double y\n\
+             property double z\nproperty uchar red\nend_header\n";
+    for (body, line, parts) in [
+        (
+            "1 2 3 4\n5 1e300 7 8\n9 1 1 1\n",
+            10,
+            &["`1e300`", "`y`", "vertex number 1"][..],
+        ),
+        (
+            "1 2 3 4\n5 6 7 8\n9 1 -3.5e38 1\n",
+            11,
+            &["`-3.5e38`", "`z`", "vertex number 2"],
+        ),
+    ] {
+        let b = format!("{h}{body}").into_bytes();
+        for out in ["o.ply", "o.npy"] {
+            let e = expect_failure("big.ply", &b, out);
+            out_of_range(&e, Location::Line(line), parts);
+        }
+    }
+}
+
+#[test]
+fn npy_f8_beyond_f32_range() {
+    for descr in ["<f8", ">f8"] {
+        let dict = format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': (3, 3), }}");
+        let mut b = npy_header(1, &dict);
+        let hlen = b.len() as u64;
+        let mut vals = [0f64; 9];
+        vals[5] = 1e300;
+        for v in vals {
+            b.extend_from_slice(&if descr == "<f8" {
+                v.to_le_bytes()
+            } else {
+                v.to_be_bytes()
+            });
+        }
+        for out in ["o.npy", "o.ply", "o.xyz32"] {
+            let e = expect_failure("big.npy", &b, out);
+            out_of_range(&e, Location::Offset(hlen + 5 * 8), &["1e300", "point 1", "z"]);
+        }
+    }
+}

@@ -514,3 +514,86 @@ fn same_file_is_refused() {
         check(&d.path().join("sym.xyz32"));
     }
 }
+
+#[test]
+fn f64_nan_and_infinities_pass_through() {
+    let d = tmp();
+    let max = f64::from(f32::MAX);
+    let vals = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, max, -max, 0.5];
+    let want = |got: &[[f32; 3]]| {
+        assert_eq!(got.len(), 2);
+        let flat: Vec<f32> = got.iter().flatten().copied().collect();
+        assert!(flat[0].is_nan(), "{flat:?}");
+        assert_eq!(
+            &flat[1..],
+            &[f32::INFINITY, f32::NEG_INFINITY, f32::MAX, -f32::MAX, 0.5]
+        );
+    };
+    let decode = |b: &[u8], be: bool| -> Vec<[f32; 3]> {
+        b.chunks_exact(24)
+            .map(|c| {
+                let g = |k: usize| {
+                    let a: [u8; 8] = c[k..k + 8].try_into().expect("8 bytes");
+                    (if be {
+                        f64::from_be_bytes(a)
+                    } else {
+                        f64::from_le_bytes(a)
+                    }) as f32
+                };
+                [g(0), g(8), g(16)]
+            })
+            .collect()
+    };
+    let seen = |p: Pts, _: Option<Pts>| -> Result<(), Infallible> {
+        want(p);
+        Ok(())
+    };
+
+    // Binary little-endian PLY.
+    let h = "ply\nformat binary_little_endian 1.0\nelement vertex 2\nproperty double x\n\
+             property double y\nproperty double z\nend_header\n";
+    let mut b = h.as_bytes().to_vec();
+    for v in vals {
+        b.extend_from_slice(&v.to_le_bytes());
+    }
+    let input = write(d.path(), "le.ply", &b);
+    run(&input, &d.path().join("le_out.ply"), 4, seen).expect("binary ply");
+    let out = fs::read(d.path().join("le_out.ply")).expect("read");
+    want(&decode(&out[h.len()..], false));
+    run(&input, &d.path().join("le.xyz32"), 1, identity).expect("to xyz32");
+    want(&read_xyz(&d.path().join("le.xyz32")));
+
+    // ASCII PLY.
+    let h = "ply\nformat ascii 1.0\nelement vertex 2\nproperty double x\nproperty double y\n\
+             property double z\nend_header\n";
+    let body = format!("nan inf -inf\n{max:e} {:e} 0.5\n", -max);
+    let input = write(d.path(), "a.ply", format!("{h}{body}").as_bytes());
+    run(&input, &d.path().join("a_out.ply"), 4, seen).expect("ascii ply");
+    let text = fs::read_to_string(d.path().join("a_out.ply")).expect("read");
+    let toks: Vec<f64> = text[h.len()..]
+        .split_whitespace()
+        .map(|t| t.parse().expect("number"))
+        .collect();
+    want(&[
+        [toks[0] as f32, toks[1] as f32, toks[2] as f32],
+        [toks[3] as f32, toks[4] as f32, toks[5] as f32],
+    ]);
+
+    // NPY <f8 and >f8.
+    for descr in ["<f8", ">f8"] {
+        let dict = format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': (2, 3), }}");
+        let mut b = npy_header(1, &dict);
+        let hlen = b.len();
+        for v in vals {
+            b.extend_from_slice(&if descr == "<f8" {
+                v.to_le_bytes()
+            } else {
+                v.to_be_bytes()
+            });
+        }
+        let input = write(d.path(), "p.npy", &b);
+        run(&input, &d.path().join("p_out.npy"), 2, seen).expect("npy");
+        let out = fs::read(d.path().join("p_out.npy")).expect("read");
+        want(&decode(&out[hlen..], descr == ">f8"));
+    }
+}

@@ -1,6 +1,8 @@
 //! xyz32: raw little-endian f32 x, y, z triples without a header.
 
-use crate::pointio::{decode_triples, encode_triples, FileInfo, Format, FormatError, Input, Location};
+use crate::pointio::{
+    decode_triples, encode_triples, triple_range_error, FileInfo, Format, FormatError, Input, Location,
+};
 use crate::pointio::{Output, PointSource, Precision};
 
 /// Bytes per point.
@@ -79,7 +81,8 @@ impl PointSource for XyzSource {
             });
         }
         self.pos.clear();
-        decode_triples(&self.buf, Precision::F32, false, &mut self.pos);
+        decode_triples(&self.buf, Precision::F32, false, &mut self.pos)
+            .map_err(|bad| triple_range_error(&inp.path, start, self.done, bad))?;
         self.done += n as u64;
         Ok(())
     }
