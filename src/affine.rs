@@ -9,7 +9,7 @@
 //! arithmetic says (point clouds use NaN for missing samples).
 
 use crate::dispatch::{BadItem, Input, Job, Output};
-use crate::error::{Error, Result};
+use crate::error::{check_len, Error, Result};
 use crate::gpu::Gpu;
 use crate::kernels::Kernel;
 use glam::{Mat4, Vec3, Vec4};
@@ -63,22 +63,6 @@ pub fn normal_matrix(m: &Mat4) -> Result<Mat4> {
 /// `m` with its translation removed: what vectors (w = 0) see.
 pub(crate) fn linear_part(m: &Mat4) -> Mat4 {
     Mat4::from_cols(m.x_axis, m.y_axis, m.z_axis, Vec4::W)
-}
-
-pub(crate) fn check_len(
-    argument: &'static str,
-    got: usize,
-    other: &'static str,
-    expected: usize,
-) -> Result<()> {
-    if got != expected {
-        return Err(Error::invalid(
-            argument,
-            None,
-            format!("has {got} elements but `{other}` has {expected}"),
-        ));
-    }
-    Ok(())
 }
 
 /// The one-matrix kernel over `items` items from `src` to `dst`.

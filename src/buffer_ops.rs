@@ -1,10 +1,10 @@
 //! Every operation on resident [`GpuBuffer`]s: the `_buf` forms. Same kernels, checks and
 //! semantics as the slice forms; the data never leaves the device.
 
-use crate::affine::{check_affine, check_len, each_job, linear_part, normal_matrix};
+use crate::affine::{check_affine, each_job, linear_part, normal_matrix};
 use crate::buffer::GpuBuffer;
 use crate::dispatch::{Input, Output};
-use crate::error::{Error, Result};
+use crate::error::{check_len, Error, Result};
 use crate::gpu::Gpu;
 use crate::quat::{rotate_each_job, rotate_job, unit_quat};
 use crate::slerp::interpolate_job;

@@ -106,6 +106,18 @@ impl Error {
     }
 }
 
+/// Fails with [`Error::InvalidInput`] on `argument` unless it has as many elements as `other`.
+pub(crate) fn check_len(argument: &str, got: usize, other: &str, expected: usize) -> Result<()> {
+    if got != expected {
+        return Err(Error::invalid(
+            argument,
+            None,
+            format!("has {got} elements but `{other}` has {expected}"),
+        ));
+    }
+    Ok(())
+}
+
 /// Attaches the Vulkan call name and context to a `VkResult`.
 pub(crate) trait VkContext<T> {
     /// Converts the error with [`Error::vk`].

@@ -17,7 +17,7 @@
 //!   is the same matrix as glam's `Mat4::from_quat` (p' = M p).
 
 use crate::dispatch::{BadItem, Input, Job, Output};
-use crate::error::{Error, Result};
+use crate::error::{check_len, Error, Result};
 use crate::gpu::Gpu;
 use crate::kernels::Kernel;
 use glam::{Mat3, Mat4, Quat, Vec3};
@@ -45,17 +45,6 @@ pub fn unit_quat(q: Quat, argument: &str, index: Option<usize>) -> Result<Quat> 
         return Ok(Quat::from_vec4(glam::Vec4::from(q) / m).normalize());
     }
     Ok(q.normalize())
-}
-
-fn check_len(argument: &'static str, got: usize, other: &'static str, expected: usize) -> Result<()> {
-    if got != expected {
-        return Err(Error::invalid(
-            argument,
-            None,
-            format!("has {got} elements but `{other}` has {expected}"),
-        ));
-    }
-    Ok(())
 }
 
 pub(crate) const BAD_QUAT: &str = "quaternion is zero or has a NaN or infinite component";

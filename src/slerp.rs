@@ -17,24 +17,13 @@
 
 use crate::buffer::GpuBuffer;
 use crate::dispatch::{BadItem, Constant, Input, Job, Output};
-use crate::error::{Error, Result};
+use crate::error::{check_len, Error, Result};
 use crate::gpu::Gpu;
 use crate::kernels::Kernel;
 use crate::tracks::{
     Extrapolation, Interpolation, RotationTracks, SampleOptions, TransformTracks, Vec3Tracks,
 };
 use glam::{Mat4, Quat, Vec4};
-
-fn check_len(argument: &'static str, got: usize, other: &'static str, expected: usize) -> Result<()> {
-    if got != expected {
-        return Err(Error::invalid(
-            argument,
-            None,
-            format!("has {got} elements but `{other}` has {expected}"),
-        ));
-    }
-    Ok(())
-}
 
 /// Push parameters of the `sample_tracks` kernel (after the header).
 #[repr(C)]

@@ -277,21 +277,25 @@ where
         let times_arg = || format!("tracks[{i}].times");
         let keys_arg = || format!("tracks[{i}].keys");
         if ts.len() != ks.len() {
-            return Err(invalid(
+            return Err(Error::invalid(
                 keys_arg(),
                 None,
                 format!("{} times but {} keys", ts.len(), ks.len()),
             ));
         }
         if ts.is_empty() {
-            return Err(invalid(times_arg(), None, "track has no keys".into()));
+            return Err(Error::invalid(times_arg(), None, "track has no keys"));
         }
         for (k, &t) in ts.iter().enumerate() {
             if !t.is_finite() {
-                return Err(invalid(times_arg(), Some(k), format!("time {t} is not finite")));
+                return Err(Error::invalid(
+                    times_arg(),
+                    Some(k),
+                    format!("time {t} is not finite"),
+                ));
             }
             if k > 0 && t <= ts[k - 1] {
-                return Err(invalid(
+                return Err(Error::invalid(
                     times_arg(),
                     Some(k),
                     format!("time {t} is not greater than the previous time {}", ts[k - 1]),
@@ -300,7 +304,7 @@ where
         }
         let last = ts.len() - 1;
         if !(ts[last] - ts[0]).is_finite() {
-            return Err(invalid(
+            return Err(Error::invalid(
                 times_arg(),
                 Some(last),
                 format!("time span {} .. {} overflows f32", ts[0], ts[last]),
@@ -313,7 +317,7 @@ where
             let prev = if k > 0 { Some(keys[base + k - 1]) } else { None };
             match fix_key(key, prev) {
                 Ok(fixed) => keys.push(fixed),
-                Err(reason) => return Err(invalid(keys_arg(), Some(k), reason)),
+                Err(reason) => return Err(Error::invalid(keys_arg(), Some(k), reason)),
             }
         }
         times.extend_from_slice(ts);
@@ -328,8 +332,8 @@ type FlatParts<K> = (Vec<u32>, Vec<f32>, Vec<K>);
 /// Converts the running key total after track `track` into a `u32` offset.
 fn offset_u32(total: usize, track: usize) -> Result<u32, Error> {
     u32::try_from(total).map_err(|_| {
-        invalid(
-            "tracks".into(),
+        Error::invalid(
+            "tracks",
             Some(track),
             format!("total key count {total} exceeds u32::MAX"),
         )
@@ -349,14 +353,6 @@ fn normalize_robust(q: Quat) -> Option<Quat> {
     let s = v / m;
     let n = s / s.length();
     n.is_finite().then(|| Quat::from_vec4(n))
-}
-
-fn invalid(argument: String, index: Option<usize>, reason: String) -> Error {
-    Error::InvalidInput {
-        argument,
-        index,
-        reason,
-    }
 }
 
 #[cfg(test)]

@@ -3,20 +3,9 @@
 //! Same semantics as the GPU versions in [`crate::quat`]: rotations use the normalised
 //! quaternion, zero or non-finite quaternions are errors naming the argument and index.
 
-use crate::error::{Error, Result};
+use crate::error::{check_len, Error, Result};
 use crate::quat::unit_quat;
 use glam::{DQuat, DVec3, Mat3, Mat4, Quat, Vec3};
-
-fn same_len(argument: &str, got: usize, other: &str, expected: usize) -> Result<()> {
-    if got != expected {
-        return Err(Error::invalid(
-            argument,
-            None,
-            format!("has {got} elements but `{other}` has {expected}"),
-        ));
-    }
-    Ok(())
-}
 
 /// v' = q v q^-1 with glam's `Quat * Vec3` on the normalised q.
 pub fn rotate_vectors(q: Quat, v: &[Vec3]) -> Result<Vec<Vec3>> {
@@ -26,7 +15,7 @@ pub fn rotate_vectors(q: Quat, v: &[Vec3]) -> Result<Vec<Vec3>> {
 
 /// v'_i = q_i v_i q_i^-1.
 pub fn rotate_vectors_each(qs: &[Quat], v: &[Vec3]) -> Result<Vec<Vec3>> {
-    same_len("qs", qs.len(), "v", v.len())?;
+    check_len("qs", qs.len(), "v", v.len())?;
     qs.iter()
         .zip(v)
         .enumerate()
@@ -36,8 +25,8 @@ pub fn rotate_vectors_each(qs: &[Quat], v: &[Vec3]) -> Result<Vec<Vec3>> {
 
 /// p'_i = q_i p_i q_i^-1 + t_i.
 pub fn transform_points_rigid_each(rot: &[Quat], trans: &[Vec3], p: &[Vec3]) -> Result<Vec<Vec3>> {
-    same_len("rot", rot.len(), "p", p.len())?;
-    same_len("trans", trans.len(), "p", p.len())?;
+    check_len("rot", rot.len(), "p", p.len())?;
+    check_len("trans", trans.len(), "p", p.len())?;
     (0..p.len())
         .map(|i| Ok(unit_quat(rot[i], "rot", Some(i))? * p[i] + trans[i]))
         .collect()
@@ -45,7 +34,7 @@ pub fn transform_points_rigid_each(rot: &[Quat], trans: &[Vec3], p: &[Vec3]) -> 
 
 /// a_i b_i (glam `Quat * Quat`).
 pub fn quat_mul_each(a: &[Quat], b: &[Quat]) -> Result<Vec<Quat>> {
-    same_len("b", b.len(), "a", a.len())?;
+    check_len("b", b.len(), "a", a.len())?;
     (0..a.len())
         .map(|i| {
             for (arg, q) in [("a", a[i]), ("b", b[i])] {
@@ -86,7 +75,7 @@ pub fn quat_inverse_each(q: &[Quat]) -> Result<Vec<Quat>> {
 
 /// glam `Quat::from_axis_angle` on the normalised axis.
 pub fn quats_from_axis_angle(axes: &[Vec3], angles: &[f32]) -> Result<Vec<Quat>> {
-    same_len("angles", angles.len(), "axes", axes.len())?;
+    check_len("angles", angles.len(), "axes", axes.len())?;
     (0..axes.len())
         .map(|i| {
             let a = axes[i];

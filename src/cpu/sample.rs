@@ -98,7 +98,7 @@ pub fn sample_tracks_at(
         } else {
             ("time", track.len())
         };
-        return Err(invalid(
+        return Err(Error::invalid(
             longer,
             Some(m),
             format!("track has {} entries but time has {}", track.len(), time.len()),
@@ -107,14 +107,14 @@ pub fn sample_tracks_at(
     let n = tracks.len();
     for (j, (&i, &t)) in track.iter().zip(time).enumerate() {
         if i as usize >= n {
-            return Err(invalid(
+            return Err(Error::invalid(
                 "track",
                 Some(j),
                 format!("track index {i} out of range for {n} tracks"),
             ));
         }
         if !t.is_finite() {
-            return Err(invalid("time", Some(j), format!("time {t} is not finite")));
+            return Err(Error::invalid("time", Some(j), format!("time {t} is not finite")));
         }
     }
     let mut out = alloc_output::<Quat>(1, time.len())?;
@@ -291,7 +291,7 @@ fn locate_f64(times: &[f32], t: f64, ext: Extrapolation) -> (usize, f64) {
 /// Rejects the first non-finite element of `values`.
 fn check_finite(argument: &str, values: &[f32]) -> Result<(), Error> {
     match values.iter().position(|v| !v.is_finite()) {
-        Some(j) => Err(invalid(
+        Some(j) => Err(Error::invalid(
             argument,
             Some(j),
             format!("sample time {} is not finite", values[j]),
@@ -304,7 +304,7 @@ fn check_finite(argument: &str, values: &[f32]) -> Result<(), Error> {
 /// of a capacity overflow / allocation abort.
 fn alloc_output<T>(tracks: usize, times: usize) -> Result<Vec<T>, Error> {
     let too_large = || {
-        invalid(
+        Error::invalid(
             "times",
             None,
             format!("{times} times x {tracks} tracks is too large an output"),
@@ -314,14 +314,6 @@ fn alloc_output<T>(tracks: usize, times: usize) -> Result<Vec<T>, Error> {
     let mut v = Vec::new();
     v.try_reserve_exact(total).map_err(|_| too_large())?;
     Ok(v)
-}
-
-fn invalid(argument: &str, index: Option<usize>, reason: String) -> Error {
-    Error::InvalidInput {
-        argument: argument.to_string(),
-        index,
-        reason,
-    }
 }
 
 #[cfg(test)]
