@@ -91,7 +91,7 @@ impl Gpu {
     }
 
     fn affine_vec(&self, m: &Mat4, src: &[Vec3]) -> Result<Vec<Vec3>> {
-        let mut out = bytemuck::zeroed_vec(src.len());
+        let mut out = crate::memory::output_vec(src.len());
         self.run(affine_job(
             m,
             src.len(),
@@ -170,7 +170,7 @@ impl Gpu {
     /// names the first bad index of `ms`).
     pub fn transform_points_each(&self, ms: &[Mat4], points: &[Vec3]) -> Result<Vec<Vec3>> {
         check_len("ms", ms.len(), "points", points.len())?;
-        let mut out = bytemuck::zeroed_vec(points.len());
+        let mut out = crate::memory::output_vec(points.len());
         self.run(each_job(
             points.len(),
             Input::host(2, ms),

@@ -351,3 +351,25 @@ impl Allocation {
 pub(crate) fn align_up(x: u64, a: u64) -> u64 {
     x.div_ceil(a) * a
 }
+
+/// A zero-filled `Vec` of `n` elements for results. Large ones ask Linux for transparent huge
+/// pages first, so that filling them costs a few hundred page faults instead of one per 4 KiB
+/// (the zero pages themselves come lazily from the kernel, as with any `calloc`).
+pub(crate) fn output_vec<T: bytemuck::Zeroable + bytemuck::Pod>(n: usize) -> Vec<T> {
+    let v: Vec<T> = bytemuck::zeroed_vec(n);
+    #[cfg(target_os = "linux")]
+    {
+        const HUGE: usize = 2 << 20;
+        let bytes = std::mem::size_of_val(v.as_slice());
+        if bytes >= 2 * HUGE {
+            let start = (v.as_ptr() as usize).next_multiple_of(HUGE);
+            let end = (v.as_ptr() as usize + bytes) / HUGE * HUGE;
+            if end > start {
+                // SAFETY: advice only, on pages inside the vector's own allocation; failure
+                // (e.g. huge pages disabled) changes nothing.
+                unsafe { libc::madvise(start as *mut libc::c_void, end - start, libc::MADV_HUGEPAGE) };
+            }
+        }
+    }
+    v
+}

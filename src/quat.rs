@@ -103,7 +103,7 @@ impl Gpu {
     /// normalised once); zero or non-finite `q` is an error.
     pub fn rotate_vectors(&self, q: Quat, v: &[Vec3]) -> Result<Vec<Vec3>> {
         let q = unit_quat(q, "q", None)?;
-        let mut out = bytemuck::zeroed_vec(v.len());
+        let mut out = crate::memory::output_vec(v.len());
         self.run(rotate_job(
             &q,
             v.len(),
@@ -130,7 +130,7 @@ impl Gpu {
     /// Rotates each vector by its own quaternion: v'_i = q_i v_i q_i^-1, any non-zero q_i.
     pub fn rotate_vectors_each(&self, qs: &[Quat], v: &[Vec3]) -> Result<Vec<Vec3>> {
         check_len("qs", qs.len(), "v", v.len())?;
-        let mut out = bytemuck::zeroed_vec(v.len());
+        let mut out = crate::memory::output_vec(v.len());
         self.run(rotate_each_job(
             v.len(),
             Input::host(2, qs),
@@ -166,7 +166,7 @@ impl Gpu {
     pub fn transform_points_rigid_each(&self, rot: &[Quat], trans: &[Vec3], p: &[Vec3]) -> Result<Vec<Vec3>> {
         check_len("rot", rot.len(), "p", p.len())?;
         check_len("trans", trans.len(), "p", p.len())?;
-        let mut out = bytemuck::zeroed_vec(p.len());
+        let mut out = crate::memory::output_vec(p.len());
         self.run(rotate_each_job(
             p.len(),
             Input::host(2, rot),
@@ -216,7 +216,7 @@ impl Gpu {
         b: Option<&[Quat]>,
         argument: &'static str,
     ) -> Result<Vec<Quat>> {
-        let mut out = bytemuck::zeroed_vec(a.len());
+        let mut out = crate::memory::output_vec(a.len());
         let mut inputs = vec![Input::host(1, a)];
         if let Some(b) = b {
             inputs.push(Input::host(2, b));
@@ -264,7 +264,7 @@ impl Gpu {
     /// axis. Axes need not be unit; a zero or non-finite axis, or a non-finite angle, is an error.
     pub fn quats_from_axis_angle(&self, axes: &[Vec3], angles: &[f32]) -> Result<Vec<Quat>> {
         check_len("angles", angles.len(), "axes", axes.len())?;
-        let mut out = bytemuck::zeroed_vec(axes.len());
+        let mut out = crate::memory::output_vec(axes.len());
         self.run(Job {
             kernel: Kernel::QuatFromAxisAngle,
             params: &[],
@@ -294,7 +294,7 @@ impl Gpu {
         q: &[Quat],
         mat3: bool,
     ) -> Result<Vec<T>> {
-        let mut out = bytemuck::zeroed_vec(q.len());
+        let mut out = crate::memory::output_vec(q.len());
         let mode = [u32::from(mat3)];
         self.run(Job {
             kernel: Kernel::QuatToMatrix,

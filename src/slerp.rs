@@ -132,7 +132,7 @@ impl Gpu {
     fn interpolate_each(&self, op: u32, a: &[Quat], b: &[Quat], t: &[f32]) -> Result<Vec<Quat>> {
         check_len("b", b.len(), "a", a.len())?;
         check_len("t", t.len(), "a", a.len())?;
-        let mut out = bytemuck::zeroed_vec(a.len());
+        let mut out = crate::memory::output_vec(a.len());
         let op = [op];
         self.run(interpolate_job(
             &op,
@@ -243,7 +243,7 @@ impl Gpu {
             kind: "host",
             during: "allocating the sampled output".into(),
         })?;
-        out = bytemuck::zeroed_vec(items);
+        out = crate::memory::output_vec(items);
         self.sample_into(packed, ntracks, times, opts, poses, Output::host(6, &mut out))?;
         Ok(out)
     }
@@ -313,7 +313,7 @@ impl Gpu {
             return Err(Error::invalid("track", Some(0), "there are no tracks to sample"));
         }
         let packed = PackedTracks::rotations(tracks);
-        let mut out = bytemuck::zeroed_vec(track.len());
+        let mut out = crate::memory::output_vec(track.len());
         let params = SampleParams::new(tracks.len(), opts, false, true);
         let ntracks = tracks.len();
         self.run(Job {
