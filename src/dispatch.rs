@@ -711,29 +711,23 @@ impl Gpu {
         } else {
             self.constant_bytes(&job.constants)
         };
-        self.pool.reserve_bytes(self, constant_bytes)?;
+        // The first slot and the constants are reserved together (no hold-and-wait).
+        let mut slots: Vec<InFlight> = Vec::with_capacity(2);
+        let first = self.pool.acquire(self, capacity, true, constant_bytes)?;
+        slots.extend(first.map(|slot| InFlight { slot, pending: None }));
         let mut constants = match self.upload_constants(&job.constants) {
             Ok(c) => c,
             Err(e) => {
-                self.pool.unreserve_bytes(constant_bytes);
-                return Err(e);
-            }
-        };
-        let mut slots: Vec<InFlight> = Vec::with_capacity(2);
-        let first = match self.pool.acquire(self, capacity, true) {
-            Ok(s) => s,
-            Err(e) => {
-                if let Some(c) = constants {
-                    self.free_constants(c);
+                for s in slots {
+                    self.pool.release(s.slot);
                 }
                 self.pool.unreserve_bytes(constant_bytes);
                 return Err(e);
             }
         };
-        slots.extend(first.map(|slot| InFlight { slot, pending: None }));
         let mut result = Ok(());
         if chunks > 1 {
-            match self.pool.acquire(self, capacity, false) {
+            match self.pool.acquire(self, capacity, false, 0) {
                 Ok(Some(slot)) => slots.push(InFlight { slot, pending: None }),
                 Ok(None) => {}
                 Err(e) => result = Err(e),

@@ -219,14 +219,17 @@ impl SlotPool {
 
     /// Takes a slot of at least `capacity` bytes. With `wait`, blocks (up to the timeout) while
     /// the budget is held by other calls; without, returns `None` instead of blocking.
-    pub(crate) fn acquire(&self, gpu: &Gpu, capacity: u64, wait: bool) -> Result<Option<Slot>> {
+    ///
+    /// `extra` bytes (the call's constant data) are reserved in the same step, so a call never
+    /// holds part of what it needs while it waits for the rest.
+    pub(crate) fn acquire(&self, gpu: &Gpu, capacity: u64, wait: bool, extra: u64) -> Result<Option<Slot>> {
         let cost = Slot::cost_of(capacity, gpu.memory.direct);
         let budget = gpu.options.memory_budget;
-        if cost > budget {
+        if cost + extra > budget {
             return Err(Error::invalid(
                 "memory_budget",
                 None,
-                format!("{budget} bytes cannot hold one streaming slot of {cost} bytes"),
+                format!("{budget} bytes cannot hold one streaming slot of {cost} bytes plus {extra} bytes of constant data"),
             ));
         }
         let deadline = Instant::now() + gpu.options.timeout;
@@ -242,21 +245,22 @@ impl SlotPool {
                     i += 1;
                 }
             }
-            if let Some(i) = st
+            let reusable = st
                 .free
                 .iter()
-                .position(|s| s.capacity >= capacity && s.capacity <= 2 * capacity.max(1 << 20))
-            {
+                .position(|s| s.capacity >= capacity && s.capacity <= 2 * capacity.max(1 << 20));
+            if let (Some(i), true) = (reusable, st.reserved + extra <= budget) {
+                st.reserved += extra;
                 return Ok(Some(st.free.swap_remove(i)));
             }
-            if st.reserved + cost <= budget {
-                st.reserved += cost;
+            if st.reserved + cost + extra <= budget {
+                st.reserved += cost + extra;
                 drop(st);
                 return match Slot::new(gpu, capacity) {
                     Ok(s) => Ok(Some(s)),
                     Err(e) => {
                         if let Ok(mut st) = self.state.lock() {
-                            st.reserved -= cost;
+                            st.reserved -= cost + extra;
                         }
                         Err(e)
                     }
@@ -285,45 +289,7 @@ impl SlotPool {
         }
     }
 
-    /// Counts `bytes` of other device memory (a call's constant data) against the budget,
-    /// waiting (up to the timeout) while other calls hold it; free slots are released first.
-    pub(crate) fn reserve_bytes(&self, gpu: &Gpu, bytes: u64) -> Result<()> {
-        let budget = gpu.options.memory_budget;
-        if bytes > budget {
-            return Err(Error::invalid(
-                "memory_budget",
-                None,
-                format!("{budget} bytes cannot hold the call's {bytes} bytes of constant data"),
-            ));
-        }
-        let deadline = Instant::now() + gpu.options.timeout;
-        let mut st = self.state.lock().map_err(|_| poisoned())?;
-        loop {
-            if st.reserved + bytes <= budget {
-                st.reserved += bytes;
-                return Ok(());
-            }
-            if let Some(s) = st.free.pop() {
-                st.reserved -= s.cost;
-                unsafe { s.destroy(gpu) };
-                continue;
-            }
-            let now = Instant::now();
-            if now >= deadline {
-                return Err(Error::Timeout {
-                    timeout: gpu.options.timeout,
-                    during: "waiting for working-set memory held by other calls".into(),
-                });
-            }
-            st = self
-                .returned
-                .wait_timeout(st, deadline - now)
-                .map_err(|_| poisoned())?
-                .0;
-        }
-    }
-
-    /// Gives back bytes taken with [`SlotPool::reserve_bytes`].
+    /// Gives back `extra` bytes taken with [`SlotPool::acquire`].
     pub(crate) fn unreserve_bytes(&self, bytes: u64) {
         if let Ok(mut st) = self.state.lock() {
             st.reserved = st.reserved.saturating_sub(bytes);
