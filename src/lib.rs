@@ -28,6 +28,8 @@
 //! Every call validates its input and returns [`Error::InvalidInput`] naming the argument and
 //! element index; a failed call leaves the caller's buffers as they were.
 
+#![warn(missing_docs)]
+
 pub mod affine;
 mod buffer;
 mod buffer_ops;
