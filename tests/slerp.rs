@@ -597,3 +597,32 @@ fn constant_data_counts_against_the_budget_across_threads() {
     );
     assert_no_validation_errors(&gpu);
 }
+
+#[test]
+fn clustered_and_huge_key_times_pick_the_right_segment() {
+    let Some(gpu) = gpu() else { return };
+    let mut r = rng(9);
+    // 999 keys in the first millisecond, one at 100 s; and a track far from zero.
+    let mut t1: Vec<f32> = (0..999).map(|k| k as f32 * 1e-6).collect();
+    t1.push(100.0);
+    let k1: Vec<Quat> = (0..1000).map(|_| random_quat(&mut r)).collect();
+    let t2: Vec<f32> = (0..500).map(|k| 1.0e5 + k as f32 * 0.125).collect();
+    let k2: Vec<Quat> = (0..500).map(|_| random_quat(&mut r)).collect();
+    let tracks = RotationTracks::new([(&t1[..], &k1[..]), (&t2[..], &k2[..])]).unwrap();
+    let mut times: Vec<f32> = (0..3000).map(|_| r.gen_range(-1.0..1.0e-3)).collect();
+    times.extend((0..3000).map(|_| r.gen_range(1.0e5..1.0e5 + 70.0)));
+    times.extend_from_slice(&t1);
+    times.extend_from_slice(&t2);
+    for opts in all_options() {
+        let got = gpu.sample_tracks(&tracks, &times, opts).unwrap();
+        let cpu = cs::sample_tracks(&tracks, &times, opts).unwrap();
+        for k in 0..got.len() {
+            assert!(
+                diff_up_to_sign(got[k], cpu[k].as_dquat()) <= 2e-6,
+                "{opts:?} [{k}] time {}",
+                times[k / 2]
+            );
+        }
+    }
+    assert_no_validation_errors(gpu);
+}
