@@ -305,7 +305,24 @@ impl Gpu {
         time: &[f32],
         opts: SampleOptions,
     ) -> Result<Vec<Quat>> {
-        check_len("time", time.len(), "track", track.len())?;
+        if time.len() != track.len() {
+            // As the CPU reference: the longer argument, at its first element without a partner.
+            let (argument, other) = if time.len() > track.len() {
+                ("time", "track")
+            } else {
+                ("track", "time")
+            };
+            let n = time.len().min(track.len());
+            return Err(Error::invalid(
+                argument,
+                Some(n),
+                format!(
+                    "`track` has {} elements and `time` has {}: element {n} has no `{other}`",
+                    track.len(),
+                    time.len()
+                ),
+            ));
+        }
         if track.is_empty() {
             return Ok(Vec::new());
         }

@@ -400,10 +400,22 @@ fn sample_at_pairs_and_errors() {
         matches!(&err, Error::InvalidInput { argument, index: Some(77), .. } if argument == "times"),
         "{err}"
     );
-    let err = gpu
-        .sample_tracks_at(&tracks, &track[..3], &time[..4], SampleOptions::default())
-        .unwrap_err();
-    assert!(matches!(&err, Error::InvalidInput { .. }), "{err}");
+    for (tr, tm, arg) in [
+        (&track[..3], &time[..4], "time"),
+        (&track[..5], &time[..4], "track"),
+    ] {
+        let err = gpu
+            .sample_tracks_at(&tracks, tr, tm, SampleOptions::default())
+            .unwrap_err();
+        let cpu = cs::sample_tracks_at(&tracks, tr, tm, SampleOptions::default()).unwrap_err();
+        let want = tr.len().min(tm.len());
+        for e in [&err, &cpu] {
+            assert!(
+                matches!(e, Error::InvalidInput { argument, index: Some(i), .. } if argument == arg && *i == want),
+                "{e}"
+            );
+        }
+    }
     assert_no_validation_errors(gpu);
 }
 
