@@ -649,9 +649,10 @@ impl Gpu {
             per_chunk: None,
             bad_item,
         });
-        if matches!(result, Err(Error::Timeout { .. })) {
-            // The device may still read or write the caller's memory: it must finish before
-            // the borrow ends, however long that takes.
+        if result.is_err() {
+            // After any failure (a timeout, or one during clean-up) the device may still read
+            // or write the caller's memory: it must finish before the borrow ends, however long
+            // that takes.
             unsafe {
                 let _ = self.device.device_wait_idle();
             }
