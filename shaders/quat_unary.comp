@@ -28,11 +28,12 @@ void main() {
         bad = any_non_finite(q) || any_non_finite(b);
         r = quat_mul(q, b);
     } else {
-        // conj(q) / |q|^2 = conj(s) / (m |s|^2) with s = q / m.
+        // conj(q) / |q|^2 = conj(s) / |s|^2 / m with s = q / m (divided in two steps so that
+        // |s|^2 m cannot overflow).
         float m = max_abs4(q);
         vec4 s = q / m;
         bad = quat_bad(q);
-        r = pc.op == 0u ? s * inversesqrt(dot(s, s)) : vec4(-s.xyz, s.w) / (dot(s, s) * m);
+        r = pc.op == 0u ? s * inversesqrt(dot(s, s)) : vec4(-s.xyz, s.w) / dot(s, s) / m;
     }
     if (bad) {
         report_bad(i);

@@ -137,7 +137,7 @@ impl Gpu {
                     Ok(true)
                 }
                 Err(vk::Result::TIMEOUT) => {
-                    self.timed_out.store(true, std::sync::atomic::Ordering::SeqCst);
+                    self.timed_out.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
                     Err(Error::Timeout {
                         timeout: self.options.timeout,
                         during: during.to_string(),
@@ -155,10 +155,8 @@ impl Gpu {
             // rather than freed under it.
             Err(e @ Error::Timeout { .. }) => Err(e),
             Err(e) => {
-                unsafe {
-                    let _ = d.device_wait_idle();
-                    d.destroy_command_pool(pool, None);
-                }
+                self.wait_queue_idle();
+                unsafe { d.destroy_command_pool(pool, None) };
                 Err(e)
             }
         }
@@ -201,6 +199,8 @@ impl<'g, T: bytemuck::Pod> GpuBuffer<'g, T> {
     /// The elements in place, where device memory is host-visible (no copy); `None` elsewhere.
     pub fn as_slice(&self) -> Option<&[T]> {
         let p = self.mapped()?;
+        // After a timeout the device may still be writing: wait for it first.
+        self.gpu.settle_after_timeout();
         // Device writes were made visible (and invalidated) when the operation that wrote them
         // finished; `&self` excludes a concurrent device write through this crate.
         Some(unsafe { std::slice::from_raw_parts(p.as_ptr().cast::<T>(), self.len) })
@@ -210,6 +210,7 @@ impl<'g, T: bytemuck::Pod> GpuBuffer<'g, T> {
     /// Writes are flushed to the device before the next operation that reads the buffer.
     pub fn as_mut_slice(&mut self) -> Option<&mut [T]> {
         let p = self.mapped()?;
+        self.gpu.settle_after_timeout();
         Some(unsafe { std::slice::from_raw_parts_mut(p.as_ptr().cast::<T>(), self.len) })
     }
 
@@ -256,10 +257,10 @@ impl<'g, T: bytemuck::Pod> GpuBuffer<'g, T> {
     }
 
     fn fill_zero(&mut self) -> Result<()> {
-        let (buffer, size) = (self.alloc.buffer, self.alloc.size());
+        let buffer = self.alloc.buffer;
         let d = &self.gpu.device;
         self.gpu.one_off("zeroing a device buffer", |cmd| unsafe {
-            d.cmd_fill_buffer(cmd, buffer, 0, size, 0);
+            d.cmd_fill_buffer(cmd, buffer, 0, vk::WHOLE_SIZE, 0);
         })
     }
 
@@ -341,8 +342,8 @@ impl<T: bytemuck::Pod> Drop for GpuBuffer<'_, T> {
         // Operations on the buffer finished before they returned, except one that timed out:
         // after any timeout, wait for the device before freeing.
         unsafe {
-            if self.gpu.timed_out.load(std::sync::atomic::Ordering::SeqCst) {
-                let _ = self.gpu.device.device_wait_idle();
+            if self.gpu.timed_out.load(std::sync::atomic::Ordering::SeqCst) != 0 {
+                self.gpu.wait_queue_idle();
             }
             self.alloc.destroy(&self.gpu.device, &self.gpu.counters);
         }

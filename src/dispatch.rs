@@ -448,7 +448,7 @@ impl Gpu {
                 bytes: t.as_mut_slice(),
                 stride: o.stride,
                 resident: o.resident,
-                resident_offset: 0,
+                resident_offset: o.resident_offset,
             })
             .collect();
         self.run(Job {
@@ -500,6 +500,10 @@ impl Gpu {
                         .iter()
                         .any(|o| wanted(o.bytes.len(), o.resident.is_some()))))
         {
+            return self.run_streams(job);
+        }
+        if !import_outputs && main < job.items {
+            // The imported part would write the caller's outputs before the tail has run.
             return self.run_streams(job);
         }
         let align = self.limits.storage_align.max(16);
@@ -555,6 +559,7 @@ impl Gpu {
         if imports.iter().all(Option::is_none) {
             return self.run_streams(job);
         }
+        let timeouts_before = self.timed_out.load(Ordering::SeqCst);
         let imported: u64 = imports.iter().flatten().map(|(a, _)| a.size()).sum();
         self.counters.imported.fetch_add(imported, Ordering::SeqCst);
 
@@ -649,13 +654,11 @@ impl Gpu {
             per_chunk: None,
             bad_item,
         });
-        if result.is_err() {
-            // After any failure (a timeout, or one during clean-up) the device may still read
-            // or write the caller's memory: it must finish before the borrow ends, however long
-            // that takes.
-            unsafe {
-                let _ = self.device.device_wait_idle();
-            }
+        if self.timed_out.load(Ordering::SeqCst) != timeouts_before {
+            // A wait timed out (here or during clean-up): the device may still read or write
+            // the caller's memory, and must finish before the borrow ends, however long that
+            // takes.
+            self.wait_queue_idle();
         }
         free_imports(imports);
         if result.is_ok() && main < items {
@@ -688,6 +691,9 @@ impl Gpu {
 
     /// [`Gpu::run`] without imports: every host stream goes through the slots.
     fn run_streams(&self, job: Job<'_>) -> Result<()> {
+        if self.timed_out.load(Ordering::SeqCst) != 0 {
+            self.reclaim_stuck_constants();
+        }
         let n = job.items;
         if n == 0 {
             return Ok(());
@@ -770,8 +776,9 @@ impl Gpu {
             if stuck {
                 // The device may still read them; they are freed when the `Gpu` is dropped.
                 if let Ok(mut v) = self.stuck_constants.lock() {
-                    v.push(c.device);
-                    v.extend(c.staging);
+                    let mut allocs = vec![c.device];
+                    allocs.extend(c.staging);
+                    v.push((allocs, constant_bytes));
                 }
             } else {
                 self.free_constants(c);
@@ -817,7 +824,7 @@ impl Gpu {
         match unsafe { self.device.wait_for_fences(&[slot.fence], true, ns) } {
             Ok(()) => Ok(()),
             Err(vk::Result::TIMEOUT) => {
-                self.timed_out.store(true, Ordering::SeqCst);
+                self.timed_out.fetch_add(1, Ordering::SeqCst);
                 Err(Error::Timeout {
                     timeout: self.options.timeout,
                     during: during.to_string(),

@@ -57,9 +57,9 @@ pub struct Gpu {
     pub(crate) counters: MemoryCounters,
     pub(crate) pool: SlotPool,
     /// Constant buffers of calls whose work ran past the timeout; freed on drop.
-    pub(crate) stuck_constants: Mutex<Vec<crate::memory::Allocation>>,
-    /// Set once any wait ran past the timeout (work may still be running).
-    pub(crate) timed_out: std::sync::atomic::AtomicBool,
+    pub(crate) stuck_constants: Mutex<Vec<(Vec<crate::memory::Allocation>, u64)>>,
+    /// Number of waits that ran past the timeout so far (work may still be running).
+    pub(crate) timed_out: std::sync::atomic::AtomicU64,
     pub(crate) limits: Limits,
     pub(crate) options: GpuOptions,
     /// Zero-copy import of caller memory, where enabled and offered.
@@ -290,11 +290,46 @@ impl Gpu {
             counters: MemoryCounters::default(),
             pool: SlotPool::new(),
             stuck_constants: Mutex::new(Vec::new()),
-            timed_out: std::sync::atomic::AtomicBool::new(false),
+            timed_out: std::sync::atomic::AtomicU64::new(0),
             limits,
             options,
             host_import,
         })
+    }
+
+    /// Waits, without a time limit, until the queue has finished all submitted work. Used only
+    /// where memory the device may still access is about to be handed back to the caller
+    /// after a timeout. Takes the queue lock, as `vkQueueWaitIdle` requires.
+    pub(crate) fn wait_queue_idle(&self) {
+        if let Ok(q) = self.queue.lock() {
+            // An error here means the device is lost: nothing runs any more either way.
+            let _ = unsafe { self.device.queue_wait_idle(*q) };
+        }
+    }
+
+    /// After any timeout, waits for the queue before mapped memory is handed out again, and
+    /// frees what timed-out calls left behind.
+    pub(crate) fn settle_after_timeout(&self) {
+        if self.timed_out.load(Ordering::SeqCst) == 0 {
+            return;
+        }
+        self.wait_queue_idle();
+        self.reclaim_stuck_constants();
+    }
+
+    /// Frees constant data of timed-out calls once no stuck slot remains (their work is done).
+    pub(crate) fn reclaim_stuck_constants(&self) {
+        if self.pool.has_stuck(self) {
+            return;
+        }
+        if let Ok(mut v) = self.stuck_constants.lock() {
+            for (allocs, bytes) in v.drain(..) {
+                for a in allocs {
+                    unsafe { a.destroy(&self.device, &self.counters) };
+                }
+                self.pool.unreserve_bytes(bytes);
+            }
+        }
     }
 
     /// The device in use.
@@ -362,8 +397,10 @@ impl Drop for Gpu {
             let _ = self.device.device_wait_idle();
             self.pool.destroy(self);
             if let Ok(mut v) = self.stuck_constants.lock() {
-                for a in v.drain(..) {
-                    a.destroy(&self.device, &self.counters);
+                for (allocs, _) in v.drain(..) {
+                    for a in allocs {
+                        a.destroy(&self.device, &self.counters);
+                    }
                 }
             }
             self.kernels.destroy(&self.device);

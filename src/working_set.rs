@@ -305,6 +305,24 @@ impl SlotPool {
         self.returned.notify_all();
     }
 
+    /// Whether any slot is still stuck (its timed-out work has not finished); reclaims those
+    /// that have.
+    pub(crate) fn has_stuck(&self, gpu: &Gpu) -> bool {
+        let Ok(mut st) = self.state.lock() else {
+            return true;
+        };
+        let mut i = 0;
+        while i < st.stuck.len() {
+            if st.stuck[i].idle(gpu) {
+                let s = st.stuck.swap_remove(i);
+                st.free.push(s);
+            } else {
+                i += 1;
+            }
+        }
+        !st.stuck.is_empty()
+    }
+
     /// Keeps a slot whose work may still be running.
     pub(crate) fn release_stuck(&self, slot: Slot) {
         if let Ok(mut st) = self.state.lock() {

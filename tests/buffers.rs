@@ -200,3 +200,33 @@ fn buffer_errors() {
     );
     assert_no_validation_errors(gpu);
 }
+
+#[test]
+fn mapped_access_after_a_timeout_waits_for_the_device() {
+    let Some(gpu) = gpu_with(GpuOptions {
+        timeout: std::time::Duration::from_micros(50),
+        ..test_options()
+    }) else {
+        return;
+    };
+    if !gpu.uses_direct_memory() {
+        return;
+    }
+    let n = 4_000_000;
+    let ms = gpu
+        .buffer_from(&vec![Mat4::from_translation(Vec3::ONE); n])
+        .unwrap();
+    let p = gpu.buffer_from(&vec![Vec3::ZERO; n]).unwrap();
+    let mut dst = gpu.buffer::<Vec3>(n).unwrap();
+    match gpu.transform_points_each_buf(&ms, &p, &mut dst) {
+        Err(Error::Timeout { .. }) => {
+            // The first mapped access waits until the work that timed out has finished, so the
+            // contents no longer change under the slice.
+            let first = dst.as_slice().unwrap().to_vec();
+            std::thread::sleep(std::time::Duration::from_millis(200));
+            assert_eq!(dst.as_slice().unwrap(), &first[..]);
+        }
+        Ok(()) => eprintln!("finished within 50 us; nothing to check"),
+        Err(e) => panic!("{e}"),
+    }
+}

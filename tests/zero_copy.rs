@@ -89,6 +89,17 @@ fn imported_slices_match_the_copy_path_at_every_alignment_and_length() {
             );
             bad[at] = Quat::IDENTITY;
         }
+        // `_into` outputs stay untouched when the copied tail fails after the imported part.
+        let mut ms_bad = ms[..1003].to_vec();
+        ms_bad[1001].x_axis.w = 3.0;
+        let mut out = vec![Vec3::splat(4.0); 1003];
+        assert!(zc
+            .transform_points_each_into(&ms_bad, &big[..1003], &mut out)
+            .is_err());
+        assert!(
+            out.iter().all(|v| *v == Vec3::splat(4.0)),
+            "out changed by a failed call"
+        );
         if zc.uses_zero_copy() {
             assert!(zc.memory_stats().imported > 0, "the import path was not taken");
         }

@@ -68,7 +68,7 @@ pub fn quat_inverse_each(q: &[Quat]) -> Result<Vec<Quat>> {
             // conj(q) / |q|^2 = conj(s) / (m |s|^2) with s = q / m, m the largest |component|.
             let m = glam::Vec4::from(*q).abs().max_element();
             let s = glam::Vec4::from(q.conjugate()) / m;
-            Ok(Quat::from_vec4(s / (s.length_squared() * m)))
+            Ok(Quat::from_vec4(s / s.length_squared() / m))
         })
         .collect()
 }
