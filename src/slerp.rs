@@ -79,6 +79,30 @@ impl PackedTracks {
         }
     }
 
+    /// The track arrays as the kernel's constant bindings 1-3, plus the sample times at 4.
+    fn constants<'a>(&'a self, times: Option<&'a [f32]>) -> Vec<Constant<'a>> {
+        let mut c = vec![
+            Constant {
+                binding: 1,
+                bytes: bytemuck::cast_slice(&self.offsets),
+            },
+            Constant {
+                binding: 2,
+                bytes: bytemuck::cast_slice(&self.times),
+            },
+            Constant {
+                binding: 3,
+                bytes: bytemuck::cast_slice(&self.keys),
+            },
+        ];
+        c.extend(times.map(|t| Constant {
+            binding: 4,
+            bytes: bytemuck::cast_slice(t),
+        }));
+        c
+    }
+
+    /// Appends translation or scale tracks after the ones already packed.
     fn append_vec3(&mut self, t: &Vec3Tracks) -> Result<()> {
         let base = u32::try_from(self.keys.len())
             .map_err(|_| Error::invalid("tracks", None, "more than u32::MAX keys in all"))?;
@@ -206,24 +230,7 @@ impl Gpu {
             items,
             inputs: Vec::new(),
             outputs: vec![out],
-            constants: vec![
-                Constant {
-                    binding: 1,
-                    bytes: bytemuck::cast_slice(&packed.offsets),
-                },
-                Constant {
-                    binding: 2,
-                    bytes: bytemuck::cast_slice(&packed.times),
-                },
-                Constant {
-                    binding: 3,
-                    bytes: bytemuck::cast_slice(&packed.keys),
-                },
-                Constant {
-                    binding: 4,
-                    bytes: bytemuck::cast_slice(times),
-                },
-            ],
+            constants: packed.constants(Some(times)),
             per_chunk: Some(&hook),
             bad_item: None,
         })
@@ -360,20 +367,7 @@ impl Gpu {
                 bytes: bytemuck::cast_slice_mut(&mut out),
                 stride: 16,
             }],
-            constants: vec![
-                Constant {
-                    binding: 1,
-                    bytes: bytemuck::cast_slice(&packed.offsets),
-                },
-                Constant {
-                    binding: 2,
-                    bytes: bytemuck::cast_slice(&packed.times),
-                },
-                Constant {
-                    binding: 3,
-                    bytes: bytemuck::cast_slice(&packed.keys),
-                },
-            ],
+            constants: packed.constants(None),
             per_chunk: None,
             bad_item: Some(BadItem {
                 argument: "track",
