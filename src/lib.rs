@@ -24,9 +24,21 @@
 //! `tests/seed_matrices.rs` proves this on the lecture's own T, S, Rx, Ry, Rz and basis-change
 //! matrices. Quaternions are (x, y, z, w) in both.
 //!
+//! ## What is here
+//! - [`affine`]: points, vectors, normals, one matrix or one per point.
+//! - [`quat`]: rotations, rigid transforms, products, inverses, axis-angle, matrices.
+//! - [`slerp`] and [`tracks`]: SLERP/NLERP of pairs and sampling of keyframe tracks and poses.
+//! - [`GpuBuffer`]: data that stays on the device; every operation has a `_buf` form.
+//! - [`cpu`]: the same operations with glam (one thread and rayon), f64 references and bounds.
+//!
+//! Input of any size streams through a bounded working set ([`GpuOptions::memory_budget`]),
+//! within the device's binding and dispatch limits. Large slices are read and written in place
+//! where the device has `VK_EXT_external_memory_host`.
+//!
 //! ## Errors
 //! Every call validates its input and returns [`Error::InvalidInput`] naming the argument and
-//! element index; a failed call leaves the caller's buffers as they were.
+//! element index; a failed call leaves the caller's slices as they were (for `_buf` calls see
+//! [`GpuBuffer`]).
 
 #![warn(missing_docs)]
 

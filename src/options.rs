@@ -60,7 +60,7 @@ pub struct GpuOptions {
     /// Explicit device; `None` picks by type (discrete > integrated > virtual > CPU).
     pub device: Option<DeviceSelector>,
     /// Enables `VK_LAYER_KHRONOS_validation` with synchronization validation and collects its
-    /// messages (see [`crate::Gpu::validation_messages`]).
+    /// messages (see [`crate::Gpu::take_validation_messages`]).
     pub validation: bool,
     /// Device memory the streaming working set may hold at once, in bytes (all threads together).
     pub memory_budget: u64,
