@@ -143,7 +143,10 @@ impl Gpu {
                         during: during.to_string(),
                     })
                 }
-                Err(r) => Err(Error::vk("vkWaitForFences", during, r)),
+                Err(r) => {
+                    unsafe { d.destroy_fence(fence, None) };
+                    Err(Error::vk("vkWaitForFences", during, r))
+                }
             }
         })();
         match result {
