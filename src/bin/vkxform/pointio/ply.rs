@@ -635,7 +635,14 @@ fn parse_coord(tok: &[u8], ty: ScalarType) -> Result<f32, BadCoord> {
             let v = s.parse::<f64>().map_err(|_| BadCoord::NotANumber)?;
             f64_to_f32(v).ok_or(BadCoord::OutOfRange)
         }
-        _ => s.parse::<f32>().map_err(|_| BadCoord::NotANumber),
+        _ => {
+            let v = s.parse::<f32>().map_err(|_| BadCoord::NotANumber)?;
+            // A finite token that overflows f32 (e.g. `1e300`) is out of range, not infinity.
+            if v.is_infinite() && s.parse::<f64>().is_ok_and(f64::is_finite) {
+                return Err(BadCoord::OutOfRange);
+            }
+            Ok(v)
+        }
     }
 }
 

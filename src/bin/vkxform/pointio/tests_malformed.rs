@@ -711,6 +711,15 @@ fn ply_ascii_double_beyond_f32_range() {
 }
 
 #[test]
+fn ply_ascii_float_beyond_f32_range() {
+    let h = "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n\
+             property float z\nend_header\n";
+    let b = format!("{h}1 2 3\n4 5e38 6\n").into_bytes();
+    let e = expect_failure("bigf.ply", &b, "o.ply");
+    out_of_range(&e, Location::Line(9), &["`5e38`", "`y`", "vertex number 1"]);
+}
+
+#[test]
 fn npy_f8_beyond_f32_range() {
     for descr in ["<f8", ">f8"] {
         let dict = format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': (3, 3), }}");
