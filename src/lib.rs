@@ -69,7 +69,9 @@ pub use options::{
     parse_size, DeviceSelector, GpuOptions, MemoryStrategy, ShaderVariant, DEFAULT_LOCAL_SIZE,
     DEFAULT_MEMORY_BUDGET, DEFAULT_TIMEOUT, DEFAULT_ZERO_COPY_MIN_BYTES,
 };
-pub use tracks::{Extrapolation, Interpolation, RotationTracks, SampleOptions, TransformTracks, Vec3Tracks};
+pub use tracks::{
+    Extrapolation, Interpolation, RotationTracks, SampleOptions, Tracks, TransformTracks, Vec3Tracks,
+};
 pub use validation::{Severity, ValidationMessage};
 
 pub use glam;

@@ -43,20 +43,25 @@ pub struct SampleOptions {
     pub extrapolation: Extrapolation,
 }
 
-/// A set of rotation tracks in flat layout.
-///
-/// Invariants established by [`RotationTracks::new`]: every track has at least
-/// one key, its times are finite and strictly increasing with a finite span,
-/// its keys are unit quaternions, and consecutive keys lie in the same
-/// hemisphere (`dot >= 0`), so interpolation never takes the long arc.
+/// Keyframe tracks in flat layout: track `i` owns `times[offsets[i]..offsets[i + 1]]` and the
+/// same range of `keys`. Built by [`RotationTracks::new`] or [`Vec3Tracks::new`], which
+/// establish the invariants: every track has at least one key, its times are finite and strictly
+/// increasing with a finite span, and its keys are valid for the channel.
 #[derive(Clone, Debug, PartialEq)]
-pub struct RotationTracks {
+pub struct Tracks<K> {
     offsets: Vec<u32>,
     times: Vec<f32>,
-    keys: Vec<Quat>,
+    keys: Vec<K>,
 }
 
-impl RotationTracks {
+/// Rotation tracks: keys are unit quaternions, and consecutive keys lie in the same hemisphere
+/// (`dot >= 0`), so interpolation never takes the long arc.
+pub type RotationTracks = Tracks<Quat>;
+
+/// `Vec3` tracks (translation or scale): keys are any finite values, zero and negative included.
+pub type Vec3Tracks = Tracks<Vec3>;
+
+impl Tracks<Quat> {
     /// Validates and packs `(times, keys)` pairs, one per track.
     ///
     /// Keys are normalised (any finite non-zero quaternion is accepted,
@@ -84,7 +89,29 @@ impl RotationTracks {
         })?;
         Ok(Self { offsets, times, keys })
     }
+}
 
+impl Tracks<Vec3> {
+    /// Validates and packs `(times, values)` pairs, one per track.
+    ///
+    /// Errors as for [`RotationTracks::new`] (`"tracks[i].times"`,
+    /// `"tracks[i].keys"`), except that values only need to be finite.
+    pub fn new<'a, I>(tracks: I) -> Result<Self, Error>
+    where
+        I: IntoIterator<Item = (&'a [f32], &'a [Vec3])>,
+    {
+        let (offsets, times, keys) = build_flat(tracks, |v: Vec3, _prev| {
+            if v.is_finite() {
+                Ok(v)
+            } else {
+                Err(format!("value {v:?} is not finite"))
+            }
+        })?;
+        Ok(Self { offsets, times, keys })
+    }
+}
+
+impl<K> Tracks<K> {
     /// Number of tracks.
     pub fn len(&self) -> usize {
         self.offsets.len() - 1
@@ -111,81 +138,13 @@ impl RotationTracks {
         &self.times
     }
 
-    /// Normalised, hemisphere-fixed keys of all tracks, concatenated.
-    pub fn keys(&self) -> &[Quat] {
+    /// Keys of all tracks, concatenated (for rotations: normalised and hemisphere-fixed).
+    pub fn keys(&self) -> &[K] {
         &self.keys
     }
 
     /// Times and keys of track `i`, or `None` when `i >= len()`.
-    pub fn track(&self, i: usize) -> Option<(&[f32], &[Quat])> {
-        let r = track_range(&self.offsets, i)?;
-        Some((&self.times[r.clone()], &self.keys[r]))
-    }
-}
-
-/// A set of `Vec3` tracks (translation or scale) in flat layout.
-///
-/// Invariants established by [`Vec3Tracks::new`]: every track has at least one
-/// key, its times are finite and strictly increasing with a finite span, and
-/// its values are finite (any finite value, zero and negative included).
-#[derive(Clone, Debug, PartialEq)]
-pub struct Vec3Tracks {
-    offsets: Vec<u32>,
-    times: Vec<f32>,
-    keys: Vec<Vec3>,
-}
-
-impl Vec3Tracks {
-    /// Validates and packs `(times, values)` pairs, one per track.
-    ///
-    /// Errors as for [`RotationTracks::new`] (`"tracks[i].times"`,
-    /// `"tracks[i].keys"`), except that values only need to be finite.
-    pub fn new<'a, I>(tracks: I) -> Result<Self, Error>
-    where
-        I: IntoIterator<Item = (&'a [f32], &'a [Vec3])>,
-    {
-        let (offsets, times, keys) = build_flat(tracks, |v: Vec3, _prev| {
-            if v.is_finite() {
-                Ok(v)
-            } else {
-                Err(format!("value {v:?} is not finite"))
-            }
-        })?;
-        Ok(Self { offsets, times, keys })
-    }
-
-    /// Number of tracks.
-    pub fn len(&self) -> usize {
-        self.offsets.len() - 1
-    }
-
-    /// Whether there are no tracks.
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-
-    /// Total number of keys over all tracks.
-    pub fn key_count(&self) -> usize {
-        self.keys.len()
-    }
-
-    /// Start offset of each track plus the total key count (`len + 1` entries).
-    pub fn offsets(&self) -> &[u32] {
-        &self.offsets
-    }
-
-    /// Key times of all tracks, concatenated.
-    pub fn times(&self) -> &[f32] {
-        &self.times
-    }
-
-    /// Values of all tracks, concatenated.
-    pub fn keys(&self) -> &[Vec3] {
-        &self.keys
-    }
-
-    /// Times and values of track `i`, or `None` when `i >= len()`.
-    pub fn track(&self, i: usize) -> Option<(&[f32], &[Vec3])> {
+    pub fn track(&self, i: usize) -> Option<(&[f32], &[K])> {
         let r = track_range(&self.offsets, i)?;
         Some((&self.times[r.clone()], &self.keys[r]))
     }
