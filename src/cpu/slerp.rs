@@ -106,12 +106,7 @@ pub fn slerp_f32(a: Quat, b: Quat, t: f32) -> Quat {
     let lerp = d > LERP_DOT_THRESHOLD;
     let wa = if lerp { 1.0 - t } else { sa };
     let wb = (if lerp { t } else { sb }) * sign;
-    normalize4(
-        wa * a.x + wb * b.x,
-        wa * a.y + wb * b.y,
-        wa * a.z + wb * b.z,
-        wa * a.w + wb * b.w,
-    )
+    blend_unit(a, b, wa, wb)
 }
 
 /// Normalised linear interpolation (NLERP) between unit quaternions, shorter arc.
@@ -131,17 +126,18 @@ pub fn nlerp_f32(a: Quat, b: Quat, t: f32) -> Quat {
     let sign = if dot < 0.0 { -1.0 } else { 1.0 };
     let wa = 1.0 - t;
     let wb = t * sign;
-    normalize4(
+    blend_unit(a, b, wa, wb)
+}
+
+/// `wa a + wb b`, scaled to unit length.
+#[inline]
+fn blend_unit(a: Quat, b: Quat, wa: f32, wb: f32) -> Quat {
+    let (x, y, z, w) = (
         wa * a.x + wb * b.x,
         wa * a.y + wb * b.y,
         wa * a.z + wb * b.z,
         wa * a.w + wb * b.w,
-    )
-}
-
-/// Scales `(x, y, z, w)` to unit length.
-#[inline]
-fn normalize4(x: f32, y: f32, z: f32, w: f32) -> Quat {
+    );
     let inv_len = 1.0 / (x * x + y * y + z * z + w * w).sqrt();
     Quat::from_xyzw(x * inv_len, y * inv_len, z * inv_len, w * inv_len)
 }
