@@ -1121,7 +1121,7 @@ impl Gpu {
         s.pending = None;
         let d = &self.device;
         if let Some(bad) = job.bad_item {
-            slot_status_invalidate(d, &s.slot)?;
+            s.slot.status.invalidate(d)?;
             let first_bad = s
                 .slot
                 .status
@@ -1157,10 +1157,6 @@ impl Gpu {
         }
         Ok(())
     }
-}
-
-fn slot_status_invalidate(d: &ash::Device, slot: &Slot) -> Result<()> {
-    slot.status.invalidate(d)
 }
 
 fn gcd(a: u64, b: u64) -> u64 {
