@@ -9,6 +9,8 @@
 // maxComputeWorkGroupCount allows), `count` the number of items in the chunk.
 
 
+// Specialization constant 0 is the local size; 1 to 4 are a kernel's modes (declared by the
+// kernel, zero by default), so that a driver compiles only the chosen mode's code.
 layout(local_size_x_id = 0) in;
 
 #define PUSH_HEADER uint base; uint count; uint pad0; uint pad1

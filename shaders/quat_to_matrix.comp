@@ -1,7 +1,7 @@
 #version 450
 // The lecture's rotation matrix of q = (x, y, z, w), for q normalised first (so any non-zero q
 // gives a pure rotation). Its rows, in the lecture's row-vector form, are glam's columns, so the
-// 3x3 block is written column by column as glam stores it. `mat3 != 0` writes 9 floats per item
+// 3x3 block is written column by column as glam stores it. `MAT3_OUT != 0` writes 9 floats per item
 // (glam Mat3), else 16 (glam Mat4 with zero translation).
 #extension GL_GOOGLE_include_directive : require
 #include "common.glsl"
@@ -9,8 +9,9 @@
 
 layout(push_constant) uniform Push {
     PUSH_HEADER;
-    uint mat3_out;
 } pc;
+
+layout(constant_id = 1) const uint MAT3_OUT = 0u;
 
 layout(std430, set = 0, binding = 1) readonly buffer Src { vec4 src[]; };
 layout(std430, set = 0, binding = 2) writeonly buffer Dst { float dst[]; };
@@ -29,7 +30,7 @@ void main() {
     vec3 r0 = vec3(1.0 - 2.0 * y * y - 2.0 * z * z, 2.0 * x * y + 2.0 * z * w, 2.0 * x * z - 2.0 * y * w);
     vec3 r1 = vec3(2.0 * x * y - 2.0 * z * w, 1.0 - 2.0 * x * x - 2.0 * z * z, 2.0 * y * z + 2.0 * x * w);
     vec3 r2 = vec3(2.0 * x * z + 2.0 * y * w, 2.0 * y * z - 2.0 * x * w, 1.0 - 2.0 * x * x - 2.0 * y * y);
-    if (pc.mat3_out != 0u) {
+    if (MAT3_OUT != 0u) {
         uint o = 9u * i;
         dst[o] = r0.x; dst[o + 1u] = r0.y; dst[o + 2u] = r0.z;
         dst[o + 3u] = r1.x; dst[o + 4u] = r1.y; dst[o + 5u] = r1.z;

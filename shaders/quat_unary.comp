@@ -8,8 +8,9 @@
 
 layout(push_constant) uniform Push {
     PUSH_HEADER;
-    uint op;
 } pc;
+
+layout(constant_id = 1) const uint OP = 0u;
 
 layout(std430, set = 0, binding = 1) readonly buffer A { vec4 qa[]; };
 layout(std430, set = 0, binding = 2) readonly buffer B { vec4 qb[]; };
@@ -23,7 +24,7 @@ void main() {
     vec4 q = qa[i];
     vec4 r;
     bool bad;
-    if (pc.op == 2u) {
+    if (OP == 2u) {
         vec4 b = qb[i];
         bad = any_non_finite(q) || any_non_finite(b);
         r = quat_mul(q, b);
@@ -33,7 +34,7 @@ void main() {
         float m = max_abs4(q);
         vec4 s = q / m;
         bad = quat_bad(q);
-        r = pc.op == 0u ? s * inversesqrt(dot(s, s)) : vec4(-s.xyz, s.w) / dot(s, s) / m;
+        r = OP == 0u ? s * inversesqrt(dot(s, s)) : vec4(-s.xyz, s.w) / dot(s, s) / m;
     }
     if (bad) {
         report_bad(i);

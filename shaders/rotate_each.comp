@@ -7,8 +7,9 @@
 
 layout(push_constant) uniform Push {
     PUSH_HEADER;
-    uint rigid;
 } pc;
+
+layout(constant_id = 1) const uint RIGID = 0u;
 
 layout(std430, set = 0, binding = 2) readonly buffer Rot { vec4 rot[]; };
 
@@ -31,7 +32,7 @@ void main() {
     vec3 p0, p1, p2, p3;
     unpack4(src[3u * u], src[3u * u + 1u], src[3u * u + 2u], p0, p1, p2, p3);
     vec3 t0 = vec3(0.0), t1 = vec3(0.0), t2 = vec3(0.0), t3 = vec3(0.0);
-    if (pc.rigid != 0u) {
+    if (RIGID != 0u) {
         unpack4(trans[3u * u], trans[3u * u + 1u], trans[3u * u + 2u], t0, t1, t2, t3);
     }
     uint i = 4u * u;
@@ -54,7 +55,7 @@ void main() {
     }
     uint f = 3u * i;
     vec3 t = vec3(0.0);
-    if (pc.rigid != 0u) {
+    if (RIGID != 0u) {
         t = vec3(trans[f], trans[f + 1u], trans[f + 2u]);
     }
     vec3 v = apply_checked(i, vec3(src[f], src[f + 1u], src[f + 2u]), t);

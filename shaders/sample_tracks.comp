@@ -4,8 +4,8 @@
 // Rotation tracks are 0 .. ntracks-1; for poses, translation tracks follow as ntracks ..
 // 2 ntracks - 1 and scale tracks as 2 ntracks .. 3 ntracks - 1 in the same arrays.
 //
-// Item i of the chunk is either (at_mode = 0) track (i0 + i) % ntracks at time
-// sample_times[j0 + (i0 + i) / ntracks], the pose layout out[j * ntracks + k]; or (at_mode = 1)
+// Item i of the chunk is either (AT_MODE = 0) track (i0 + i) % ntracks at time
+// sample_times[j0 + (i0 + i) / ntracks], the pose layout out[j * ntracks + k]; or (AT_MODE = 1)
 // track track_index[i] at sample_times[i]. Out-of-range track indices and non-finite times are
 // reported through the status buffer.
 #extension GL_GOOGLE_include_directive : require
@@ -16,13 +16,14 @@
 layout(push_constant) uniform Push {
     PUSH_HEADER;
     uint ntracks;
-    uint interpolation; // 0 slerp, 1 nlerp, 2 step
-    uint extrapolation; // 0 clamp, 1 loop
-    uint poses;         // 0: quaternion out, 1: T * R * S matrix out
-    uint at_mode;
     uint i0;
     uint j0;
 } pc;
+
+layout(constant_id = 1) const uint INTERPOLATION = 0u; // 0 slerp, 1 nlerp, 2 step
+layout(constant_id = 2) const uint EXTRAPOLATION = 0u; // 0 clamp, 1 loop
+layout(constant_id = 3) const uint POSES = 0u;         // 0: quaternion out, 1: T * R * S matrix out
+layout(constant_id = 4) const uint AT_MODE = 0u;
 
 layout(std430, set = 0, binding = 1) readonly buffer Offsets { uint offsets[]; };
 layout(std430, set = 0, binding = 2) readonly buffer Times { float times[]; };
@@ -40,7 +41,7 @@ void locate(uint k, float t, out uint key, out float u) {
     uint hi = offsets[k + 1u] - 1u; // last key
     float first = times[lo];
     float last = times[hi];
-    if (pc.extrapolation == 1u && hi > lo && !(t >= first && t < last)) {
+    if (EXTRAPOLATION == 1u && hi > lo && !(t >= first && t < last)) {
         // `precise`: no fused multiply-add here, so that a time near the loop seam lands on the
         // same side as in the f32 CPU reference.
         precise float period = last - first;
@@ -79,11 +80,11 @@ vec4 sample_rotation(uint k, float t) {
     float u;
     locate(k, t, key, u);
     vec4 a = keys[key];
-    if (u == 0.0 || pc.interpolation == 2u) {
+    if (u == 0.0 || INTERPOLATION == 2u) {
         return a;
     }
     vec4 b = keys[key + 1u];
-    return pc.interpolation == 1u ? quat_nlerp(a, b, u) : quat_slerp(a, b, u);
+    return INTERPOLATION == 1u ? quat_nlerp(a, b, u) : quat_slerp(a, b, u);
 }
 
 vec3 sample_vec3(uint k, float t) {
@@ -91,7 +92,7 @@ vec3 sample_vec3(uint k, float t) {
     float u;
     locate(k, t, key, u);
     vec3 a = keys[key].xyz;
-    if (u == 0.0 || pc.interpolation == 2u) {
+    if (u == 0.0 || INTERPOLATION == 2u) {
         return a;
     }
     return a * (1.0 - u) + keys[key + 1u].xyz * u;
@@ -104,7 +105,7 @@ void main() {
     }
     uint k;
     float t;
-    if (pc.at_mode != 0u) {
+    if (AT_MODE != 0u) {
         k = track_index[i];
         t = sample_times[i];
         if (k >= pc.ntracks || non_finite(t)) {
@@ -118,7 +119,7 @@ void main() {
         t = sample_times[pc.j0 + q / pc.ntracks];
     }
     vec4 r = sample_rotation(k, t);
-    if (pc.poses == 0u) {
+    if (POSES == 0u) {
         dst[i] = r;
         return;
     }

@@ -8,8 +8,9 @@
 
 layout(push_constant) uniform Push {
     PUSH_HEADER;
-    uint op;
 } pc;
+
+layout(constant_id = 1) const uint OP = 0u;
 
 layout(std430, set = 0, binding = 1) readonly buffer A { vec4 qa[]; };
 layout(std430, set = 0, binding = 2) readonly buffer B { vec4 qb[]; };
@@ -29,5 +30,5 @@ void main() {
     }
     a = quat_unit(a);
     b = quat_unit(b);
-    dst[i] = pc.op == 0u ? quat_slerp(a, b, t) : quat_nlerp(a, b, t);
+    dst[i] = OP == 0u ? quat_slerp(a, b, t) : quat_nlerp(a, b, t);
 }

@@ -69,6 +69,7 @@ pub(crate) fn linear_part(m: &Mat4) -> Mat4 {
 pub(crate) fn affine_job<'a>(m: &'a Mat4, items: usize, src: Input<'a>, dst: Output<'a>) -> Job<'a> {
     Job {
         kernel: Kernel::Affine,
+        modes: [0; 4],
         params: bytemuck::bytes_of(m),
         items,
         inputs: vec![src],
@@ -208,6 +209,7 @@ impl Gpu {
 pub(crate) fn each_job<'a>(items: usize, ms: Input<'a>, points: Input<'a>, out: Output<'a>) -> Job<'a> {
     Job {
         kernel: Kernel::AffineEach,
+        modes: [0; 4],
         params: &[],
         items,
         inputs: vec![points, ms],

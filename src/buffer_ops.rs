@@ -7,7 +7,7 @@ use crate::dispatch::{Input, Output};
 use crate::error::{check_len, Error, Result};
 use crate::gpu::Gpu;
 use crate::quat::{rotate_each_job, rotate_job, unit_quat};
-use crate::slerp::interpolate_job;
+use crate::slerp::{interpolate_job, OP_NLERP, OP_SLERP};
 use glam::{Mat4, Quat, Vec3};
 
 impl Gpu {
@@ -147,7 +147,7 @@ impl Gpu {
 
     fn interpolate_buf(
         &self,
-        op: &[u32; 1],
+        op: u32,
         a: &GpuBuffer<'_, Quat>,
         b: &GpuBuffer<'_, Quat>,
         t: &GpuBuffer<'_, f32>,
@@ -173,7 +173,7 @@ impl Gpu {
         t: &GpuBuffer<'_, f32>,
         dst: &mut GpuBuffer<'_, Quat>,
     ) -> Result<()> {
-        self.interpolate_buf(&[0], a, b, t, dst)
+        self.interpolate_buf(OP_SLERP, a, b, t, dst)
     }
 
     /// [`Gpu::nlerp_each`] on device buffers.
@@ -184,6 +184,6 @@ impl Gpu {
         t: &GpuBuffer<'_, f32>,
         dst: &mut GpuBuffer<'_, Quat>,
     ) -> Result<()> {
-        self.interpolate_buf(&[1], a, b, t, dst)
+        self.interpolate_buf(OP_NLERP, a, b, t, dst)
     }
 }

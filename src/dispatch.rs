@@ -17,7 +17,7 @@
 use crate::buffer::GpuBuffer;
 use crate::error::{Error, Result, VkContext};
 use crate::gpu::Gpu;
-use crate::kernels::{Kernel, MAX_BINDINGS, PUSH_BYTES, PUSH_HEADER_BYTES};
+use crate::kernels::{Kernel, Modes, MAX_BINDINGS, PUSH_BYTES, PUSH_HEADER_BYTES};
 use crate::memory::{align_up, Allocation, Placement};
 use crate::working_set::Slot;
 use ash::vk;
@@ -143,6 +143,8 @@ pub(crate) struct BadItem {
 /// One run of a kernel over `items` items.
 pub(crate) struct Job<'a> {
     pub(crate) kernel: Kernel,
+    /// The kernel's mode specialization constants.
+    pub(crate) modes: Modes,
     /// Push-constant bytes after the header (at most `PUSH_BYTES - PUSH_HEADER_BYTES`).
     pub(crate) params: &'a [u8],
     pub(crate) items: usize,
@@ -431,6 +433,7 @@ impl Gpu {
         }
         let Job {
             kernel,
+            modes,
             params,
             items,
             inputs,
@@ -453,6 +456,7 @@ impl Gpu {
             .collect();
         self.run(Job {
             kernel,
+            modes,
             params,
             items,
             inputs,
@@ -565,6 +569,7 @@ impl Gpu {
 
         let Job {
             kernel,
+            modes,
             params,
             items,
             inputs,
@@ -646,6 +651,7 @@ impl Gpu {
             .collect();
         let mut result = self.run_streams(Job {
             kernel,
+            modes,
             params,
             items: main,
             inputs: main_inputs,
@@ -665,6 +671,7 @@ impl Gpu {
             result = self
                 .run_streams(Job {
                     kernel,
+                    modes,
                     params,
                     items: items - main,
                     inputs: tail_inputs,
@@ -698,6 +705,8 @@ impl Gpu {
         if n == 0 {
             return Ok(());
         }
+        // Creates the pipeline of a mode not used before, before anything else is touched.
+        self.kernels.pipeline(&self.device, job.kernel, job.modes)?;
         debug_assert!(job
             .inputs
             .iter()
@@ -1015,7 +1024,7 @@ impl Gpu {
             d.cmd_bind_pipeline(
                 cmd,
                 vk::PipelineBindPoint::COMPUTE,
-                self.kernels.pipeline(job.kernel),
+                self.kernels.pipeline(d, job.kernel, job.modes)?,
             );
             d.cmd_bind_descriptor_sets(
                 cmd,

@@ -1,11 +1,18 @@
-//! The compute kernels: embedded SPIR-V, one pipeline per kernel created once per `Gpu`.
+//! The compute kernels: embedded SPIR-V and their pipelines, one per kernel and mode.
 //!
 //! All kernels share one descriptor-set layout (binding 0 = status, 1.. = streamed data) and one
 //! pipeline layout with a 128-byte push-constant block, so the dispatch path is the same for all.
+//!
+//! A kernel's modes (which operation, which interpolation, ...) are specialization constants, not
+//! push constants: a driver then compiles only the code of the chosen mode. CPU drivers such as
+//! lavapipe run both sides of every branch under a lane mask, uniform or not, so a mode read from
+//! push constants would pay for the code of every mode.
 
 use crate::error::{Error, Result, VkContext};
 use crate::options::ShaderVariant;
 use ash::vk;
+use std::collections::HashMap;
+use std::sync::Mutex;
 
 /// Storage-buffer bindings in the shared set layout (status + streams).
 pub(crate) const MAX_BINDINGS: u32 = 8;
@@ -13,6 +20,10 @@ pub(crate) const MAX_BINDINGS: u32 = 8;
 pub(crate) const PUSH_BYTES: u32 = 128;
 /// Bytes of the push-constant header (`base`, `count`, two pads) before kernel parameters.
 pub(crate) const PUSH_HEADER_BYTES: usize = 16;
+
+/// Values of a kernel's mode specialization constants (`constant_id` 1 to 4; id 0 is the local
+/// size). All zero is every kernel's default mode.
+pub(crate) type Modes = [u32; 4];
 
 macro_rules! spirv {
     ($name:literal) => {
@@ -84,17 +95,14 @@ impl Kernel {
             | Kernel::SampleTracks => 1,
         }
     }
-
-    fn index(self) -> usize {
-        Kernel::ALL.iter().position(|k| *k == self).unwrap_or(0)
-    }
 }
 
 /// The pipelines of one device.
 pub(crate) struct Kernels {
     pub(crate) set_layout: vk::DescriptorSetLayout,
     pub(crate) layout: vk::PipelineLayout,
-    pipelines: Vec<vk::Pipeline>,
+    /// Every pipeline created so far; each kernel's default mode is created up front.
+    pipelines: Mutex<HashMap<(Kernel, Modes), vk::Pipeline>>,
     /// The variant actually compiled.
     pub(crate) variant: ShaderVariant,
     pub(crate) local_size: u32,
@@ -131,26 +139,23 @@ impl Kernels {
                 return Err(Error::vk("vkCreatePipelineLayout", during, r));
             }
         };
-        let mut kernels = Kernels {
+        let kernels = Kernels {
             set_layout,
             layout,
-            pipelines: Vec::new(),
+            pipelines: Mutex::new(HashMap::new()),
             variant,
             local_size,
         };
         for k in Kernel::ALL {
-            match kernels.create_pipeline(device, k) {
-                Ok(p) => kernels.pipelines.push(p),
-                Err(e) => {
-                    unsafe { kernels.destroy(device) };
-                    return Err(e);
-                }
+            if let Err(e) = kernels.pipeline(device, k, [0; 4]) {
+                unsafe { kernels.destroy(device) };
+                return Err(e);
             }
         }
         Ok(kernels)
     }
 
-    fn create_pipeline(&self, device: &ash::Device, k: Kernel) -> Result<vk::Pipeline> {
+    fn create_pipeline(&self, device: &ash::Device, k: Kernel, modes: Modes) -> Result<vk::Pipeline> {
         let during = "creating a compute pipeline";
         let (wide, lane) = k.spirv();
         let bytes = if self.variant == ShaderVariant::Wide {
@@ -165,11 +170,17 @@ impl Kernels {
         let module_info = vk::ShaderModuleCreateInfo::default().code(&words);
         let module =
             unsafe { device.create_shader_module(&module_info, None) }.ctx("vkCreateShaderModule", during)?;
-        let entries = [vk::SpecializationMapEntry::default()
-            .constant_id(0)
-            .offset(0)
-            .size(4)];
-        let data = self.local_size.to_ne_bytes();
+        // Ids that a kernel does not declare are ignored by the driver.
+        let entries: Vec<_> = (0..5u32)
+            .map(|id| {
+                vk::SpecializationMapEntry::default()
+                    .constant_id(id)
+                    .offset(4 * id)
+                    .size(4)
+            })
+            .collect();
+        let values = [self.local_size, modes[0], modes[1], modes[2], modes[3]];
+        let data: Vec<u8> = values.iter().flat_map(|v| v.to_ne_bytes()).collect();
         let spec = vk::SpecializationInfo::default()
             .map_entries(&entries)
             .data(&data);
@@ -189,9 +200,15 @@ impl Kernels {
         }
     }
 
-    /// The pipeline of `k`.
-    pub(crate) fn pipeline(&self, k: Kernel) -> vk::Pipeline {
-        self.pipelines[k.index()]
+    /// The pipeline of `k` in `modes`, created on first use.
+    pub(crate) fn pipeline(&self, device: &ash::Device, k: Kernel, modes: Modes) -> Result<vk::Pipeline> {
+        let mut map = self.pipelines.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(p) = map.get(&(k, modes)) {
+            return Ok(*p);
+        }
+        let p = self.create_pipeline(device, k, modes)?;
+        map.insert((k, modes), p);
+        Ok(p)
     }
 
     /// Items one invocation of `k` handles.
@@ -206,7 +223,8 @@ impl Kernels {
     /// Destroys pipelines and layouts. The device must be idle.
     pub(crate) unsafe fn destroy(&self, device: &ash::Device) {
         unsafe {
-            for p in &self.pipelines {
+            let map = self.pipelines.lock().unwrap_or_else(|e| e.into_inner());
+            for p in map.values() {
                 device.destroy_pipeline(*p, None);
             }
             device.destroy_pipeline_layout(self.layout, None);

@@ -53,6 +53,7 @@ pub(crate) const BAD_QUAT: &str = "quaternion is zero or has a NaN or infinite c
 pub(crate) fn rotate_job<'a>(q: &'a Quat, items: usize, v: Input<'a>, out: Output<'a>) -> Job<'a> {
     Job {
         kernel: Kernel::Rotate,
+        modes: [0; 4],
         params: bytemuck::bytes_of(q),
         items,
         inputs: vec![v],
@@ -62,9 +63,6 @@ pub(crate) fn rotate_job<'a>(q: &'a Quat, items: usize, v: Input<'a>, out: Outpu
         bad_item: None,
     }
 }
-
-const RIGID_OFF: [u32; 1] = [0];
-const RIGID_ON: [u32; 1] = [1];
 
 /// The per-item rotation kernel: vectors at binding 1, quaternions at 2, output at 3 and, for
 /// rigid transforms, translations at 4.
@@ -80,7 +78,8 @@ pub(crate) fn rotate_each_job<'a>(
     inputs.extend(trans);
     Job {
         kernel: Kernel::RotateEach,
-        params: bytemuck::cast_slice(if rigid { &RIGID_ON } else { &RIGID_OFF }),
+        modes: [u32::from(rigid), 0, 0, 0],
+        params: &[],
         items,
         inputs,
         outputs: vec![out],
@@ -93,10 +92,10 @@ pub(crate) fn rotate_each_job<'a>(
     }
 }
 
-/// `op` codes of the `quat_unary` kernel.
-const OP_NORMALIZE: [u32; 1] = [0];
-const OP_INVERSE: [u32; 1] = [1];
-const OP_MUL: [u32; 1] = [2];
+/// `OP` codes of the `quat_unary` kernel.
+const OP_NORMALIZE: u32 = 0;
+const OP_INVERSE: u32 = 1;
+const OP_MUL: u32 = 2;
 
 impl Gpu {
     /// Rotates every vector by `q`: v' = q v q^-1. `q` may have any non-zero length (it is
@@ -211,7 +210,7 @@ impl Gpu {
 
     fn quat_unary(
         &self,
-        op: &[u32; 1],
+        op: u32,
         a: &[Quat],
         b: Option<&[Quat]>,
         argument: &'static str,
@@ -223,7 +222,8 @@ impl Gpu {
         }
         self.run(Job {
             kernel: Kernel::QuatUnary,
-            params: bytemuck::cast_slice(op),
+            modes: [op, 0, 0, 0],
+            params: &[],
             items: a.len(),
             inputs,
             outputs: vec![Output::host(3, &mut out)],
@@ -241,7 +241,7 @@ impl Gpu {
     /// components are an error naming `a` or `b` and the index; non-unit inputs are allowed.
     pub fn quat_mul_each(&self, a: &[Quat], b: &[Quat]) -> Result<Vec<Quat>> {
         check_len("b", b.len(), "a", a.len())?;
-        self.quat_unary(&OP_MUL, a, Some(b), "a").map_err(|e| match e {
+        self.quat_unary(OP_MUL, a, Some(b), "a").map_err(|e| match e {
             Error::InvalidInput { index: Some(i), .. } => {
                 let argument = if a[i].is_finite() { "b" } else { "a" };
                 Error::invalid(argument, Some(i), "quaternion has a NaN or infinite component")
@@ -252,12 +252,12 @@ impl Gpu {
 
     /// q_i / |q_i|; zero or non-finite q_i is an error.
     pub fn quat_normalize_each(&self, q: &[Quat]) -> Result<Vec<Quat>> {
-        self.quat_unary(&OP_NORMALIZE, q, None, "q")
+        self.quat_unary(OP_NORMALIZE, q, None, "q")
     }
 
     /// q_i^-1 = conj(q_i) / |q_i|^2, valid for non-unit q_i; zero or non-finite q_i is an error.
     pub fn quat_inverse_each(&self, q: &[Quat]) -> Result<Vec<Quat>> {
-        self.quat_unary(&OP_INVERSE, q, None, "q")
+        self.quat_unary(OP_INVERSE, q, None, "q")
     }
 
     /// Quaternions from axes and angles (radians): (sin(a/2) n, cos(a/2)) with n the normalised
@@ -267,6 +267,7 @@ impl Gpu {
         let mut out = crate::memory::output_vec(axes.len());
         self.run(Job {
             kernel: Kernel::QuatFromAxisAngle,
+            modes: [0; 4],
             params: &[],
             items: axes.len(),
             inputs: vec![Input::host(1, axes), Input::host(2, angles)],
@@ -295,10 +296,10 @@ impl Gpu {
         mat3: bool,
     ) -> Result<Vec<T>> {
         let mut out = crate::memory::output_vec(q.len());
-        let mode = [u32::from(mat3)];
         self.run(Job {
             kernel: Kernel::QuatToMatrix,
-            params: bytemuck::cast_slice(&mode),
+            modes: [u32::from(mat3), 0, 0, 0],
+            params: &[],
             items: q.len(),
             inputs: vec![Input::host(1, q)],
             outputs: vec![Output::host(2, &mut out)],

@@ -19,49 +19,51 @@ use crate::buffer::GpuBuffer;
 use crate::dispatch::{BadItem, Constant, Input, Job, Output};
 use crate::error::{check_len, Error, Result};
 use crate::gpu::Gpu;
-use crate::kernels::Kernel;
+use crate::kernels::{Kernel, Modes};
 use crate::tracks::{
     Extrapolation, Interpolation, RotationTracks, SampleOptions, TransformTracks, Vec3Tracks,
 };
 use glam::{Mat4, Quat, Vec4};
+
+/// `OP` codes of the `slerp` kernel.
+pub(crate) const OP_SLERP: u32 = 0;
+pub(crate) const OP_NLERP: u32 = 1;
 
 /// Push parameters of the `sample_tracks` kernel (after the header).
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct SampleParams {
     ntracks: u32,
-    interpolation: u32,
-    extrapolation: u32,
-    poses: u32,
-    at_mode: u32,
     i0: u32,
     j0: u32,
 }
 
-impl SampleParams {
-    fn new(ntracks: usize, opts: SampleOptions, poses: bool, at_mode: bool) -> Self {
-        SampleParams {
-            ntracks: ntracks as u32,
-            interpolation: match opts.interpolation {
-                Interpolation::Slerp => 0,
-                Interpolation::Nlerp => 1,
-                Interpolation::Step => 2,
-            },
-            extrapolation: match opts.extrapolation {
-                Extrapolation::Clamp => 0,
-                Extrapolation::Loop => 1,
-            },
-            poses: u32::from(poses),
-            at_mode: u32::from(at_mode),
-            i0: 0,
-            j0: 0,
-        }
-    }
+/// Byte offsets of `i0` and `j0` inside [`SampleParams`].
+const I0_OFFSET: usize = 4;
+const J0_OFFSET: usize = 8;
+
+/// The `sample_tracks` kernel's modes: interpolation, extrapolation, pose output, and whether
+/// each item names its own track and time.
+fn sample_modes(opts: SampleOptions, poses: bool, at_mode: bool) -> Modes {
+    let interpolation = match opts.interpolation {
+        Interpolation::Slerp => 0,
+        Interpolation::Nlerp => 1,
+        Interpolation::Step => 2,
+    };
+    let extrapolation = match opts.extrapolation {
+        Extrapolation::Clamp => 0,
+        Extrapolation::Loop => 1,
+    };
+    [interpolation, extrapolation, u32::from(poses), u32::from(at_mode)]
 }
 
-/// Byte offsets of `i0` and `j0` inside [`SampleParams`].
-const I0_OFFSET: usize = 20;
-const J0_OFFSET: usize = 24;
+fn sample_params(ntracks: usize) -> SampleParams {
+    SampleParams {
+        ntracks: ntracks as u32,
+        i0: 0,
+        j0: 0,
+    }
+}
 
 /// Flat track arrays as the kernel reads them.
 struct PackedTracks {
@@ -130,16 +132,17 @@ fn check_times(argument: &str, times: &[f32]) -> Result<()> {
     }
 }
 
-/// The SLERP/NLERP kernel (`op` 0 or 1): a, b, t at bindings 1-3, output at 4.
+/// The SLERP/NLERP kernel ([`OP_SLERP`] or [`OP_NLERP`]): a, b, t at bindings 1-3, output at 4.
 pub(crate) fn interpolate_job<'a>(
-    op: &'a [u32; 1],
+    op: u32,
     items: usize,
     inputs: [Input<'a>; 3],
     out: Output<'a>,
 ) -> Job<'a> {
     Job {
         kernel: Kernel::Slerp,
-        params: bytemuck::cast_slice(op),
+        modes: [op, 0, 0, 0],
+        params: &[],
         items,
         inputs: inputs.into(),
         outputs: vec![out],
@@ -157,9 +160,8 @@ impl Gpu {
         check_len("b", b.len(), "a", a.len())?;
         check_len("t", t.len(), "a", a.len())?;
         let mut out = crate::memory::output_vec(a.len());
-        let op = [op];
         self.run(interpolate_job(
-            &op,
+            op,
             a.len(),
             [Input::host(1, a), Input::host(2, b), Input::host(3, t)],
             Output::host(4, &mut out),
@@ -184,12 +186,12 @@ impl Gpu {
     /// SLERP of each pair: `out[i] = slerp(a[i], b[i], t[i])`, shorter arc, any t, unit output
     /// (see the module doc). All three lengths must match.
     pub fn slerp_each(&self, a: &[Quat], b: &[Quat], t: &[f32]) -> Result<Vec<Quat>> {
-        self.interpolate_each(0, a, b, t)
+        self.interpolate_each(OP_SLERP, a, b, t)
     }
 
     /// Normalised LERP of each pair, shorter arc. Cheaper than SLERP but not constant speed.
     pub fn nlerp_each(&self, a: &[Quat], b: &[Quat], t: &[f32]) -> Result<Vec<Quat>> {
-        self.interpolate_each(1, a, b, t)
+        self.interpolate_each(OP_NLERP, a, b, t)
     }
 
     /// Number of samples of `ntracks` tracks at `times`, after checking the times.
@@ -217,7 +219,7 @@ impl Gpu {
         if items == 0 {
             return Ok(());
         }
-        let params = SampleParams::new(ntracks, opts, poses, false);
+        let params = sample_params(ntracks);
         let hook = move |start: usize, p: &mut [u8]| {
             let i0 = (start % ntracks) as u32;
             let j0 = (start / ntracks) as u32;
@@ -226,6 +228,7 @@ impl Gpu {
         };
         self.run(Job {
             kernel: Kernel::SampleTracks,
+            modes: sample_modes(opts, poses, false),
             params: bytemuck::bytes_of(&params),
             items,
             inputs: Vec::new(),
@@ -338,10 +341,11 @@ impl Gpu {
         }
         let packed = PackedTracks::rotations(tracks);
         let mut out = crate::memory::output_vec(track.len());
-        let params = SampleParams::new(tracks.len(), opts, false, true);
+        let params = sample_params(tracks.len());
         let ntracks = tracks.len();
         self.run(Job {
             kernel: Kernel::SampleTracks,
+            modes: sample_modes(opts, false, true),
             params: bytemuck::bytes_of(&params),
             items: track.len(),
             inputs: vec![
