@@ -133,12 +133,7 @@ fn check_times(argument: &str, times: &[f32]) -> Result<()> {
 }
 
 /// The SLERP/NLERP kernel ([`OP_SLERP`] or [`OP_NLERP`]): a, b, t at bindings 1-3, output at 4.
-pub(crate) fn interpolate_job<'a>(
-    op: u32,
-    items: usize,
-    inputs: [Input<'a>; 3],
-    out: Output<'a>,
-) -> Job<'a> {
+pub(crate) fn interpolate_job<'a>(op: u32, items: usize, inputs: [Input<'a>; 3], out: Output<'a>) -> Job<'a> {
     Job {
         kernel: Kernel::Slerp,
         modes: [op, 0, 0, 0],

@@ -4,7 +4,9 @@
 //! (inputs and output in `GpuBuffer`s already on the device; for `sample`, the output buffer), `glam_1t` (glam on one thread,
 //! into a preallocated buffer), `glam_rayon` (the same on all cores) and `memcpy` (one thread
 //! copying as many bytes as the operation reads, into a preallocated buffer: the memory
-//! ceiling). Times are medians of `--runs` after one warm-up.
+//! ceiling). Times are medians of `--runs` after one warm-up of every path. The runs are
+//! interleaved (round r runs every path once, starting from a different one each round), so a
+//! burst of load from elsewhere on the machine slows all paths alike instead of one.
 
 use crate::CliResult;
 use clap::Args;
@@ -101,17 +103,10 @@ fn cpu_name() -> String {
         .unwrap_or_else(|| std::env::consts::ARCH.to_string())
 }
 
-/// Times `f` `runs` times after one warm-up; returns (median, min, max) seconds.
-fn time<F: FnMut() -> CliResult>(runs: usize, mut f: F) -> CliResult<(f64, f64, f64)> {
-    f()?;
-    let mut t = Vec::with_capacity(runs.max(1));
-    for _ in 0..runs.max(1) {
-        let start = Instant::now();
-        f()?;
-        t.push(start.elapsed().as_secs_f64());
-    }
+/// (median, min, max) of `t` (not empty).
+fn summary(mut t: Vec<f64>) -> (f64, f64, f64) {
     t.sort_by(f64::total_cmp);
-    Ok((t[t.len() / 2], t[0], t[t.len() - 1]))
+    (t[t.len() / 2], t[0], t[t.len() - 1])
 }
 
 /// Deterministic pseudo-random points in [-scale, scale)^3 (xorshift; no dependency).
@@ -142,41 +137,76 @@ fn affine_rel_err(m: &Mat4, p: &[Vec3], got: &[Vec3]) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// One measured path: its name, its largest error, and one run of it.
+type Path<'a> = (&'static str, Option<f64>, Box<dyn FnMut() -> CliResult + 'a>);
+
+/// The paths of one operation and size, timed together by [`Measured::finish`].
 struct Measured<'a> {
     rows: &'a mut Vec<Row>,
     op: &'static str,
     n: usize,
     bytes: u64,
     runs: usize,
+    paths: Vec<Path<'a>>,
 }
 
-impl Measured<'_> {
-    fn add<F: FnMut() -> CliResult>(&mut self, path: &'static str, err: Option<f64>, f: F) -> CliResult {
-        let (median, min, max) = time(self.runs, f)?;
-        self.rows.push(Row {
-            op: self.op.into(),
-            n: self.n,
-            path,
-            median_s: Some(median),
-            min_s: Some(min),
-            max_s: Some(max),
-            max_rel_err: err,
-            unavailable: None,
-            bytes: self.bytes,
-        });
-        Ok(())
+impl<'a> Measured<'a> {
+    fn new(rows: &'a mut Vec<Row>, op: &'static str, n: usize, bytes: u64, runs: usize) -> Self {
+        Measured {
+            rows,
+            op,
+            n,
+            bytes,
+            runs,
+            paths: Vec::new(),
+        }
     }
 
-    /// The memcpy ceiling: one thread copying `self.bytes / 2` bytes (read + write = bytes).
-    fn memcpy(&mut self) -> CliResult {
+    fn add<F: FnMut() -> CliResult + 'a>(&mut self, path: &'static str, err: Option<f64>, f: F) {
+        self.paths.push((path, err, Box::new(f)));
+    }
+
+    /// Adds the memcpy ceiling (one thread copying `bytes / 2` bytes: read + write = bytes),
+    /// warms every path up once, then runs `runs` interleaved rounds and records each path's
+    /// median, min and max.
+    fn finish(mut self) -> CliResult {
         let len = (self.bytes / 2) as usize;
         let src = vec![1u8; len];
         let mut dst = vec![0u8; len];
-        self.add("memcpy", None, || {
+        self.add("memcpy", None, move || {
             dst.copy_from_slice(&src);
             std::hint::black_box(&mut dst);
             Ok(())
-        })
+        });
+        for (_, _, f) in &mut self.paths {
+            f()?;
+        }
+        let count = self.paths.len();
+        let runs = self.runs.max(1);
+        let mut times = vec![Vec::with_capacity(runs); count];
+        for round in 0..runs {
+            for k in 0..count {
+                let p = (round + k) % count;
+                let start = Instant::now();
+                (self.paths[p].2)()?;
+                times[p].push(start.elapsed().as_secs_f64());
+            }
+        }
+        for ((path, err, _), t) in self.paths.into_iter().zip(times) {
+            let (median, min, max) = summary(t);
+            self.rows.push(Row {
+                op: self.op.into(),
+                n: self.n,
+                path,
+                median_s: Some(median),
+                min_s: Some(min),
+                max_s: Some(max),
+                max_rel_err: err,
+                unavailable: None,
+                bytes: self.bytes,
+            });
+        }
+        Ok(())
     }
 }
 
@@ -191,43 +221,37 @@ fn bench_affine(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliRes
     let err = affine_rel_err(&m, &p, &got);
     drop(got);
     let mut out = vec![Vec3::ZERO; n];
-    let mut ms = Measured {
-        rows,
-        op: "affine",
-        n,
-        bytes: 24 * n as u64,
-        runs,
-    };
+    let mut out_par = vec![Vec3::ZERO; n];
+    let src = gpu.buffer_from(&p)?;
+    let mut dst = gpu.buffer::<Vec3>(n)?;
+    let mut ms = Measured::new(rows, "affine", n, 24 * n as u64, runs);
     ms.add("gpu_plain", Some(err), || {
         std::hint::black_box(gpu.transform_points(&m, &p)?);
         Ok(())
-    })?;
-    {
-        let src = gpu.buffer_from(&p)?;
-        let mut dst = gpu.buffer::<Vec3>(n)?;
-        ms.add("gpu_resident", Some(err), || {
-            Ok(gpu.transform_points_buf(&m, &src, &mut dst)?)
-        })?;
-    }
+    });
+    ms.add("gpu_resident", Some(err), || {
+        Ok(gpu.transform_points_buf(&m, &src, &mut dst)?)
+    });
     ms.add("glam_1t", None, || {
         for (o, q) in out.iter_mut().zip(&p) {
             *o = m.transform_point3(*q);
         }
         std::hint::black_box(&mut out);
         Ok(())
-    })?;
+    });
     ms.add("glam_rayon", None, || {
-        out.par_chunks_mut(1 << 14)
+        out_par
+            .par_chunks_mut(1 << 14)
             .zip(p.par_chunks(1 << 14))
             .for_each(|(o, q)| {
                 for (o, q) in o.iter_mut().zip(q) {
                     *o = m.transform_point3(*q);
                 }
             });
-        std::hint::black_box(&mut out);
+        std::hint::black_box(&mut out_par);
         Ok(())
-    })?;
-    ms.memcpy()
+    });
+    ms.finish()
 }
 
 /// Largest |got - exact| / |v| over up to ~1M sampled items.
@@ -255,43 +279,37 @@ fn bench_rotate(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliRes
     let err = rotate_rel_err(&[q], None, &p, &got);
     drop(got);
     let mut out = vec![Vec3::ZERO; n];
-    let mut ms = Measured {
-        rows,
-        op: "rotate",
-        n,
-        bytes: 24 * n as u64,
-        runs,
-    };
+    let mut out_par = vec![Vec3::ZERO; n];
+    let src = gpu.buffer_from(&p)?;
+    let mut dst = gpu.buffer::<Vec3>(n)?;
+    let mut ms = Measured::new(rows, "rotate", n, 24 * n as u64, runs);
     ms.add("gpu_plain", Some(err), || {
         std::hint::black_box(gpu.rotate_vectors(q, &p)?);
         Ok(())
-    })?;
-    {
-        let src = gpu.buffer_from(&p)?;
-        let mut dst = gpu.buffer::<Vec3>(n)?;
-        ms.add("gpu_resident", Some(err), || {
-            Ok(gpu.rotate_vectors_buf(q, &src, &mut dst)?)
-        })?;
-    }
+    });
+    ms.add("gpu_resident", Some(err), || {
+        Ok(gpu.rotate_vectors_buf(q, &src, &mut dst)?)
+    });
     ms.add("glam_1t", None, || {
         for (o, v) in out.iter_mut().zip(&p) {
             *o = q * *v;
         }
         std::hint::black_box(&mut out);
         Ok(())
-    })?;
+    });
     ms.add("glam_rayon", None, || {
-        out.par_chunks_mut(1 << 14)
+        out_par
+            .par_chunks_mut(1 << 14)
             .zip(p.par_chunks(1 << 14))
             .for_each(|(o, v)| {
                 for (o, v) in o.iter_mut().zip(v) {
                     *o = q * *v;
                 }
             });
-        std::hint::black_box(&mut out);
+        std::hint::black_box(&mut out_par);
         Ok(())
-    })?;
-    ms.memcpy()
+    });
+    ms.finish()
 }
 
 fn bench_rigid(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResult {
@@ -305,42 +323,36 @@ fn bench_rigid(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResu
     let err = rotate_rel_err(&q, Some(&t), &p, &got);
     drop(got);
     let mut out = vec![Vec3::ZERO; n];
-    let mut ms = Measured {
-        rows,
-        op: "rigid",
-        n,
-        bytes: (12 + 16 + 12 + 12) * n as u64,
-        runs,
-    };
+    let mut out_par = vec![Vec3::ZERO; n];
+    let (qb, tb, pb) = (gpu.buffer_from(&q)?, gpu.buffer_from(&t)?, gpu.buffer_from(&p)?);
+    let mut dst = gpu.buffer::<Vec3>(n)?;
+    let mut ms = Measured::new(rows, "rigid", n, (12 + 16 + 12 + 12) * n as u64, runs);
     ms.add("gpu_plain", Some(err), || {
         std::hint::black_box(gpu.transform_points_rigid_each(&q, &t, &p)?);
         Ok(())
-    })?;
-    {
-        let (qb, tb, pb) = (gpu.buffer_from(&q)?, gpu.buffer_from(&t)?, gpu.buffer_from(&p)?);
-        let mut dst = gpu.buffer::<Vec3>(n)?;
-        ms.add("gpu_resident", Some(err), || {
-            Ok(gpu.transform_points_rigid_each_buf(&qb, &tb, &pb, &mut dst)?)
-        })?;
-    }
+    });
+    ms.add("gpu_resident", Some(err), || {
+        Ok(gpu.transform_points_rigid_each_buf(&qb, &tb, &pb, &mut dst)?)
+    });
     ms.add("glam_1t", None, || {
         for i in 0..n {
             out[i] = q[i] * p[i] + t[i];
         }
         std::hint::black_box(&mut out);
         Ok(())
-    })?;
+    });
     ms.add("glam_rayon", None, || {
-        out.par_iter_mut()
+        out_par
+            .par_iter_mut()
             .enumerate()
             .with_min_len(1 << 14)
             .for_each(|(i, o)| {
                 *o = q[i] * p[i] + t[i];
             });
-        std::hint::black_box(&mut out);
+        std::hint::black_box(&mut out_par);
         Ok(())
-    })?;
-    ms.memcpy()
+    });
+    ms.finish()
 }
 
 fn quat_err(got: &[Quat], want: impl Fn(usize) -> glam::DQuat) -> f64 {
@@ -375,40 +387,34 @@ fn bench_slerp(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResu
     });
     drop(got);
     let mut out = vec![Quat::IDENTITY; n];
-    let mut ms = Measured {
-        rows,
-        op: "slerp",
-        n,
-        bytes: (16 + 16 + 4 + 16) * n as u64,
-        runs,
-    };
+    let mut out_par = vec![Quat::IDENTITY; n];
+    let (ab, bb, tb) = (gpu.buffer_from(&a)?, gpu.buffer_from(&b)?, gpu.buffer_from(&t)?);
+    let mut dst = gpu.buffer::<Quat>(n)?;
+    let mut ms = Measured::new(rows, "slerp", n, (16 + 16 + 4 + 16) * n as u64, runs);
     ms.add("gpu_plain", Some(err), || {
         std::hint::black_box(gpu.slerp_each(&a, &b, &t)?);
         Ok(())
-    })?;
-    {
-        let (ab, bb, tb) = (gpu.buffer_from(&a)?, gpu.buffer_from(&b)?, gpu.buffer_from(&t)?);
-        let mut dst = gpu.buffer::<Quat>(n)?;
-        ms.add("gpu_resident", Some(err), || {
-            Ok(gpu.slerp_each_buf(&ab, &bb, &tb, &mut dst)?)
-        })?;
-    }
+    });
+    ms.add("gpu_resident", Some(err), || {
+        Ok(gpu.slerp_each_buf(&ab, &bb, &tb, &mut dst)?)
+    });
     ms.add("glam_1t", None, || {
         for i in 0..n {
             out[i] = a[i].slerp(b[i], t[i]);
         }
         std::hint::black_box(&mut out);
         Ok(())
-    })?;
+    });
     ms.add("glam_rayon", None, || {
-        out.par_iter_mut()
+        out_par
+            .par_iter_mut()
             .enumerate()
             .with_min_len(1 << 14)
             .for_each(|(i, o)| *o = a[i].slerp(b[i], t[i]));
-        std::hint::black_box(&mut out);
+        std::hint::black_box(&mut out_par);
         Ok(())
-    })?;
-    ms.memcpy()
+    });
+    ms.finish()
 }
 
 /// 1,000 tracks of 1,000 keys, sampled at n / 1,000 times spread over (and past) their range.
@@ -435,32 +441,24 @@ fn bench_sample(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliRes
         .map(|&k| quat_err(&got[k..=k], |_| want[k]))
         .fold(0.0, f64::max);
     drop((got, want));
-    let mut ms = Measured {
-        rows,
-        op: "sample",
-        n,
-        bytes: 16 * n as u64,
-        runs,
-    };
+    let mut dst = gpu.buffer::<Quat>(n)?;
+    let mut ms = Measured::new(rows, "sample", n, 16 * n as u64, runs);
     ms.add("gpu_plain", Some(err), || {
         std::hint::black_box(gpu.sample_tracks(&tracks, &sample_times, opts)?);
         Ok(())
-    })?;
-    {
-        let mut dst = gpu.buffer::<Quat>(n)?;
-        ms.add("gpu_resident", Some(err), || {
-            Ok(gpu.sample_tracks_buf(&tracks, &sample_times, opts, &mut dst)?)
-        })?;
-    }
+    });
+    ms.add("gpu_resident", Some(err), || {
+        Ok(gpu.sample_tracks_buf(&tracks, &sample_times, opts, &mut dst)?)
+    });
     ms.add("glam_1t", None, || {
         std::hint::black_box(cpu::sample::sample_tracks(&tracks, &sample_times, opts)?);
         Ok(())
-    })?;
+    });
     ms.add("glam_rayon", None, || {
         std::hint::black_box(cpu::sample::sample_tracks_rayon(&tracks, &sample_times, opts)?);
         Ok(())
-    })?;
-    ms.memcpy()
+    });
+    ms.finish()
 }
 
 fn print_table(report: &Report) {
