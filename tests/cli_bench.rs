@@ -1,0 +1,91 @@
+//! `vkxform bench`: the real binary on small sizes, its `--json` schema and its argument errors.
+
+use std::process::{Command, Output};
+
+fn bench(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_vkxform"))
+        .arg("bench")
+        .args(args)
+        .env("VKXFORM_VALIDATION", "1")
+        .output()
+        .expect("run vkxform bench")
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+const PATHS: [&str; 5] = ["gpu_plain", "gpu_resident", "glam_1t", "glam_rayon", "memcpy"];
+
+#[test]
+fn json_has_every_op_and_path_with_errors_within_bounds() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("results.json");
+    let out = bench(&["--n", "1000,2003", "--runs", "2", "--json", file.to_str().unwrap()]);
+    let (stdout, stderr) = (text(&out.stdout), text(&out.stderr));
+    assert_eq!(out.status.code(), Some(0), "stdout:\n{stdout}\nstderr:\n{stderr}");
+    assert!(stdout.contains("| affine"), "no table in:\n{stdout}");
+
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
+    for key in ["device", "driver", "cpu"] {
+        assert!(v[key].as_str().is_some_and(|s| !s.is_empty()), "`{key}` in {v}");
+    }
+    assert!(v["threads"].as_u64().is_some_and(|t| t >= 1), "{v}");
+    let results = v["results"].as_array().expect("`results` array");
+    // `sample` needs a whole number of times for 1,000 tracks, so it runs 1,000 and 2,000.
+    for (op, sizes) in [
+        ("affine", [1000, 2003]),
+        ("rotate", [1000, 2003]),
+        ("rigid", [1000, 2003]),
+        ("slerp", [1000, 2003]),
+        ("sample", [1000, 2000]),
+    ] {
+        for n in sizes {
+            for path in PATHS {
+                let row = results
+                    .iter()
+                    .find(|r| r["op"] == op && r["n"] == n && r["path"] == path)
+                    .unwrap_or_else(|| panic!("no {op} n={n} {path} row in {v}"));
+                let (median, min, max) = (
+                    row["median_s"].as_f64().unwrap(),
+                    row["min_s"].as_f64().unwrap(),
+                    row["max_s"].as_f64().unwrap(),
+                );
+                assert!(0.0 < min && min <= median && median <= max, "{row}");
+                let err = &row["max_rel_err"];
+                if path.starts_with("gpu") {
+                    // Relative to the operand size: a few f32 epsilons at most.
+                    let e = err.as_f64().unwrap_or_else(|| panic!("no error in {row}"));
+                    assert!((0.0..1e-6).contains(&e), "{row}");
+                } else {
+                    assert!(err.is_null(), "{row}");
+                }
+            }
+        }
+    }
+    assert_eq!(results.len(), 5 * 2 * PATHS.len(), "{v}");
+}
+
+#[test]
+fn one_op_and_size() {
+    let out = bench(&["--op", "rotate", "--n", "1K", "--runs", "1"]);
+    let stdout = text(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "stderr:\n{}", text(&out.stderr));
+    assert!(stdout.contains("| rotate"), "{stdout}");
+    assert!(!stdout.contains("| affine"), "{stdout}");
+}
+
+#[test]
+fn bad_arguments_are_errors_that_name_them() {
+    for (args, needle) in [
+        (&["--op", "spin"][..], "spin"),
+        (&["--n", "12Q"][..], "12Q"),
+        (&["--op", "sample", "--n", "999"][..], "--n"),
+    ] {
+        let out = bench(args);
+        let stderr = text(&out.stderr);
+        assert_ne!(out.status.code(), Some(0), "{args:?} succeeded");
+        assert!(stderr.contains(needle), "{args:?}: no {needle:?} in:\n{stderr}");
+        assert!(!stderr.contains("panicked"), "{args:?}:\n{stderr}");
+    }
+}
