@@ -51,28 +51,25 @@ void locate(uint k, float t, out uint key, out float u) {
         float mapped = first + m;
         t = mapped < last ? mapped : first;
     }
-    if (t <= first) {
-        key = lo;
-        u = 0.0;
-        return;
-    }
-    if (t >= last) {
-        key = hi;
-        u = 0.0;
-        return;
-    }
-    // Branch-free binary search for the last key time <= t (times[lo] <= t < times[hi]): the
-    // loop runs ceil(log2(keys)) times with a select instead of a branch around the load.
+    // Branch-free binary search over the segments lo .. hi-1 for the last key time <= t: the
+    // loop runs ceil(log2(segments)) times with a select instead of a branch around the load,
+    // and keeps the time it found so that only the segment's end is loaded after it. Times
+    // before the first key or from the last key on give that key itself (u = 0).
     uint a = lo;
-    uint len = hi - lo + 1u;
+    float ta = first;
+    uint len = hi - lo;
     while (len > 1u) {
         uint step = len / 2u;
-        a = times[a + step] <= t ? a + step : a;
+        float tm = times[a + step];
+        bool right = tm <= t;
+        a = right ? a + step : a;
+        ta = right ? tm : ta;
         len -= step;
     }
-    key = a;
-    precise float du = t - times[a];
-    u = min(du / (times[a + 1u] - times[a]), ONE_BELOW);
+    bool outside = t <= first || t >= last;
+    key = t >= last ? hi : a;
+    precise float du = t - ta;
+    u = outside ? 0.0 : min(du / (times[min(a + 1u, hi)] - ta), ONE_BELOW);
 }
 
 vec4 sample_rotation(uint k, float t) {
