@@ -39,6 +39,40 @@ impl<T: bytemuck::Pod> std::fmt::Debug for GpuBuffer<'_, T> {
 impl Gpu {
     /// A zero-filled device buffer of `len` elements of `T`.
     pub fn buffer<T: bytemuck::Pod>(&self, len: usize) -> Result<GpuBuffer<'_, T>> {
+        let mut b = self.uninit_buffer(len)?;
+        if let Some(p) = b.mapped() {
+            // SAFETY: the mapping spans the whole buffer and nothing else uses it yet.
+            unsafe { std::ptr::write_bytes(p.as_ptr(), 0, b.padded_bytes()) };
+            b.alloc.flush(&self.device)?;
+        } else {
+            b.fill_zero()?;
+        }
+        Ok(b)
+    }
+
+    /// A device buffer holding a copy of `data` (its padding zero-filled).
+    pub fn buffer_from<T: bytemuck::Pod>(&self, data: &[T]) -> Result<GpuBuffer<'_, T>> {
+        if data.is_empty() {
+            return self.buffer(0);
+        }
+        let mut b = self.uninit_buffer(data.len())?;
+        if let Some(p) = b.mapped() {
+            let (bytes, padded) = (b.bytes(), b.padded_bytes());
+            // SAFETY: the mapping spans `padded` bytes and nothing else uses it yet.
+            unsafe {
+                std::ptr::copy_nonoverlapping(data.as_ptr().cast::<u8>(), p.as_ptr(), bytes);
+                std::ptr::write_bytes(p.as_ptr().add(bytes), 0, padded - bytes);
+            }
+            b.alloc.flush(&self.device)?;
+        } else {
+            // The staged write also zero-fills the padding.
+            b.write(data)?;
+        }
+        Ok(b)
+    }
+
+    /// A buffer for `len` elements whose contents are not initialised yet.
+    fn uninit_buffer<T: bytemuck::Pod>(&self, len: usize) -> Result<GpuBuffer<'_, T>> {
         let size = std::mem::size_of::<T>();
         let bytes = len
             .checked_next_multiple_of(PAD_ITEMS)
@@ -69,36 +103,25 @@ impl Gpu {
             usage,
             place,
         )?;
-        let mut b = GpuBuffer {
+        Ok(GpuBuffer {
             gpu: self,
             alloc,
             len,
             _t: PhantomData,
-        };
-        if let Some(p) = b.mapped() {
-            // SAFETY: the mapping spans at least `bytes` bytes and nothing else uses it yet.
-            unsafe { std::ptr::write_bytes(p.as_ptr(), 0, bytes) };
-            b.alloc.flush(&self.device)?;
-        } else {
-            b.fill_zero()?;
-        }
-        Ok(b)
-    }
-
-    /// A device buffer holding a copy of `data`.
-    pub fn buffer_from<T: bytemuck::Pod>(&self, data: &[T]) -> Result<GpuBuffer<'_, T>> {
-        let mut b = self.buffer(data.len())?;
-        b.write(data)?;
-        Ok(b)
+        })
     }
 
     /// Runs `record` in a one-off command buffer and waits for it (with the timeout).
     pub(crate) fn one_off(&self, during: &str, record: impl FnOnce(vk::CommandBuffer)) -> Result<()> {
+        if self.timed_out.load(std::sync::atomic::Ordering::SeqCst) != 0 {
+            self.reclaim_stuck_constants();
+        }
         let d = &self.device;
         let pool_info = vk::CommandPoolCreateInfo::default()
             .queue_family_index(self.queue_family)
             .flags(vk::CommandPoolCreateFlags::TRANSIENT);
         let pool = unsafe { d.create_command_pool(&pool_info, None) }.ctx("vkCreateCommandPool", during)?;
+        let mut stuck_fence = None;
         let result = (|| -> Result<bool> {
             let alloc = vk::CommandBufferAllocateInfo::default()
                 .command_pool(pool)
@@ -137,6 +160,7 @@ impl Gpu {
                     Ok(true)
                 }
                 Err(vk::Result::TIMEOUT) => {
+                    stuck_fence = Some(fence);
                     self.timed_out.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
                     Err(Error::Timeout {
                         timeout: self.options.timeout,
@@ -154,9 +178,14 @@ impl Gpu {
                 unsafe { d.destroy_command_pool(pool, None) };
                 Ok(())
             }
-            // After a timeout the command buffer may still run: the pool (and fence) are leaked
-            // rather than freed under it.
-            Err(e @ Error::Timeout { .. }) => Err(e),
+            // After a timeout the command buffer may still run: the pool and fence are freed
+            // once the fence has signalled.
+            Err(e @ Error::Timeout { .. }) => {
+                if let (Some(fence), Ok(mut v)) = (stuck_fence, self.stuck_one_offs.lock()) {
+                    v.push((pool, fence));
+                }
+                Err(e)
+            }
             Err(e) => {
                 self.wait_queue_idle();
                 unsafe { d.destroy_command_pool(pool, None) };
@@ -197,6 +226,11 @@ impl<'g, T: bytemuck::Pod> GpuBuffer<'g, T> {
     /// Bytes the elements take.
     fn bytes(&self) -> usize {
         self.len * std::mem::size_of::<T>()
+    }
+
+    /// Bytes of the Vulkan buffer: the elements, then zeroed padding up to whole units.
+    fn padded_bytes(&self) -> usize {
+        (self.len.next_multiple_of(PAD_ITEMS) * std::mem::size_of::<T>()).max(16)
     }
 
     /// The elements in place, where device memory is host-visible (no copy); `None` elsewhere.
@@ -271,7 +305,7 @@ impl<'g, T: bytemuck::Pod> GpuBuffer<'g, T> {
     fn staged(&self, dir: Copy, host: *mut u8) -> Result<()> {
         let gpu = self.gpu;
         let d = &gpu.device;
-        let bytes = self.bytes();
+        let (bytes, padded) = (self.bytes(), self.padded_bytes());
         if bytes == 0 {
             return Ok(());
         }
@@ -312,6 +346,9 @@ impl<'g, T: bytemuck::Pod> GpuBuffer<'g, T> {
                     &[],
                 );
                 d.cmd_copy_buffer(cmd, src, dst, &region);
+                if let (Copy::ToDevice, true) = (&dir, padded > bytes) {
+                    d.cmd_fill_buffer(cmd, dst, bytes as u64, (padded - bytes) as u64, 0);
+                }
                 let done = vk::MemoryBarrier::default()
                     .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
                     .dst_access_mask(vk::AccessFlags::HOST_READ | vk::AccessFlags::SHADER_READ);
@@ -332,8 +369,14 @@ impl<'g, T: bytemuck::Pod> GpuBuffer<'g, T> {
             Ok(())
         })();
         match &result {
-            // The copy may still run after a timeout: leave the staging memory allocated.
-            Err(Error::Timeout { .. }) => {}
+            // The copy may still run after a timeout: the staging memory is freed with the
+            // timed-out work's other leftovers, once that work is done.
+            // (A poisoned lock leaves it allocated instead.)
+            Err(Error::Timeout { .. }) => {
+                if let Ok(mut v) = gpu.stuck_constants.lock() {
+                    v.push((vec![staging], 0));
+                }
+            }
             _ => unsafe { staging.destroy(d, &gpu.counters) },
         }
         result

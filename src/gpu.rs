@@ -58,6 +58,9 @@ pub struct Gpu {
     pub(crate) pool: SlotPool,
     /// Constant buffers of calls whose work ran past the timeout; freed on drop.
     pub(crate) stuck_constants: Mutex<Vec<(Vec<crate::memory::Allocation>, u64)>>,
+    /// Command pools and fences of one-off copies whose wait timed out, freed once the fence
+    /// has signalled. Memory those copies used waits in `stuck_constants` until then.
+    pub(crate) stuck_one_offs: Mutex<Vec<(vk::CommandPool, vk::Fence)>>,
     /// Number of waits that ran past the timeout so far (work may still be running).
     pub(crate) timed_out: std::sync::atomic::AtomicU64,
     pub(crate) limits: Limits,
@@ -290,6 +293,7 @@ impl Gpu {
             counters: MemoryCounters::default(),
             pool: SlotPool::new(),
             stuck_constants: Mutex::new(Vec::new()),
+            stuck_one_offs: Mutex::new(Vec::new()),
             timed_out: std::sync::atomic::AtomicU64::new(0),
             limits,
             options,
@@ -317,8 +321,26 @@ impl Gpu {
         self.reclaim_stuck_constants();
     }
 
-    /// Frees constant data of timed-out calls once no stuck slot remains (their work is done).
+    /// Frees what timed-out calls left behind once their work is done: one-off command pools
+    /// whose fence has signalled, then, when no stuck slot or one-off copy remains, their memory.
+    /// Never waits.
     pub(crate) fn reclaim_stuck_constants(&self) {
+        if let Ok(mut v) = self.stuck_one_offs.lock() {
+            v.retain(|&(pool, fence)| {
+                // An error means the device is lost: the fence never signals, keep the objects.
+                let done = matches!(unsafe { self.device.get_fence_status(fence) }, Ok(true));
+                if done {
+                    unsafe {
+                        self.device.destroy_fence(fence, None);
+                        self.device.destroy_command_pool(pool, None);
+                    }
+                }
+                !done
+            });
+            if !v.is_empty() {
+                return;
+            }
+        }
         if self.pool.has_stuck(self) {
             return;
         }
@@ -396,6 +418,12 @@ impl Drop for Gpu {
             // Errors here mean the device is lost; everything is destroyed regardless.
             let _ = self.device.device_wait_idle();
             self.pool.destroy(self);
+            if let Ok(mut v) = self.stuck_one_offs.lock() {
+                for (pool, fence) in v.drain(..) {
+                    self.device.destroy_fence(fence, None);
+                    self.device.destroy_command_pool(pool, None);
+                }
+            }
             if let Ok(mut v) = self.stuck_constants.lock() {
                 for (allocs, _) in v.drain(..) {
                     for a in allocs {

@@ -230,3 +230,42 @@ fn mapped_access_after_a_timeout_waits_for_the_device() {
         Err(e) => panic!("{e}"),
     }
 }
+
+#[test]
+fn staged_copies_that_time_out_free_their_memory_once_the_device_is_done() {
+    let Some(gpu) = gpu_with(GpuOptions {
+        timeout: std::time::Duration::from_nanos(1),
+        memory: MemoryStrategy::Staging,
+        ..test_options()
+    }) else {
+        return;
+    };
+    let data = vec![Vec3::ONE; 2_000_000]; // 24 MB per staging copy
+    let before = gpu.memory_stats().current;
+    let mut timeouts = 0;
+    for _ in 0..3 {
+        match gpu.buffer_from(&data) {
+            Ok(b) => match b.read() {
+                Ok(v) => assert_eq!(v, data),
+                Err(Error::Timeout { .. }) => timeouts += 1,
+                Err(e) => panic!("{e}"),
+            },
+            Err(Error::Timeout { .. }) => timeouts += 1,
+            Err(e) => panic!("{e}"),
+        }
+    }
+    if timeouts == 0 {
+        eprintln!("every copy finished within 1 ns; nothing to check");
+        return;
+    }
+    // Each timed-out copy leaves its staging buffer, command pool and fence behind while the
+    // device may still use them; a later call frees them once the device is done.
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    // The next copy frees them first (it may time out too, leaving only its own 12 bytes).
+    let _ = gpu.buffer_from(&[Vec3::ONE]).map(|b| b.read());
+    let after = gpu.memory_stats().current;
+    assert!(
+        after < before + 1_000_000,
+        "{after} bytes in use, {before} before"
+    );
+}

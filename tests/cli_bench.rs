@@ -21,7 +21,14 @@ const PATHS: [&str; 5] = ["gpu_plain", "gpu_resident", "glam_1t", "glam_rayon", 
 fn json_has_every_op_and_path_with_errors_within_bounds() {
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("results.json");
-    let out = bench(&["--n", "1000,2003", "--runs", "2", "--json", file.to_str().unwrap()]);
+    let out = bench(&[
+        "--n",
+        "1000,2003",
+        "--runs",
+        "2",
+        "--json",
+        file.to_str().unwrap(),
+    ]);
     let (stdout, stderr) = (text(&out.stdout), text(&out.stderr));
     assert_eq!(out.status.code(), Some(0), "stdout:\n{stdout}\nstderr:\n{stderr}");
     assert!(stdout.contains("| affine"), "no table in:\n{stdout}");
