@@ -195,6 +195,49 @@ impl Gpu {
     }
 }
 
+/// Records a copy of `bytes` bytes from `src` to `dst` (and a zero fill of the `(offset, size)`
+/// range of `dst` in `zero`), ordered after earlier shader and transfer writes and before later
+/// host and shader reads.
+unsafe fn record_copy(
+    d: &ash::Device,
+    cmd: vk::CommandBuffer,
+    src: vk::Buffer,
+    dst: vk::Buffer,
+    bytes: u64,
+    zero: Option<(u64, u64)>,
+) {
+    let before = vk::MemoryBarrier::default()
+        .src_access_mask(vk::AccessFlags::SHADER_WRITE | vk::AccessFlags::TRANSFER_WRITE)
+        .dst_access_mask(vk::AccessFlags::TRANSFER_READ | vk::AccessFlags::TRANSFER_WRITE);
+    let after = vk::MemoryBarrier::default()
+        .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
+        .dst_access_mask(vk::AccessFlags::HOST_READ | vk::AccessFlags::SHADER_READ);
+    unsafe {
+        d.cmd_pipeline_barrier(
+            cmd,
+            vk::PipelineStageFlags::COMPUTE_SHADER | vk::PipelineStageFlags::TRANSFER,
+            vk::PipelineStageFlags::TRANSFER,
+            vk::DependencyFlags::empty(),
+            &[before],
+            &[],
+            &[],
+        );
+        d.cmd_copy_buffer(cmd, src, dst, &[vk::BufferCopy::default().size(bytes)]);
+        if let Some((offset, size)) = zero {
+            d.cmd_fill_buffer(cmd, dst, offset, size, 0);
+        }
+        d.cmd_pipeline_barrier(
+            cmd,
+            vk::PipelineStageFlags::TRANSFER,
+            vk::PipelineStageFlags::HOST | vk::PipelineStageFlags::COMPUTE_SHADER,
+            vk::DependencyFlags::empty(),
+            &[after],
+            &[],
+            &[],
+        );
+    }
+}
+
 /// Staging copy direction.
 enum Copy {
     ToDevice,
@@ -286,6 +329,31 @@ impl<'g, T: bytemuck::Pod> GpuBuffer<'g, T> {
         self.staged(Copy::ToHost, bytemuck::cast_slice_mut(out).as_mut_ptr())
     }
 
+    /// Copies `src` (same length, same `Gpu`) into this buffer on the device, without passing
+    /// through host memory: the device's own copy bandwidth.
+    pub fn copy_from(&mut self, src: &GpuBuffer<'_, T>) -> Result<()> {
+        if !std::ptr::eq(self.gpu, src.gpu) {
+            return Err(Error::invalid("src", None, "buffer belongs to another Gpu"));
+        }
+        if src.len != self.len {
+            return Err(Error::invalid(
+                "src",
+                None,
+                format!("has {} elements but the buffer has {}", src.len, self.len),
+            ));
+        }
+        let bytes = self.bytes();
+        if bytes == 0 {
+            return Ok(());
+        }
+        self.gpu.settle_after_timeout();
+        let (from, to) = (src.alloc.buffer, self.alloc.buffer);
+        let d = &self.gpu.device;
+        self.gpu.one_off("copying between device buffers", |cmd| unsafe {
+            record_copy(d, cmd, from, to, bytes as u64, None);
+        })
+    }
+
     /// A copy of the elements.
     pub fn read(&self) -> Result<Vec<T>> {
         let mut v = bytemuck::zeroed_vec(self.len);
@@ -327,40 +395,16 @@ impl<'g, T: bytemuck::Pod> GpuBuffer<'g, T> {
                 unsafe { std::ptr::copy_nonoverlapping(host, p.as_ptr(), bytes) };
                 staging.flush(d)?;
             }
-            let region = [vk::BufferCopy::default().size(bytes as u64)];
             let (src, dst) = match dir {
                 Copy::ToDevice => (staging.buffer, self.alloc.buffer),
                 Copy::ToHost => (self.alloc.buffer, staging.buffer),
             };
+            let pad = match dir {
+                Copy::ToDevice if padded > bytes => Some((bytes as u64, (padded - bytes) as u64)),
+                _ => None,
+            };
             gpu.one_off("copying a device buffer", |cmd| unsafe {
-                let all = vk::MemoryBarrier::default()
-                    .src_access_mask(vk::AccessFlags::SHADER_WRITE | vk::AccessFlags::TRANSFER_WRITE)
-                    .dst_access_mask(vk::AccessFlags::TRANSFER_READ | vk::AccessFlags::TRANSFER_WRITE);
-                d.cmd_pipeline_barrier(
-                    cmd,
-                    vk::PipelineStageFlags::COMPUTE_SHADER | vk::PipelineStageFlags::TRANSFER,
-                    vk::PipelineStageFlags::TRANSFER,
-                    vk::DependencyFlags::empty(),
-                    &[all],
-                    &[],
-                    &[],
-                );
-                d.cmd_copy_buffer(cmd, src, dst, &region);
-                if let (Copy::ToDevice, true) = (&dir, padded > bytes) {
-                    d.cmd_fill_buffer(cmd, dst, bytes as u64, (padded - bytes) as u64, 0);
-                }
-                let done = vk::MemoryBarrier::default()
-                    .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
-                    .dst_access_mask(vk::AccessFlags::HOST_READ | vk::AccessFlags::SHADER_READ);
-                d.cmd_pipeline_barrier(
-                    cmd,
-                    vk::PipelineStageFlags::TRANSFER,
-                    vk::PipelineStageFlags::HOST | vk::PipelineStageFlags::COMPUTE_SHADER,
-                    vk::DependencyFlags::empty(),
-                    &[done],
-                    &[],
-                    &[],
-                );
+                record_copy(d, cmd, src, dst, bytes as u64, pad);
             })?;
             if let Copy::ToHost = dir {
                 staging.invalidate(d)?;

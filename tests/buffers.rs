@@ -269,3 +269,44 @@ fn staged_copies_that_time_out_free_their_memory_once_the_device_is_done() {
         "{after} bytes in use, {before} before"
     );
 }
+
+#[test]
+fn copy_from_copies_on_the_device_and_checks_its_source() {
+    for memory in [MemoryStrategy::Auto, MemoryStrategy::Staging] {
+        let Some(gpu) = gpu_with(GpuOptions {
+            memory,
+            ..test_options()
+        }) else {
+            return;
+        };
+        for n in [0usize, 1, 257, 100_003] {
+            let p = random_points(40 + n as u64, n, 100.0);
+            let src = gpu.buffer_from(&p).unwrap();
+            let mut dst = gpu.buffer::<Vec3>(n).unwrap();
+            dst.copy_from(&src).unwrap();
+            assert_eq!(dst.read().unwrap(), p, "n = {n}, {memory:?}");
+            assert_eq!(src.read().unwrap(), p, "source changed, n = {n}");
+            // The copy is usable by an operation right away.
+            let m = Mat4::from_translation(Vec3::X);
+            let mut out = gpu.buffer::<Vec3>(n).unwrap();
+            gpu.transform_points_buf(&m, &dst, &mut out).unwrap();
+            assert_eq!(out.read().unwrap(), gpu.transform_points(&m, &p).unwrap());
+        }
+        let src = gpu.buffer_from(&[Vec3::ONE; 3]).unwrap();
+        let mut short = gpu.buffer::<Vec3>(2).unwrap();
+        let err = short.copy_from(&src).unwrap_err();
+        assert!(
+            matches!(&err, Error::InvalidInput { argument, .. } if argument == "src"),
+            "{err}"
+        );
+        assert_eq!(short.read().unwrap(), [Vec3::ZERO; 2]);
+        let other = gpu_with(test_options()).unwrap();
+        let foreign = other.buffer_from(&[Vec3::ONE; 2]).unwrap();
+        let err = short.copy_from(&foreign).unwrap_err();
+        assert!(
+            matches!(&err, Error::InvalidInput { argument, .. } if argument == "src"),
+            "{err}"
+        );
+        assert_no_validation_errors(&gpu);
+    }
+}

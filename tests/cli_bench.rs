@@ -46,9 +46,11 @@ fn json_has_every_op_and_path_with_errors_within_bounds() {
         ("rigid", [1000, 2003]),
         ("slerp", [1000, 2003]),
         ("sample", [1000, 2000]),
+        ("copy", [1000, 2003]),
     ] {
         for n in sizes {
-            for path in PATHS {
+            // A copy has no plain-slice GPU form.
+            for path in PATHS.into_iter().filter(|p| op != "copy" || *p != "gpu_plain") {
                 let row = results
                     .iter()
                     .find(|r| r["op"] == op && r["n"] == n && r["path"] == path)
@@ -60,7 +62,9 @@ fn json_has_every_op_and_path_with_errors_within_bounds() {
                 );
                 assert!(0.0 < min && min <= median && median <= max, "{row}");
                 let err = &row["max_rel_err"];
-                if path.starts_with("gpu") {
+                if op == "copy" && path == "gpu_resident" {
+                    assert_eq!(err.as_f64(), Some(0.0), "{row}");
+                } else if path.starts_with("gpu") {
                     // Relative to the operand size: a few f32 epsilons at most.
                     let e = err.as_f64().unwrap_or_else(|| panic!("no error in {row}"));
                     assert!((0.0..1e-6).contains(&e), "{row}");
@@ -70,7 +74,7 @@ fn json_has_every_op_and_path_with_errors_within_bounds() {
             }
         }
     }
-    assert_eq!(results.len(), 5 * 2 * PATHS.len(), "{v}");
+    assert_eq!(results.len(), 5 * 2 * PATHS.len() + 2 * (PATHS.len() - 1), "{v}");
 }
 
 #[test]

@@ -20,8 +20,9 @@ use vkxform::{cpu, Gpu, GpuOptions, RotationTracks, SampleOptions};
 /// Arguments of `vkxform bench`.
 #[derive(Args)]
 pub struct BenchArgs {
-    /// Operations: affine, rotate, rigid, slerp, sample, all (comma-separated). `sample` samples
-    /// 1,000 rotation tracks of 1,000 keys each at n / 1,000 times (n samples in all).
+    /// Operations: affine, rotate, rigid, slerp, sample, copy, all (comma-separated). `sample`
+    /// samples 1,000 rotation tracks of 1,000 keys each at n / 1,000 times (n samples in all);
+    /// `copy` copies n points between two device buffers, the device's bandwidth ceiling.
     #[arg(long, default_value = "all")]
     op: String,
     /// Sizes, comma-separated, with optional K/M suffix (decimal: 1M = 1,000,000).
@@ -39,7 +40,7 @@ pub struct BenchArgs {
 }
 
 /// Operations the benchmark knows.
-const OPS: [&str; 5] = ["affine", "rotate", "rigid", "slerp", "sample"];
+const OPS: [&str; 6] = ["affine", "rotate", "rigid", "slerp", "sample", "copy"];
 
 /// One measured (or unavailable) path.
 #[derive(Serialize, Clone)]
@@ -461,6 +462,36 @@ fn bench_sample(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliRes
     ms.finish()
 }
 
+/// The device's copy bandwidth: n points from one resident buffer into another
+/// (`gpu_resident`), against a one-thread and an all-core copy of the same slice on the CPU.
+fn bench_copy(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResult {
+    let p = points(n, 11, 100.0);
+    let src = gpu.buffer_from(&p)?;
+    let mut dst = gpu.buffer::<Vec3>(n)?;
+    dst.copy_from(&src)?;
+    if dst.read()? != p {
+        return Err("copy: the device copy differs from its source".into());
+    }
+    let mut out = vec![Vec3::ZERO; n];
+    let mut out_par = vec![Vec3::ZERO; n];
+    let mut ms = Measured::new(rows, "copy", n, 24 * n as u64, runs);
+    ms.add("gpu_resident", Some(0.0), || Ok(dst.copy_from(&src)?));
+    ms.add("glam_1t", None, || {
+        out.copy_from_slice(&p);
+        std::hint::black_box(&mut out);
+        Ok(())
+    });
+    ms.add("glam_rayon", None, || {
+        out_par
+            .par_chunks_mut(1 << 14)
+            .zip(p.par_chunks(1 << 14))
+            .for_each(|(o, q)| o.copy_from_slice(q));
+        std::hint::black_box(&mut out_par);
+        Ok(())
+    });
+    ms.finish()
+}
+
 fn print_table(report: &Report) {
     println!("device: {}", report.device);
     println!("driver: {}", report.driver);
@@ -521,6 +552,7 @@ fn print_table(report: &Report) {
     }
     println!();
     println!("vs glam: glam 1-thread time / this time (higher is faster). % memcpy: share of a 1-thread memcpy of the same bytes.");
+    println!("copy: n points copied between two device buffers (gpu_resident) or two host slices: the bandwidth ceiling.");
     println!("max err: largest |GPU - f64| relative to the operand size (sum|terms| for affine, |v| (+ |t|) for rotations), over sampled items; f32 epsilon is 1.19e-7.");
 }
 
@@ -557,6 +589,7 @@ pub fn run(args: &BenchArgs) -> CliResult {
                 "rigid" => bench_rigid(&gpu, n, args.runs, &mut rows)?,
                 "slerp" => bench_slerp(&gpu, n, args.runs, &mut rows)?,
                 "sample" => bench_sample(&gpu, n, args.runs, &mut rows)?,
+                "copy" => bench_copy(&gpu, n, args.runs, &mut rows)?,
                 _ => unreachable!("checked above"),
             }
             bar.inc(1);
