@@ -51,13 +51,21 @@ void locate(uint k, float t, out uint key, out float u) {
         float mapped = first + m;
         t = mapped < last ? mapped : first;
     }
-    // Branch-free binary search over the segments lo .. hi-1 for the last key time <= t: the
-    // loop runs ceil(log2(segments)) times with a select instead of a branch around the load,
-    // and keeps the time it found so that only the segment's end is loaded after it. Times
-    // before the first key or from the last key on give that key itself (u = 0).
-    uint a = lo;
-    float ta = first;
-    uint len = hi - lo;
+    // First guess the segment from the key spacing (exact for evenly spaced keys, as baked
+    // animation has) and check it against the two key times. Only where the guess is wrong, a
+    // branch-free binary search over the segments lo .. hi-1 finds the last key time <= t: it
+    // runs ceil(log2(segments)) times with a select instead of a branch around the load, and
+    // keeps the time it found. Either way the segment is the same. Times before the first key
+    // or from the last key on give that key itself (u = 0).
+    uint segs = hi - lo;
+    float pos = (t - first) * (float(segs) / (last - first));
+    uint g = lo + min(uint(max(pos, 0.0)), max(segs, 1u) - 1u);
+    float tg = times[g];
+    float tb = times[min(g + 1u, hi)];
+    bool hit = tg <= t && t < tb;
+    uint a = hit ? g : lo;
+    float ta = hit ? tg : first;
+    uint len = hit ? 0u : segs;
     while (len > 1u) {
         uint step = len / 2u;
         float tm = times[a + step];
@@ -66,10 +74,13 @@ void locate(uint k, float t, out uint key, out float u) {
         ta = right ? tm : ta;
         len -= step;
     }
+    if (!hit) {
+        tb = times[min(a + 1u, hi)];
+    }
     bool outside = t <= first || t >= last;
     key = t >= last ? hi : a;
     precise float du = t - ta;
-    u = outside ? 0.0 : min(du / (times[min(a + 1u, hi)] - ta), ONE_BELOW);
+    u = outside ? 0.0 : min(du / (tb - ta), ONE_BELOW);
 }
 
 vec4 sample_rotation(uint k, float t) {

@@ -39,13 +39,14 @@ fn json_has_every_op_and_path_with_errors_within_bounds() {
     }
     assert!(v["threads"].as_u64().is_some_and(|t| t >= 1), "{v}");
     let results = v["results"].as_array().expect("`results` array");
-    // `sample` needs a whole number of times for 1,000 tracks, so it runs 1,000 and 2,000.
+    // Sampling needs a whole number of times for 1,000 tracks, so it runs 1,000 and 2,000.
     for (op, sizes) in [
         ("affine", [1000, 2003]),
         ("rotate", [1000, 2003]),
         ("rigid", [1000, 2003]),
         ("slerp", [1000, 2003]),
         ("sample", [1000, 2000]),
+        ("sample_uneven", [1000, 2000]),
         ("copy", [1000, 2003]),
     ] {
         for n in sizes {
@@ -74,7 +75,7 @@ fn json_has_every_op_and_path_with_errors_within_bounds() {
             }
         }
     }
-    assert_eq!(results.len(), 5 * 2 * PATHS.len() + 2 * (PATHS.len() - 1), "{v}");
+    assert_eq!(results.len(), 6 * 2 * PATHS.len() + 2 * (PATHS.len() - 1), "{v}");
 }
 
 #[test]

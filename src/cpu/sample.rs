@@ -251,8 +251,16 @@ fn locate(times: &[f32], t: f32, ext: Extrapolation) -> (usize, f32) {
     if t >= last {
         return (last_i, 0.0);
     }
-    // first < t < last: upper bound is in 1..=last_i.
-    let i = times.partition_point(|&x| x <= t) - 1;
+    // first < t < last, so last_i >= 1. Guess the segment from the key spacing (exact for
+    // evenly spaced keys) and check it; else binary search: the upper bound is in 1..=last_i.
+    // The same segment either way, as on the device.
+    let guess = ((t - first) * (last_i as f32 / (last - first))) as usize;
+    let g = guess.min(last_i - 1);
+    let i = if times[g] <= t && t < times[g + 1] {
+        g
+    } else {
+        times.partition_point(|&x| x <= t) - 1
+    };
     let u = (t - times[i]) / (times[i + 1] - times[i]);
     (i, u.min(ONE_BELOW))
 }

@@ -20,9 +20,10 @@ use vkxform::{cpu, Gpu, GpuOptions, RotationTracks, SampleOptions};
 /// Arguments of `vkxform bench`.
 #[derive(Args)]
 pub struct BenchArgs {
-    /// Operations: affine, rotate, rigid, slerp, sample, copy, all (comma-separated). `sample`
-    /// samples 1,000 rotation tracks of 1,000 keys each at n / 1,000 times (n samples in all);
-    /// `copy` copies n points between two device buffers, the device's bandwidth ceiling.
+    /// Operations: affine, rotate, rigid, slerp, sample, sample_uneven, copy, all
+    /// (comma-separated). `sample` samples 1,000 rotation tracks of 1,000 evenly spaced keys
+    /// each at n / 1,000 times (n samples in all), `sample_uneven` the same with unevenly spaced
+    /// keys; `copy` copies n points between two device buffers, the device's bandwidth ceiling.
     #[arg(long, default_value = "all")]
     op: String,
     /// Sizes, comma-separated, with optional K/M suffix (decimal: 1M = 1,000,000).
@@ -40,7 +41,7 @@ pub struct BenchArgs {
 }
 
 /// Operations the benchmark knows.
-const OPS: [&str; 6] = ["affine", "rotate", "rigid", "slerp", "sample", "copy"];
+const OPS: [&str; 7] = ["affine", "rotate", "rigid", "slerp", "sample", "sample_uneven", "copy"];
 
 /// One measured (or unavailable) path.
 #[derive(Serialize, Clone)]
@@ -419,14 +420,27 @@ fn bench_slerp(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResu
 }
 
 /// 1,000 tracks of 1,000 keys, sampled at n / 1,000 times spread over (and past) their range.
-fn bench_sample(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResult {
+/// Keys are 0.04 s apart (25 fps), or with `uneven` each track's key times are moved by up to
+/// 0.03 s, so that the spacing guess of the key search mostly fails and the binary search runs.
+fn bench_sample(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>, uneven: bool) -> CliResult {
+    let op = if uneven { "sample_uneven" } else { "sample" };
     let (ntracks, nkeys) = (1000usize, 1000usize);
     let keys = unit_quats(ntracks * nkeys, 12);
-    let times: Vec<f32> = (0..nkeys).map(|k| k as f32 * 0.04).collect();
-    let tracks = RotationTracks::new((0..ntracks).map(|i| (&times[..], &keys[i * nkeys..(i + 1) * nkeys])))?;
+    let jitter = points(ntracks * nkeys, 13, 0.015);
+    let times: Vec<Vec<f32>> = (0..ntracks)
+        .map(|i| {
+            (0..nkeys)
+                .map(|k| {
+                    let moved = if uneven { 0.015 + jitter[i * nkeys + k].x } else { 0.0 };
+                    k as f32 * 0.04 + moved
+                })
+                .collect()
+        })
+        .collect();
+    let tracks = RotationTracks::new((0..ntracks).map(|i| (&times[i][..], &keys[i * nkeys..(i + 1) * nkeys])))?;
     if n < ntracks {
         return Err(
-            format!("--n: sample needs at least {ntracks} samples (one time for every track)").into(),
+            format!("--n: {op} needs at least {ntracks} samples (one time for every track)").into(),
         );
     }
     let nt = n / ntracks;
@@ -443,7 +457,7 @@ fn bench_sample(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliRes
         .fold(0.0, f64::max);
     drop((got, want));
     let mut dst = gpu.buffer::<Quat>(n)?;
-    let mut ms = Measured::new(rows, "sample", n, 16 * n as u64, runs);
+    let mut ms = Measured::new(rows, op, n, 16 * n as u64, runs);
     ms.add("gpu_plain", Some(err), || {
         std::hint::black_box(gpu.sample_tracks(&tracks, &sample_times, opts)?);
         Ok(())
@@ -498,7 +512,7 @@ fn print_table(report: &Report) {
     println!("cpu:    {} ({} threads)", report.cpu, report.threads);
     println!();
     println!(
-        "| {:<8} | {:>11} | {:<12} | {:>10} | {:>8} | {:>6} | {:>8} | {:>8} | {:>10} |",
+        "| {:<13} | {:>11} | {:<12} | {:>10} | {:>8} | {:>6} | {:>8} | {:>8} | {:>10} |",
         "op", "n", "path", "median ms", "Mpts/s", "GB/s", "vs glam", "% memcpy", "max err"
     );
     println!(
@@ -529,7 +543,7 @@ fn print_table(report: &Report) {
                     .map(|e| format!("{e:.2e}"))
                     .unwrap_or_else(|| "-".into());
                 println!(
-                    "| {:<8} | {:>11} | {:<12} | {:>10.2} | {:>8.1} | {:>6.2} | {:>8} | {:>8} | {:>10} |",
+                    "| {:<13} | {:>11} | {:<12} | {:>10.2} | {:>8.1} | {:>6.2} | {:>8} | {:>8} | {:>10} |",
                     r.op,
                     r.n,
                     r.path,
@@ -542,7 +556,7 @@ fn print_table(report: &Report) {
                 );
             }
             None => println!(
-                "| {:<8} | {:>11} | {:<12} | n/a: {} |",
+                "| {:<13} | {:>11} | {:<12} | n/a: {} |",
                 r.op,
                 r.n,
                 r.path,
@@ -588,7 +602,8 @@ pub fn run(args: &BenchArgs) -> CliResult {
                 "rotate" => bench_rotate(&gpu, n, args.runs, &mut rows)?,
                 "rigid" => bench_rigid(&gpu, n, args.runs, &mut rows)?,
                 "slerp" => bench_slerp(&gpu, n, args.runs, &mut rows)?,
-                "sample" => bench_sample(&gpu, n, args.runs, &mut rows)?,
+                "sample" => bench_sample(&gpu, n, args.runs, &mut rows, false)?,
+                "sample_uneven" => bench_sample(&gpu, n, args.runs, &mut rows, true)?,
                 "copy" => bench_copy(&gpu, n, args.runs, &mut rows)?,
                 _ => unreachable!("checked above"),
             }
