@@ -126,6 +126,16 @@ impl Job<'_> {
 pub(crate) struct Constant<'a> {
     pub(crate) binding: u32,
     pub(crate) bytes: &'a [u8],
+    /// A device buffer bound instead of uploading `bytes` (then empty): the buffer and the
+    /// bytes of it to bind.
+    pub(crate) resident: Option<(&'a Allocation, u64)>,
+}
+
+impl Constant<'_> {
+    /// Bytes the binding spans.
+    fn len(&self) -> u64 {
+        self.resident.map_or(self.bytes.len() as u64, |r| r.1)
+    }
 }
 
 /// Rewrites the kernel parameters for the chunk that starts at the given item.
@@ -249,6 +259,7 @@ impl Gpu {
     fn constant_bytes(&self, constants: &[Constant<'_>]) -> u64 {
         let bytes: u64 = constants
             .iter()
+            .filter(|c| c.resident.is_none())
             .map(|c| align_up(c.bytes.len().max(4) as u64, self.limits.offset_align))
             .sum();
         if self.memory.direct {
@@ -260,12 +271,13 @@ impl Gpu {
 
     /// Uploads the constants of a job into one allocation (plus staging where needed).
     fn upload_constants(&self, constants: &[Constant<'_>]) -> Result<Option<Constants>> {
+        let constants: Vec<&Constant<'_>> = constants.iter().filter(|c| c.resident.is_none()).collect();
         if constants.is_empty() {
             return Ok(None);
         }
         let mut ranges = Vec::with_capacity(constants.len());
         let mut end = 0;
-        for c in constants {
+        for c in &constants {
             let off = align_up(end, self.limits.offset_align);
             ranges.push((c.binding, off, c.bytes.len().max(4) as u64));
             end = off + c.bytes.len().max(4) as u64;
@@ -365,12 +377,12 @@ impl Gpu {
             .map(|i| (i.binding, i.stride))
             .chain(job.outputs.iter().map(|o| (o.binding, o.stride)));
         for c in &job.constants {
-            if c.bytes.len() as u64 > self.limits.max_binding_bytes {
+            if c.len() > self.limits.max_binding_bytes {
                 return Err(Error::Unsupported {
                     what: format!(
                         "{:?}: {} bytes of constant data exceed the device's maxStorageBufferRange of {} bytes",
                         job.kernel,
-                        c.bytes.len(),
+                        c.len(),
                         self.limits.max_binding_bytes
                     ),
                 });
@@ -647,6 +659,7 @@ impl Gpu {
             .map(|c| Constant {
                 binding: c.binding,
                 bytes: c.bytes,
+                resident: c.resident,
             })
             .collect();
         let mut result = self.run_streams(Job {
@@ -908,7 +921,13 @@ impl Gpu {
                         )
                     })
                 });
-            let constant = resident.or_else(|| {
+            let resident_constant = job
+                .constants
+                .iter()
+                .find(|c| c.binding as usize == k + 1)
+                .and_then(|c| c.resident)
+                .map(|(a, len)| (a.buffer, 0, len.max(4)));
+            let constant = resident.or(resident_constant).or_else(|| {
                 constants.as_ref().and_then(|c| {
                     c.ranges
                         .iter()

@@ -29,6 +29,7 @@
 //! - [`quat`]: rotations, rigid transforms, products, inverses, axis-angle, matrices.
 //! - [`slerp`] and [`tracks`]: SLERP/NLERP of pairs and sampling of keyframe tracks and poses.
 //! - [`GpuBuffer`]: data that stays on the device; every operation has a `_buf` form.
+//!   [`GpuTracks`] keeps keyframe tracks on the device between samplings.
 //! - [`cpu`]: the same operations with glam (one thread and rayon), f64 references and bounds.
 //!
 //! Input of any size streams through a bounded working set ([`GpuOptions::memory_budget`]),
@@ -50,6 +51,7 @@ mod device_select;
 mod dispatch;
 mod error;
 mod gpu;
+mod gpu_tracks;
 mod kernels;
 mod memory;
 mod options;
@@ -65,6 +67,7 @@ pub use buffer::GpuBuffer;
 pub use device_select::{choose as choose_device, Choice, DeviceInfo, HeapInfo};
 pub use error::{Error, Result, INSTALL_HINT};
 pub use gpu::{enumerate_devices, Gpu, MemoryStats};
+pub use gpu_tracks::GpuTracks;
 pub use options::{
     parse_size, DeviceSelector, GpuOptions, MemoryStrategy, ShaderVariant, DEFAULT_LOCAL_SIZE,
     DEFAULT_MEMORY_BUDGET, DEFAULT_TIMEOUT, DEFAULT_ZERO_COPY_MIN_BYTES,

@@ -66,14 +66,14 @@ fn sample_params(ntracks: usize) -> SampleParams {
 }
 
 /// Flat track arrays as the kernel reads them.
-struct PackedTracks {
-    offsets: Vec<u32>,
-    times: Vec<f32>,
-    keys: Vec<Vec4>,
+pub(crate) struct PackedTracks {
+    pub(crate) offsets: Vec<u32>,
+    pub(crate) times: Vec<f32>,
+    pub(crate) keys: Vec<Vec4>,
 }
 
 impl PackedTracks {
-    fn rotations(t: &RotationTracks) -> Self {
+    pub(crate) fn rotations(t: &RotationTracks) -> Self {
         PackedTracks {
             offsets: t.offsets().to_vec(),
             times: t.times().to_vec(),
@@ -81,27 +81,26 @@ impl PackedTracks {
         }
     }
 
-    /// The track arrays as the kernel's constant bindings 1-3, plus the sample times at 4.
-    fn constants<'a>(&'a self, times: Option<&'a [f32]>) -> Vec<Constant<'a>> {
-        let mut c = vec![
-            Constant {
-                binding: 1,
-                bytes: bytemuck::cast_slice(&self.offsets),
-            },
-            Constant {
-                binding: 2,
-                bytes: bytemuck::cast_slice(&self.times),
-            },
-            Constant {
-                binding: 3,
-                bytes: bytemuck::cast_slice(&self.keys),
-            },
-        ];
-        c.extend(times.map(|t| Constant {
-            binding: 4,
-            bytes: bytemuck::cast_slice(t),
-        }));
-        c
+    /// Rotation, translation and scale tracks, one after the other.
+    pub(crate) fn transforms(t: &TransformTracks) -> Result<Self> {
+        let mut packed = PackedTracks::rotations(t.rotations());
+        packed.append_vec3(t.translations())?;
+        packed.append_vec3(t.scales())?;
+        Ok(packed)
+    }
+
+    /// The track arrays as the kernel's constant bindings 1-3.
+    fn constants(&self) -> Vec<Constant<'_>> {
+        let host = |binding, bytes| Constant {
+            binding,
+            bytes,
+            resident: None,
+        };
+        vec![
+            host(1, bytemuck::cast_slice(&self.offsets)),
+            host(2, bytemuck::cast_slice(&self.times)),
+            host(3, bytemuck::cast_slice(&self.keys)),
+        ]
     }
 
     /// Appends translation or scale tracks after the ones already packed.
@@ -190,7 +189,7 @@ impl Gpu {
     }
 
     /// Number of samples of `ntracks` tracks at `times`, after checking the times.
-    fn sample_count(ntracks: usize, times: &[f32]) -> Result<usize> {
+    pub(crate) fn sample_count(ntracks: usize, times: &[f32]) -> Result<usize> {
         check_times("times", times)?;
         if u32::try_from(times.len()).is_err() {
             return Err(Error::invalid("times", None, "more than u32::MAX sample times"));
@@ -200,12 +199,13 @@ impl Gpu {
             .ok_or_else(|| Error::invalid("times", None, "tracks x times overflows"))
     }
 
-    /// Samples `packed` at every time into `out` (`items` = tracks x times, already checked).
-    fn sample_into(
+    /// Samples the tracks bound by `tracks` (bindings 1-3) at every time into `out` (`items` =
+    /// tracks x times, already checked).
+    pub(crate) fn sample_into<'a>(
         &self,
-        packed: &PackedTracks,
+        mut tracks: Vec<Constant<'a>>,
         ntracks: usize,
-        times: &[f32],
+        times: &'a [f32],
         opts: SampleOptions,
         poses: bool,
         out: Output<'_>,
@@ -214,6 +214,11 @@ impl Gpu {
         if items == 0 {
             return Ok(());
         }
+        tracks.push(Constant {
+            binding: 4,
+            bytes: bytemuck::cast_slice(times),
+            resident: None,
+        });
         let params = sample_params(ntracks);
         let hook = move |start: usize, p: &mut [u8]| {
             let i0 = (start % ntracks) as u32;
@@ -228,7 +233,7 @@ impl Gpu {
             items,
             inputs: Vec::new(),
             outputs: vec![out],
-            constants: packed.constants(Some(times)),
+            constants: tracks,
             per_chunk: Some(&hook),
             bad_item: None,
         })
@@ -249,7 +254,14 @@ impl Gpu {
             during: "allocating the sampled output".into(),
         })?;
         out = crate::memory::output_vec(items);
-        self.sample_into(packed, ntracks, times, opts, poses, Output::host(6, &mut out))?;
+        self.sample_into(
+            packed.constants(),
+            ntracks,
+            times,
+            opts,
+            poses,
+            Output::host(6, &mut out),
+        )?;
         Ok(out)
     }
 
@@ -267,7 +279,14 @@ impl Gpu {
             return Err(Error::invalid("dst", None, "buffer belongs to another Gpu"));
         }
         let packed = PackedTracks::rotations(tracks);
-        self.sample_into(&packed, tracks.len(), times, opts, false, Output::buffer(6, dst))
+        self.sample_into(
+            packed.constants(),
+            tracks.len(),
+            times,
+            opts,
+            false,
+            Output::buffer(6, dst),
+        )
     }
 
     /// [`Gpu::sample_poses`] into a device buffer of `tracks.len() * times.len()` matrices.
@@ -283,10 +302,15 @@ impl Gpu {
         if !std::ptr::eq(dst.gpu(), self) {
             return Err(Error::invalid("dst", None, "buffer belongs to another Gpu"));
         }
-        let mut packed = PackedTracks::rotations(tracks.rotations());
-        packed.append_vec3(tracks.translations())?;
-        packed.append_vec3(tracks.scales())?;
-        self.sample_into(&packed, tracks.len(), times, opts, true, Output::buffer(6, dst))
+        let packed = PackedTracks::transforms(tracks)?;
+        self.sample_into(
+            packed.constants(),
+            tracks.len(),
+            times,
+            opts,
+            true,
+            Output::buffer(6, dst),
+        )
     }
 
     /// Samples every track at every time: `out[j * tracks.len() + i]` is track `i` at
@@ -366,7 +390,7 @@ impl Gpu {
                 bytes: bytemuck::cast_slice_mut(&mut out),
                 stride: 16,
             }],
-            constants: packed.constants(None),
+            constants: packed.constants(),
             per_chunk: None,
             bad_item: Some(BadItem {
                 argument: "track",
@@ -399,9 +423,7 @@ impl Gpu {
         times: &[f32],
         opts: SampleOptions,
     ) -> Result<Vec<Mat4>> {
-        let mut packed = PackedTracks::rotations(tracks.rotations());
-        packed.append_vec3(tracks.translations())?;
-        packed.append_vec3(tracks.scales())?;
+        let packed = PackedTracks::transforms(tracks)?;
         self.sample_packed(&packed, tracks.len(), times, opts, true)
     }
 }

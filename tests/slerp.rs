@@ -638,3 +638,148 @@ fn clustered_and_huge_key_times_pick_the_right_segment() {
     }
     assert_no_validation_errors(gpu);
 }
+
+/// Tracks with evenly spaced keys (where the key search's spacing guess hits), then the random
+/// uneven ones (where it mostly misses).
+fn even_and_uneven_tracks(r: &mut Pcg64) -> RotationTracks {
+    let (mut times, mut keys) = random_tracks(r, 60, 80);
+    for k in 0..40 {
+        let n = 2 + k * 3;
+        let start = r.gen_range(-1.0..1.0f32);
+        let step = [1.0 / 30.0, 0.04, 0.1, 1.0][k % 4];
+        times.push((0..n).map(|i| start + step * i as f32).collect());
+        keys.push((0..n).map(|_| random_quat(r)).collect());
+    }
+    build(&times, &keys)
+}
+
+#[test]
+fn uploaded_tracks_sample_exactly_as_host_tracks() {
+    for memory in [MemoryStrategy::Auto, MemoryStrategy::Staging] {
+        let Some(gpu) = gpu_with(GpuOptions {
+            memory,
+            memory_budget: 4 << 20,
+            ..test_options()
+        }) else {
+            return;
+        };
+        let mut r = rng(21);
+        let rot = even_and_uneven_tracks(&mut r);
+        let n = rot.len();
+        let mut sample_times: Vec<f32> = (0..300).map(|_| r.gen_range(-3.0..90.0)).collect();
+        // Times on keys and halfway between them.
+        sample_times.extend((0..200).map(|i| i as f32 * 0.02));
+        let uploaded = gpu.upload_tracks(&rot).unwrap();
+        assert_eq!((uploaded.len(), uploaded.has_poses()), (n, false));
+        let mut dst = gpu.buffer::<Quat>(n * sample_times.len()).unwrap();
+        // The first call fills the pool of reusable working memory. Later calls do not upload
+        // the tracks again.
+        gpu.sample_uploaded_tracks_buf(&uploaded, &sample_times, SampleOptions::default(), &mut dst)
+            .unwrap();
+        let mut dsts: Vec<_> = all_options()
+            .iter()
+            .map(|_| gpu.buffer::<Quat>(n * sample_times.len()).unwrap())
+            .collect();
+        let peak = gpu.memory_stats().peak;
+        for (opts, dst) in all_options().into_iter().zip(&mut dsts) {
+            gpu.sample_uploaded_tracks_buf(&uploaded, &sample_times, opts, dst)
+                .unwrap();
+        }
+        // Only the sample times are copied for each call (twice when staged).
+        let growth = gpu.memory_stats().peak - peak;
+        let times_bytes = 2 * (4 * sample_times.len() as u64 + 256);
+        assert!(16 * rot.key_count() as u64 > 10 * times_bytes);
+        assert!(
+            growth <= times_bytes,
+            "{memory:?}: {growth} bytes more at peak: the tracks were copied again"
+        );
+        for (opts, dst) in all_options().into_iter().zip(&dsts) {
+            let got = dst.read().unwrap();
+            let want = gpu.sample_tracks(&rot, &sample_times, opts).unwrap();
+            assert_eq!(got, want, "{opts:?}, {memory:?}");
+            let cpu = cs::sample_tracks(&rot, &sample_times, opts).unwrap();
+            for k in 0..want.len() {
+                assert!(
+                    diff_up_to_sign(want[k], cpu[k].as_dquat()) <= 2e-6,
+                    "{opts:?} [{k}]"
+                );
+            }
+        }
+
+        let vec3 = |r: &mut Pcg64| {
+            let ts: Vec<Vec<f32>> = (0..n)
+                .map(|k| (0..1 + k % 7).map(|i| i as f32 * 0.5).collect())
+                .collect();
+            let ks: Vec<Vec<Vec3>> = ts
+                .iter()
+                .map(|t| {
+                    t.iter()
+                        .map(|_| Vec3::new(r.gen(), r.gen(), r.gen()) * 5.0)
+                        .collect()
+                })
+                .collect();
+            Vec3Tracks::new(ts.iter().zip(&ks).map(|(t, k)| (t.as_slice(), k.as_slice()))).unwrap()
+        };
+        let (tr, sc) = (vec3(&mut r), vec3(&mut r));
+        let transforms = TransformTracks::new(rot.clone(), tr, sc).unwrap();
+        let uploaded_t = gpu.upload_transform_tracks(&transforms).unwrap();
+        assert!(uploaded_t.has_poses());
+        let mut poses = gpu.buffer::<Mat4>(n * sample_times.len()).unwrap();
+        for opts in all_options() {
+            gpu.sample_uploaded_poses_buf(&uploaded_t, &sample_times, opts, &mut poses)
+                .unwrap();
+            let want = gpu.sample_poses(&transforms, &sample_times, opts).unwrap();
+            assert_eq!(poses.read().unwrap(), want, "{opts:?}, {memory:?}");
+            // Their rotations alone, as the rotation tracks give them.
+            gpu.sample_uploaded_tracks_buf(&uploaded_t, &sample_times, opts, &mut dst)
+                .unwrap();
+            assert_eq!(
+                dst.read().unwrap(),
+                gpu.sample_tracks(&rot, &sample_times, opts).unwrap()
+            );
+        }
+
+        let opts = SampleOptions::default();
+        let named = |e: Error, arg: &str, index: Option<usize>| {
+            assert!(
+                matches!(&e, Error::InvalidInput { argument, index: i, .. } if argument == arg && *i == index),
+                "{e}"
+            );
+        };
+        named(
+            gpu.sample_uploaded_poses_buf(&uploaded, &sample_times, opts, &mut poses)
+                .unwrap_err(),
+            "tracks",
+            None,
+        );
+        let mut short = gpu.buffer::<Quat>(3).unwrap();
+        named(
+            gpu.sample_uploaded_tracks_buf(&uploaded, &sample_times, opts, &mut short)
+                .unwrap_err(),
+            "dst",
+            None,
+        );
+        let bad_times = [0.5, f32::NAN, 1.0];
+        let mut three = gpu.buffer::<Quat>(3 * n).unwrap();
+        named(
+            gpu.sample_uploaded_tracks_buf(&uploaded, &bad_times, opts, &mut three)
+                .unwrap_err(),
+            "times",
+            Some(1),
+        );
+        let other = gpu_with(test_options()).unwrap();
+        let foreign = other.upload_tracks(&rot).unwrap();
+        named(
+            gpu.sample_uploaded_tracks_buf(
+                &foreign,
+                &bad_times[..1],
+                opts,
+                &mut gpu.buffer::<Quat>(n).unwrap(),
+            )
+            .unwrap_err(),
+            "tracks",
+            None,
+        );
+        assert_no_validation_errors(&gpu);
+    }
+}

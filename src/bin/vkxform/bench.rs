@@ -1,10 +1,10 @@
 //! `vkxform bench`: every operation, on the device and on the CPU, measured in the same run.
 //!
 //! Paths per operation and size: `gpu_plain` (host slices in, a new `Vec` out), `gpu_resident`
-//! (inputs and output in `GpuBuffer`s already on the device; for `sample`, the output buffer), `glam_1t` (glam on one thread,
-//! into a preallocated buffer), `glam_rayon` (the same on all cores) and `memcpy` (one thread
-//! copying as many bytes as the operation reads, into a preallocated buffer: the memory
-//! ceiling). Times are medians of `--runs` after one warm-up of every path. The runs are
+//! (inputs and output in `GpuBuffer`s already on the device; for sampling, the tracks uploaded
+//! as `GpuTracks` and the output), `glam_1t` (glam on one thread, into a preallocated buffer),
+//! `glam_rayon` (the same on all cores) and `memcpy` (one thread copying as many bytes as the
+//! operation reads, into a preallocated buffer: the memory ceiling). Times are medians of `--runs` after one warm-up of every path. The runs are
 //! interleaved (round r runs every path once, starting from a different one each round), so a
 //! burst of load from elsewhere on the machine slows all paths alike instead of one.
 
@@ -41,7 +41,15 @@ pub struct BenchArgs {
 }
 
 /// Operations the benchmark knows.
-const OPS: [&str; 7] = ["affine", "rotate", "rigid", "slerp", "sample", "sample_uneven", "copy"];
+const OPS: [&str; 7] = [
+    "affine",
+    "rotate",
+    "rigid",
+    "slerp",
+    "sample",
+    "sample_uneven",
+    "copy",
+];
 
 /// One measured (or unavailable) path.
 #[derive(Serialize, Clone)]
@@ -431,17 +439,20 @@ fn bench_sample(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>, uneven: b
         .map(|i| {
             (0..nkeys)
                 .map(|k| {
-                    let moved = if uneven { 0.015 + jitter[i * nkeys + k].x } else { 0.0 };
+                    let moved = if uneven {
+                        0.015 + jitter[i * nkeys + k].x
+                    } else {
+                        0.0
+                    };
                     k as f32 * 0.04 + moved
                 })
                 .collect()
         })
         .collect();
-    let tracks = RotationTracks::new((0..ntracks).map(|i| (&times[i][..], &keys[i * nkeys..(i + 1) * nkeys])))?;
+    let tracks =
+        RotationTracks::new((0..ntracks).map(|i| (&times[i][..], &keys[i * nkeys..(i + 1) * nkeys])))?;
     if n < ntracks {
-        return Err(
-            format!("--n: {op} needs at least {ntracks} samples (one time for every track)").into(),
-        );
+        return Err(format!("--n: {op} needs at least {ntracks} samples (one time for every track)").into());
     }
     let nt = n / ntracks;
     let sample_times: Vec<f32> = (0..nt).map(|j| -1.0 + 42.0 * j as f32 / nt as f32).collect();
@@ -456,6 +467,7 @@ fn bench_sample(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>, uneven: b
         .map(|&k| quat_err(&got[k..=k], |_| want[k]))
         .fold(0.0, f64::max);
     drop((got, want));
+    let uploaded = gpu.upload_tracks(&tracks)?;
     let mut dst = gpu.buffer::<Quat>(n)?;
     let mut ms = Measured::new(rows, op, n, 16 * n as u64, runs);
     ms.add("gpu_plain", Some(err), || {
@@ -463,7 +475,7 @@ fn bench_sample(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>, uneven: b
         Ok(())
     });
     ms.add("gpu_resident", Some(err), || {
-        Ok(gpu.sample_tracks_buf(&tracks, &sample_times, opts, &mut dst)?)
+        Ok(gpu.sample_uploaded_tracks_buf(&uploaded, &sample_times, opts, &mut dst)?)
     });
     ms.add("glam_1t", None, || {
         std::hint::black_box(cpu::sample::sample_tracks(&tracks, &sample_times, opts)?);
