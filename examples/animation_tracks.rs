@@ -1,5 +1,6 @@
 //! Samples rotation tracks for a small skeleton at 60 frames and builds T * R * S pose matrices,
-//! checking one sample against the CPU reference. Run:
+//! checking one sample against the CPU reference, then plays the clip frame by frame from tracks
+//! uploaded once. Run:
 //! `cargo run --release --example animation_tracks`.
 
 use glam::{Quat, Vec3};
@@ -32,5 +33,15 @@ fn main() -> Result<(), vkxform::Error> {
     let k = 30 * bones + 7; // frame 30, bone 7
     println!("bone 7 at t = 0.5: GPU {} / CPU {}", quats[k], cpu[k]);
     println!("pose matrix:\n{}", poses[k]);
+
+    // Playback: upload the tracks once, then sample one frame at a time into a device buffer.
+    let uploaded = gpu.upload_transform_tracks(&tracks)?;
+    let mut frame_poses = gpu.buffer::<glam::Mat4>(bones)?;
+    for f in &frames {
+        gpu.sample_uploaded_poses_buf(&uploaded, &[*f], SampleOptions::default(), &mut frame_poses)?;
+    }
+    let last = frame_poses.read()?;
+    assert_eq!(last[7], poses[59 * bones + 7]);
+    println!("frame 59, bone 7 from the uploaded tracks matches");
     Ok(())
 }
