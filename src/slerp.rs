@@ -24,6 +24,7 @@ use crate::tracks::{
     Extrapolation, Interpolation, RotationTracks, SampleOptions, TransformTracks, Vec3Tracks,
 };
 use glam::{Mat4, Quat, Vec4};
+use std::borrow::Cow;
 
 /// `OP` codes of the `slerp` kernel.
 pub(crate) const OP_SLERP: u32 = 0;
@@ -65,24 +66,29 @@ fn sample_params(ntracks: usize) -> SampleParams {
     }
 }
 
-/// Flat track arrays as the kernel reads them.
-pub(crate) struct PackedTracks {
-    pub(crate) offsets: Vec<u32>,
-    pub(crate) times: Vec<f32>,
-    pub(crate) keys: Vec<Vec4>,
+/// Flat track arrays as the kernel reads them: borrowed from rotation tracks (a quaternion has
+/// the layout of a vec4), concatenated for transform tracks.
+pub(crate) struct PackedTracks<'a> {
+    pub(crate) offsets: Cow<'a, [u32]>,
+    pub(crate) times: Cow<'a, [f32]>,
+    pub(crate) keys: Cow<'a, [Vec4]>,
 }
 
-impl PackedTracks {
-    pub(crate) fn rotations(t: &RotationTracks) -> Self {
+impl<'a> PackedTracks<'a> {
+    pub(crate) fn rotations(t: &'a RotationTracks) -> Self {
+        let keys = match bytemuck::try_cast_slice::<Quat, Vec4>(t.keys()) {
+            Ok(k) => Cow::Borrowed(k),
+            Err(_) => Cow::Owned(t.keys().iter().map(|q| Vec4::from(*q)).collect()),
+        };
         PackedTracks {
-            offsets: t.offsets().to_vec(),
-            times: t.times().to_vec(),
-            keys: t.keys().iter().map(|q| Vec4::from(*q)).collect(),
+            offsets: Cow::Borrowed(t.offsets()),
+            times: Cow::Borrowed(t.times()),
+            keys,
         }
     }
 
     /// Rotation, translation and scale tracks, one after the other.
-    pub(crate) fn transforms(t: &TransformTracks) -> Result<Self> {
+    pub(crate) fn transforms(t: &'a TransformTracks) -> Result<Self> {
         let mut packed = PackedTracks::rotations(t.rotations());
         packed.append_vec3(t.translations())?;
         packed.append_vec3(t.scales())?;
@@ -107,15 +113,16 @@ impl PackedTracks {
     fn append_vec3(&mut self, t: &Vec3Tracks) -> Result<()> {
         let base = u32::try_from(self.keys.len())
             .map_err(|_| Error::invalid("tracks", None, "more than u32::MAX keys in all"))?;
-        self.offsets.pop();
+        let offsets = self.offsets.to_mut();
+        offsets.pop();
         for o in t.offsets() {
             let o = o
                 .checked_add(base)
                 .ok_or_else(|| Error::invalid("tracks", None, "more than u32::MAX keys in all"))?;
-            self.offsets.push(o);
+            offsets.push(o);
         }
-        self.times.extend_from_slice(t.times());
-        self.keys.extend(t.keys().iter().map(|v| v.extend(0.0)));
+        self.times.to_mut().extend_from_slice(t.times());
+        self.keys.to_mut().extend(t.keys().iter().map(|v| v.extend(0.0)));
         Ok(())
     }
 }
