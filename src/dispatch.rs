@@ -505,7 +505,6 @@ impl Gpu {
         let min = self.options.zero_copy_min_bytes.max(1);
         let wanted = |bytes: usize, resident: bool| !resident && bytes >= min;
         if main == 0
-            || job.per_chunk.is_some()
             || !(job
                 .inputs
                 .iter()
@@ -587,7 +586,7 @@ impl Gpu {
             inputs,
             outputs,
             constants,
-            per_chunk: _,
+            per_chunk,
             bad_item,
         } = job;
         let nin = inputs.len();
@@ -670,7 +669,7 @@ impl Gpu {
             inputs: main_inputs,
             outputs: main_outputs,
             constants,
-            per_chunk: None,
+            per_chunk,
             bad_item,
         });
         if self.timed_out.load(Ordering::SeqCst) != timeouts_before {
@@ -680,6 +679,8 @@ impl Gpu {
             self.wait_queue_idle();
         }
         free_imports(imports);
+        // The tail's chunks start `main` items into the call.
+        let shifted = per_chunk.map(|hook| move |start: usize, p: &mut [u8]| hook(start + main, p));
         if result.is_ok() && main < items {
             result = self
                 .run_streams(Job {
@@ -690,7 +691,7 @@ impl Gpu {
                     inputs: tail_inputs,
                     outputs: tail_outputs,
                     constants: tail_constants,
-                    per_chunk: None,
+                    per_chunk: shifted.as_ref().map(|h| h as PerChunk<'_>),
                     bad_item,
                 })
                 .map_err(|e| match e {

@@ -783,3 +783,39 @@ fn uploaded_tracks_sample_exactly_as_host_tracks() {
         assert_no_validation_errors(&gpu);
     }
 }
+
+#[test]
+fn sampling_into_an_imported_vec_over_several_chunks() {
+    let Some(gpu) = gpu() else { return };
+    let mut r = rng(23);
+    let (times, keys) = random_tracks(&mut r, 1000, 4);
+    let tracks = build(&times, &keys);
+    // 8.5M samples: 136 MB of output, more than one binding holds, so several chunks write
+    // into the returned Vec in place.
+    let sample_times: Vec<f32> = (0..8500).map(|j| -2.0 + 4.0 * j as f32 / 8500.0).collect();
+    let imported = gpu.memory_stats().imported;
+    let got = gpu
+        .sample_tracks(&tracks, &sample_times, SampleOptions::default())
+        .unwrap();
+    assert!(
+        gpu.memory_stats().imported > imported,
+        "the output was not imported"
+    );
+    assert_eq!(got.len(), 8_500_000);
+    let boundary = (128usize << 20) / 16; // where the first chunk ends at the latest
+    let checked = (0..got.len())
+        .step_by(4999)
+        .chain(boundary - 1000..boundary + 1000)
+        .chain([got.len() - 1]);
+    for i in checked {
+        let (k, j) = (i % 1000, i / 1000);
+        let want = cs::sample_tracks_at(&tracks, &[k as u32], &[sample_times[j]], SampleOptions::default())
+            .unwrap()[0];
+        assert!(
+            diff_up_to_sign(got[i], want.as_dquat()) <= 2e-6,
+            "[{i}]: {} vs {want}",
+            got[i]
+        );
+    }
+    assert_no_validation_errors(gpu);
+}
