@@ -353,10 +353,12 @@ pub(crate) fn align_up(x: u64, a: u64) -> u64 {
 }
 
 /// A zero-filled `Vec` of `n` elements for results. Large ones ask Linux for transparent huge
-/// pages first, so that filling them costs a few hundred page faults instead of one per 4 KiB
-/// (the zero pages themselves come lazily from the kernel, as with any `calloc`).
+/// pages first, so that filling them costs a few hundred page faults instead of one per 4 KiB,
+/// and are then faulted in on all cores before the device writes them: faults taken while the
+/// device writes the results (lavapipe's worker threads, when the `Vec` is imported) cost far
+/// more (256 MB of sampled quaternions: 590 ms for the call against 380 ms).
 pub(crate) fn output_vec<T: bytemuck::Zeroable + bytemuck::Pod>(n: usize) -> Vec<T> {
-    let v: Vec<T> = bytemuck::zeroed_vec(n);
+    let mut v: Vec<T> = bytemuck::zeroed_vec(n);
     #[cfg(target_os = "linux")]
     {
         const HUGE: usize = 2 << 20;
@@ -370,6 +372,17 @@ pub(crate) fn output_vec<T: bytemuck::Zeroable + bytemuck::Pod>(n: usize) -> Vec
                 unsafe { libc::madvise(start as *mut libc::c_void, end - start, libc::MADV_HUGEPAGE) };
             }
         }
+    }
+    const PREFAULT_FROM: usize = 4 << 20;
+    let bytes: &mut [u8] = bytemuck::cast_slice_mut(v.as_mut_slice());
+    if bytes.len() >= PREFAULT_FROM {
+        use rayon::prelude::*;
+        bytes.par_chunks_mut(2 << 20).for_each(|c| {
+            for i in (0..c.len()).step_by(4096) {
+                // A volatile write of the zero already there, so the page is really faulted in.
+                unsafe { std::ptr::write_volatile(&mut c[i], 0) };
+            }
+        });
     }
     v
 }
