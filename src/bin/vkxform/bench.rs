@@ -147,6 +147,9 @@ fn affine_rel_err(m: &Mat4, p: &[Vec3], got: &[Vec3]) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// Pause before each timed run.
+const PAUSE: std::time::Duration = std::time::Duration::from_millis(20);
+
 /// One measured path: its name, its largest error, and one run of it.
 type Path<'a> = (&'static str, Option<f64>, Box<dyn FnMut() -> CliResult + 'a>);
 
@@ -197,6 +200,8 @@ impl<'a> Measured<'a> {
         for round in 0..runs {
             for k in 0..count {
                 let p = (round + k) % count;
+                // Lets the previous path's threads (rayon's workers, the driver's) go idle.
+                std::thread::sleep(PAUSE);
                 let start = Instant::now();
                 (self.paths[p].2)()?;
                 times[p].push(start.elapsed().as_secs_f64());
