@@ -59,7 +59,10 @@ void locate(uint k, float t, out uint key, out float u) {
     // or from the last key on give that key itself (u = 0).
     uint segs = hi - lo;
     float pos = (t - first) * (float(segs) / (last - first));
-    uint g = lo + min(uint(max(pos, 0.0)), max(segs, 1u) - 1u);
+    // Clamped as a float first: NaN (one-key tracks), infinities and values past 2^32 have no
+    // defined conversion to uint. NaN fails the comparison and becomes 0.
+    float guess = pos >= 0.0 ? min(pos, float(max(segs, 1u) - 1u)) : 0.0;
+    uint g = lo + uint(guess);
     float tg = times[g];
     float tb = times[min(g + 1u, hi)];
     bool hit = tg <= t && t < tb;

@@ -349,9 +349,12 @@ impl<'g, T: bytemuck::Pod> GpuBuffer<'g, T> {
         self.gpu.settle_after_timeout();
         let (from, to) = (src.alloc.buffer, self.alloc.buffer);
         let d = &self.gpu.device;
+        // Host writes through `as_mut_slice` reach the device first; the host sees the copy.
+        src.alloc.flush(d)?;
         self.gpu.one_off("copying between device buffers", |cmd| unsafe {
             record_copy(d, cmd, from, to, bytes as u64, None);
-        })
+        })?;
+        self.alloc.invalidate(d)
     }
 
     /// A copy of the elements.

@@ -504,7 +504,10 @@ impl Gpu {
         let main = job.items / unit * unit;
         let min = self.options.zero_copy_min_bytes.max(1);
         let wanted = |bytes: usize, resident: bool| !resident && bytes >= min;
+        // A per-chunk hook needs chunk starts counted from item 0, which a separate tail job
+        // does not have.
         if main == 0
+            || (job.per_chunk.is_some() && main < job.items)
             || !(job
                 .inputs
                 .iter()
@@ -679,8 +682,6 @@ impl Gpu {
             self.wait_queue_idle();
         }
         free_imports(imports);
-        // The tail's chunks start `main` items into the call.
-        let shifted = per_chunk.map(|hook| move |start: usize, p: &mut [u8]| hook(start + main, p));
         if result.is_ok() && main < items {
             result = self
                 .run_streams(Job {
@@ -691,7 +692,7 @@ impl Gpu {
                     inputs: tail_inputs,
                     outputs: tail_outputs,
                     constants: tail_constants,
-                    per_chunk: shifted.as_ref().map(|h| h as PerChunk<'_>),
+                    per_chunk: None,
                     bad_item,
                 })
                 .map_err(|e| match e {

@@ -645,7 +645,12 @@ fn even_and_uneven_tracks(r: &mut Pcg64) -> RotationTracks {
     let (mut times, mut keys) = random_tracks(r, 60, 80);
     for k in 0..40 {
         let n = 2 + k * 3;
-        let start = r.gen_range(-1.0..1.0f32);
+        // Half of them start at 0, so that the sample times below land on their keys.
+        let start = if k % 2 == 0 {
+            0.0
+        } else {
+            r.gen_range(-1.0..1.0f32)
+        };
         let step = [1.0 / 30.0, 0.04, 0.1, 1.0][k % 4];
         times.push((0..n).map(|i| start + step * i as f32).collect());
         keys.push((0..n).map(|_| random_quat(r)).collect());
@@ -787,6 +792,10 @@ fn uploaded_tracks_sample_exactly_as_host_tracks() {
 #[test]
 fn sampling_into_an_imported_vec_over_several_chunks() {
     let Some(gpu) = gpu() else { return };
+    if !gpu.uses_zero_copy() {
+        eprintln!("zero-copy import is off or not offered; nothing to check");
+        return;
+    }
     let mut r = rng(23);
     let (times, keys) = random_tracks(&mut r, 1000, 4);
     let tracks = build(&times, &keys);
@@ -802,7 +811,8 @@ fn sampling_into_an_imported_vec_over_several_chunks() {
         "the output was not imported"
     );
     assert_eq!(got.len(), 8_500_000);
-    let boundary = (128usize << 20) / 16; // where the first chunk ends at the latest
+    // Where the first chunk ends at the latest: one binding's worth of quaternions.
+    let boundary = (gpu.device_info().max_storage_buffer_range as usize / 16).min(got.len() - 1000);
     let checked = (0..got.len())
         .step_by(4999)
         .chain(boundary - 1000..boundary + 1000)
@@ -816,6 +826,43 @@ fn sampling_into_an_imported_vec_over_several_chunks() {
             "[{i}]: {} vs {want}",
             got[i]
         );
+    }
+    assert_no_validation_errors(gpu);
+}
+
+#[test]
+fn extreme_sample_times_give_the_end_keys() {
+    let Some(gpu) = gpu() else { return };
+    let mut r = rng(24);
+    let (mut times, mut keys) = random_tracks(&mut r, 30, 50);
+    // A tiny span: the spacing guess overflows to infinity.
+    times.push(vec![0.0, 1e-30, 2e-30]);
+    keys.push((0..3).map(|_| random_quat(&mut r)).collect());
+    let tracks = build(&times, &keys);
+    let sample_times = [-f32::MAX, -1e30, -1e10, 1e10, 1e30, f32::MAX, 0.0, 1e-30, 1.5e-30];
+    for extrapolation in [Extrapolation::Clamp, Extrapolation::Loop] {
+        let opts = SampleOptions {
+            extrapolation,
+            ..SampleOptions::default()
+        };
+        let got = gpu.sample_tracks(&tracks, &sample_times, opts).unwrap();
+        let cpu = cs::sample_tracks(&tracks, &sample_times, opts).unwrap();
+        for (j, t) in sample_times.iter().enumerate() {
+            for k in 0..tracks.len() {
+                let i = j * tracks.len() + k;
+                let (kt, kq) = tracks.track(k).unwrap();
+                if extrapolation == Extrapolation::Clamp && (*t <= kt[0] || *t >= kt[kt.len() - 1]) {
+                    let end = if *t <= kt[0] { kq[0] } else { kq[kq.len() - 1] };
+                    assert_eq!(got[i], end, "t = {t}, track {k}");
+                }
+                assert!(
+                    diff_up_to_sign(got[i], cpu[i].as_dquat()) <= 2e-6,
+                    "{extrapolation:?} t = {t}, track {k}: {} vs {}",
+                    got[i],
+                    cpu[i]
+                );
+            }
+        }
     }
     assert_no_validation_errors(gpu);
 }
