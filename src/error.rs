@@ -129,3 +129,16 @@ impl<T> VkContext<T> for std::result::Result<T, vk::Result> {
         self.map_err(|r| Error::vk(call, during, r))
     }
 }
+
+/// `(argument, index, reason)` of an `InvalidInput` error; panics on any other error. For tests.
+#[cfg(test)]
+pub(crate) fn test_parts(e: Error) -> (String, Option<usize>, String) {
+    match e {
+        Error::InvalidInput {
+            argument,
+            index,
+            reason,
+        } => (argument, index, reason),
+        other => panic!("expected InvalidInput, got {other}"),
+    }
+}

@@ -318,17 +318,7 @@ fn normalize_robust(q: Quat) -> Option<Quat> {
 mod tests {
     use super::*;
 
-    /// `(argument, index, reason)` of an `InvalidInput` error.
-    fn parts(e: Error) -> (String, Option<usize>, String) {
-        match e {
-            Error::InvalidInput {
-                argument,
-                index,
-                reason,
-            } => (argument, index, reason),
-            other => panic!("expected InvalidInput, got {other}"),
-        }
-    }
+    use crate::error::test_parts as parts;
 
     fn q(x: f32, y: f32, z: f32, w: f32) -> Quat {
         Quat::from_xyzw(x, y, z, w)

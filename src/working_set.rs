@@ -203,6 +203,21 @@ struct PoolState {
     reserved: u64,
 }
 
+impl PoolState {
+    /// Moves stuck slots whose work has finished since to the free list.
+    fn reclaim_idle(&mut self, gpu: &Gpu) {
+        let mut i = 0;
+        while i < self.stuck.len() {
+            if self.stuck[i].idle(gpu) {
+                let s = self.stuck.swap_remove(i);
+                self.free.push(s);
+            } else {
+                i += 1;
+            }
+        }
+    }
+}
+
 /// Slots of one `Gpu`, bounded by its memory budget.
 pub(crate) struct SlotPool {
     state: Mutex<PoolState>,
@@ -235,16 +250,7 @@ impl SlotPool {
         let deadline = Instant::now() + gpu.options.timeout;
         let mut st = self.state.lock().map_err(|_| poisoned())?;
         loop {
-            // Reclaim stuck slots whose work has finished since.
-            let mut i = 0;
-            while i < st.stuck.len() {
-                if st.stuck[i].idle(gpu) {
-                    let s = st.stuck.swap_remove(i);
-                    st.free.push(s);
-                } else {
-                    i += 1;
-                }
-            }
+            st.reclaim_idle(gpu);
             let reusable = st
                 .free
                 .iter()
@@ -311,15 +317,7 @@ impl SlotPool {
         let Ok(mut st) = self.state.lock() else {
             return true;
         };
-        let mut i = 0;
-        while i < st.stuck.len() {
-            if st.stuck[i].idle(gpu) {
-                let s = st.stuck.swap_remove(i);
-                st.free.push(s);
-            } else {
-                i += 1;
-            }
-        }
+        st.reclaim_idle(gpu);
         !st.stuck.is_empty()
     }
 

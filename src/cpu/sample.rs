@@ -327,20 +327,10 @@ fn alloc_output<T>(tracks: usize, times: usize) -> Result<Vec<T>, Error> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::error::test_parts as parts;
     use glam::DVec3;
     use rand::{Rng, SeedableRng};
     use rand_pcg::Pcg64;
-
-    fn parts(e: Error) -> (String, Option<usize>, String) {
-        match e {
-            Error::InvalidInput {
-                argument,
-                index,
-                reason,
-            } => (argument, index, reason),
-            other => panic!("expected InvalidInput, got {other}"),
-        }
-    }
 
     const CLAMP_SLERP: SampleOptions = SampleOptions {
         interpolation: Interpolation::Slerp,
