@@ -439,21 +439,11 @@ impl Gpu {
     /// Like [`Gpu::run`], but the outputs are written only if the whole job succeeds: a job of
     /// several chunks streams into temporary buffers that are copied out at the end. Used where
     /// the outputs belong to the caller.
-    pub(crate) fn run_all_or_nothing(&self, job: Job<'_>) -> Result<()> {
+    pub(crate) fn run_all_or_nothing(&self, mut job: Job<'_>) -> Result<()> {
         if self.plan(&job)?.chunks <= 1 {
             return self.run_with(job, false);
         }
-        let Job {
-            kernel,
-            modes,
-            params,
-            items,
-            inputs,
-            outputs,
-            constants,
-            per_chunk,
-            bad_item,
-        } = job;
+        let outputs = std::mem::take(&mut job.outputs);
         let mut temps: Vec<Vec<u8>> = outputs.iter().map(|o| vec![0u8; o.bytes.len()]).collect();
         let staged = temps
             .iter_mut()
@@ -467,15 +457,8 @@ impl Gpu {
             })
             .collect();
         self.run(Job {
-            kernel,
-            modes,
-            params,
-            items,
-            inputs,
             outputs: staged,
-            constants,
-            per_chunk,
-            bad_item,
+            ..job
         })?;
         for (o, t) in outputs.into_iter().zip(temps) {
             o.bytes.copy_from_slice(&t);

@@ -3,7 +3,7 @@
 
 use crate::buffer::GpuBuffer;
 use crate::dispatch::{Constant, Output};
-use crate::error::{check_len, Error, Result};
+use crate::error::{Error, Result};
 use crate::gpu::Gpu;
 use crate::slerp::PackedTracks;
 use crate::tracks::{RotationTracks, SampleOptions, TransformTracks};
@@ -145,10 +145,6 @@ impl Gpu {
                 "tracks were uploaded to another Gpu",
             ));
         }
-        if !std::ptr::eq(dst_gpu, self) {
-            return Err(Error::invalid("dst", None, "buffer belongs to another Gpu"));
-        }
-        let items = Self::sample_count(tracks.len(), times)?;
-        check_len("dst", dst_len, "tracks x times", items)
+        self.check_sample_dst(tracks.len(), times, dst_len, dst_gpu)
     }
 }

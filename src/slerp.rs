@@ -196,7 +196,7 @@ impl Gpu {
     }
 
     /// Number of samples of `ntracks` tracks at `times`, after checking the times.
-    pub(crate) fn sample_count(ntracks: usize, times: &[f32]) -> Result<usize> {
+    fn sample_count(ntracks: usize, times: &[f32]) -> Result<usize> {
         check_times("times", times)?;
         if u32::try_from(times.len()).is_err() {
             return Err(Error::invalid("times", None, "more than u32::MAX sample times"));
@@ -204,6 +204,23 @@ impl Gpu {
         ntracks
             .checked_mul(times.len())
             .ok_or_else(|| Error::invalid("times", None, "tracks x times overflows"))
+    }
+
+    /// Checks the times and that a device buffer `dst` of this `Gpu` holds `ntracks` x
+    /// `times.len()` samples.
+    pub(crate) fn check_sample_dst(
+        &self,
+        ntracks: usize,
+        times: &[f32],
+        dst_len: usize,
+        dst_gpu: &Gpu,
+    ) -> Result<()> {
+        let items = Self::sample_count(ntracks, times)?;
+        check_len("dst", dst_len, "tracks x times", items)?;
+        if !std::ptr::eq(dst_gpu, self) {
+            return Err(Error::invalid("dst", None, "buffer belongs to another Gpu"));
+        }
+        Ok(())
     }
 
     /// Samples the tracks bound by `tracks` (bindings 1-3) at every time into `out` (`items` =
@@ -280,11 +297,7 @@ impl Gpu {
         opts: SampleOptions,
         dst: &mut GpuBuffer<'_, Quat>,
     ) -> Result<()> {
-        let items = Self::sample_count(tracks.len(), times)?;
-        check_len("dst", dst.len(), "tracks x times", items)?;
-        if !std::ptr::eq(dst.gpu(), self) {
-            return Err(Error::invalid("dst", None, "buffer belongs to another Gpu"));
-        }
+        self.check_sample_dst(tracks.len(), times, dst.len(), dst.gpu())?;
         let packed = PackedTracks::rotations(tracks);
         self.sample_into(
             packed.constants(),
@@ -304,11 +317,7 @@ impl Gpu {
         opts: SampleOptions,
         dst: &mut GpuBuffer<'_, Mat4>,
     ) -> Result<()> {
-        let items = Self::sample_count(tracks.len(), times)?;
-        check_len("dst", dst.len(), "tracks x times", items)?;
-        if !std::ptr::eq(dst.gpu(), self) {
-            return Err(Error::invalid("dst", None, "buffer belongs to another Gpu"));
-        }
+        self.check_sample_dst(tracks.len(), times, dst.len(), dst.gpu())?;
         let packed = PackedTracks::transforms(tracks)?;
         self.sample_into(
             packed.constants(),
