@@ -9,9 +9,8 @@ layout(push_constant) uniform Push {
     mat4 m;
 } pc;
 
-// Same association order as glam's Mat4::transform_point3.
 vec3 apply(vec3 p) {
-    return ((pc.m[0].xyz * p.x + pc.m[1].xyz * p.y) + pc.m[2].xyz * p.z) + pc.m[3].xyz;
+    return affine_apply(pc.m, p);
 }
 
 #ifdef VARIANT_WIDE

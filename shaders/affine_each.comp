@@ -20,7 +20,7 @@ vec3 apply_checked(uint i, vec3 p) {
     if (bad && i < pc.count) {
         report_bad(i);
     }
-    return ((m[0].xyz * p.x + m[1].xyz * p.y) + m[2].xyz * p.z) + m[3].xyz;
+    return affine_apply(m, p);
 }
 
 #ifdef VARIANT_WIDE

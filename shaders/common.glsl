@@ -52,6 +52,11 @@ void pack4(vec3 p0, vec3 p1, vec3 p2, vec3 p3, out vec4 a, out vec4 b, out vec4 
     c = vec4(p2.z, p3);
 }
 
+// p' = M p for an affine M (w = 1), in the association order of glam's Mat4::transform_point3.
+vec3 affine_apply(mat4 m, vec3 p) {
+    return ((m[0].xyz * p.x + m[1].xyz * p.y) + m[2].xyz * p.z) + m[3].xyz;
+}
+
 // Largest deviation of an affine matrix's bottom row from (0, 0, 0, 1); same as glam's assertion
 // and crate::affine::AFFINE_TOLERANCE.
 const float AFFINE_TOLERANCE = 1e-6;

@@ -25,11 +25,8 @@ void main() {
     if (quat_bad(q)) {
         report_bad(i);
     }
-    q = quat_unit(q);
-    float x = q.x, y = q.y, z = q.z, w = q.w;
-    vec3 r0 = vec3(1.0 - 2.0 * y * y - 2.0 * z * z, 2.0 * x * y + 2.0 * z * w, 2.0 * x * z - 2.0 * y * w);
-    vec3 r1 = vec3(2.0 * x * y - 2.0 * z * w, 1.0 - 2.0 * x * x - 2.0 * z * z, 2.0 * y * z + 2.0 * x * w);
-    vec3 r2 = vec3(2.0 * x * z + 2.0 * y * w, 2.0 * y * z - 2.0 * x * w, 1.0 - 2.0 * x * x - 2.0 * y * y);
+    mat3 r = quat_to_mat3(quat_unit(q));
+    vec3 r0 = r[0], r1 = r[1], r2 = r[2];
     if (MAT3_OUT != 0u) {
         uint o = 9u * i;
         dst[o] = r0.x; dst[o + 1u] = r0.y; dst[o + 2u] = r0.z;

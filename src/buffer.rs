@@ -113,16 +113,14 @@ impl Gpu {
 
     /// Runs `record` in a one-off command buffer and waits for it (with the timeout).
     pub(crate) fn one_off(&self, during: &str, record: impl FnOnce(vk::CommandBuffer)) -> Result<()> {
-        if self.timed_out.load(std::sync::atomic::Ordering::SeqCst) != 0 {
-            self.reclaim_stuck_constants();
-        }
+        self.reclaim_stuck_constants();
         let d = &self.device;
         let pool_info = vk::CommandPoolCreateInfo::default()
             .queue_family_index(self.queue_family)
             .flags(vk::CommandPoolCreateFlags::TRANSIENT);
         let pool = unsafe { d.create_command_pool(&pool_info, None) }.ctx("vkCreateCommandPool", during)?;
         let mut stuck_fence = None;
-        let result = (|| -> Result<bool> {
+        let result = (|| -> Result<()> {
             let alloc = vk::CommandBufferAllocateInfo::default()
                 .command_pool(pool)
                 .level(vk::CommandBufferLevel::PRIMARY)
@@ -153,25 +151,13 @@ impl Gpu {
                 unsafe { d.destroy_fence(fence, None) };
                 return Err(e);
             }
-            let ns = u64::try_from(self.options.timeout.as_nanos()).unwrap_or(u64::MAX);
-            match unsafe { d.wait_for_fences(&[fence], true, ns) } {
-                Ok(()) => {
-                    unsafe { d.destroy_fence(fence, None) };
-                    Ok(true)
-                }
-                Err(vk::Result::TIMEOUT) => {
-                    stuck_fence = Some(fence);
-                    self.timed_out.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-                    Err(Error::Timeout {
-                        timeout: self.options.timeout,
-                        during: during.to_string(),
-                    })
-                }
-                Err(r) => {
-                    unsafe { d.destroy_fence(fence, None) };
-                    Err(Error::vk("vkWaitForFences", during, r))
-                }
+            let waited = self.wait_fence(fence, during);
+            if let Err(Error::Timeout { .. }) = waited {
+                stuck_fence = Some(fence);
+            } else {
+                unsafe { d.destroy_fence(fence, None) };
             }
+            waited
         })();
         match result {
             Ok(_) => {
@@ -271,6 +257,18 @@ impl<'g, T: bytemuck::Pod> GpuBuffer<'g, T> {
         self.len * std::mem::size_of::<T>()
     }
 
+    /// Fails on `argument` unless it has as many elements as the buffer.
+    fn check_same_len(&self, argument: &str, len: usize) -> Result<()> {
+        if len != self.len {
+            return Err(Error::invalid(
+                argument,
+                None,
+                format!("has {len} elements but the buffer has {}", self.len),
+            ));
+        }
+        Ok(())
+    }
+
     /// Bytes of the Vulkan buffer: the elements, then zeroed padding up to whole units.
     fn padded_bytes(&self) -> usize {
         (self.len.next_multiple_of(PAD_ITEMS) * std::mem::size_of::<T>()).max(16)
@@ -296,13 +294,7 @@ impl<'g, T: bytemuck::Pod> GpuBuffer<'g, T> {
 
     /// Copies `data` (same length) into the buffer.
     pub fn write(&mut self, data: &[T]) -> Result<()> {
-        if data.len() != self.len {
-            return Err(Error::invalid(
-                "data",
-                None,
-                format!("has {} elements but the buffer has {}", data.len(), self.len),
-            ));
-        }
+        self.check_same_len("data", data.len())?;
         if let Some(s) = self.as_mut_slice() {
             s.copy_from_slice(data);
             return self.alloc.flush(&self.gpu.device);
@@ -315,13 +307,7 @@ impl<'g, T: bytemuck::Pod> GpuBuffer<'g, T> {
 
     /// Copies the buffer into `out` (same length).
     pub fn read_into(&self, out: &mut [T]) -> Result<()> {
-        if out.len() != self.len {
-            return Err(Error::invalid(
-                "out",
-                None,
-                format!("has {} elements but the buffer has {}", out.len(), self.len),
-            ));
-        }
+        self.check_same_len("out", out.len())?;
         if let Some(s) = self.as_slice() {
             out.copy_from_slice(s);
             return Ok(());
@@ -335,13 +321,7 @@ impl<'g, T: bytemuck::Pod> GpuBuffer<'g, T> {
         if !std::ptr::eq(self.gpu, src.gpu) {
             return Err(Error::invalid("src", None, "buffer belongs to another Gpu"));
         }
-        if src.len != self.len {
-            return Err(Error::invalid(
-                "src",
-                None,
-                format!("has {} elements but the buffer has {}", src.len, self.len),
-            ));
-        }
+        self.check_same_len("src", src.len)?;
         let bytes = self.bytes();
         if bytes == 0 {
             return Ok(());

@@ -123,6 +123,7 @@ impl Job<'_> {
 }
 
 /// Data every item may read (e.g. keyframe tracks), bound whole at `binding` for the whole call.
+#[derive(Clone, Copy)]
 pub(crate) struct Constant<'a> {
     pub(crate) binding: u32,
     pub(crate) bytes: &'a [u8],
@@ -131,7 +132,16 @@ pub(crate) struct Constant<'a> {
     pub(crate) resident: Option<(&'a Allocation, u64)>,
 }
 
-impl Constant<'_> {
+impl<'a> Constant<'a> {
+    /// Host bytes at `binding`, uploaded for the call.
+    pub(crate) fn host(binding: u32, bytes: &'a [u8]) -> Self {
+        Constant {
+            binding,
+            bytes,
+            resident: None,
+        }
+    }
+
     /// Bytes the binding spans.
     fn len(&self) -> u64 {
         self.resident.map_or(self.bytes.len() as u64, |r| r.1)
@@ -187,6 +197,20 @@ struct ChunkLayout {
 }
 
 impl ChunkLayout {
+    /// Copies of the first `len` items of each binding in `bindings`, between the same offsets
+    /// of the slot's staging and device buffers.
+    fn copy_regions(&self, bindings: impl Iterator<Item = u32>, len: usize) -> Vec<vk::BufferCopy> {
+        bindings
+            .map(|b| {
+                let k = b as usize - 1;
+                vk::BufferCopy::default()
+                    .src_offset(self.offsets[k])
+                    .dst_offset(self.offsets[k])
+                    .size(self.strides[k] * len as u64)
+            })
+            .collect()
+    }
+
     fn new(strides: &[u64], items: u64, align: u64) -> (Self, u64) {
         let mut offsets = Vec::with_capacity(strides.len());
         let mut end = 0;
@@ -211,6 +235,8 @@ struct Plan {
     chunks: usize,
     layout: ChunkLayout,
     capacity: u64,
+    /// Device bytes of the job's uploaded constants.
+    constant_bytes: u64,
 }
 
 /// A slot in use by one call, and the chunk it is working on.
@@ -371,11 +397,7 @@ impl Gpu {
         }
         let unit = u64::from(self.kernels.items_per_invocation(job.kernel));
         let mut strides = vec![0u64; nbind];
-        let bindings = job
-            .inputs
-            .iter()
-            .map(|i| (i.binding, i.stride))
-            .chain(job.outputs.iter().map(|o| (o.binding, o.stride)));
+        let bindings = job.streams().map(|(b, stride, _)| (b, stride));
         for c in &job.constants {
             if c.len() > self.limits.max_binding_bytes {
                 return Err(Error::Unsupported {
@@ -433,6 +455,7 @@ impl Gpu {
             chunks: n.div_ceil(chunk),
             layout,
             capacity,
+            constant_bytes,
         })
     }
 
@@ -639,14 +662,7 @@ impl Gpu {
                 resident_offset: o_offset + (main * stride) as u64,
             });
         }
-        let tail_constants: Vec<Constant<'_>> = constants
-            .iter()
-            .map(|c| Constant {
-                binding: c.binding,
-                bytes: c.bytes,
-                resident: c.resident,
-            })
-            .collect();
+        let tail_constants = constants.clone();
         let mut result = self.run_streams(Job {
             kernel,
             modes,
@@ -696,9 +712,7 @@ impl Gpu {
 
     /// [`Gpu::run`] without imports: every host stream goes through the slots.
     fn run_streams(&self, job: Job<'_>) -> Result<()> {
-        if self.timed_out.load(Ordering::SeqCst) != 0 {
-            self.reclaim_stuck_constants();
-        }
+        self.reclaim_stuck_constants();
         let n = job.items;
         if n == 0 {
             return Ok(());
@@ -718,13 +732,9 @@ impl Gpu {
             chunks,
             layout,
             capacity,
+            constant_bytes,
         } = self.plan(&job)?;
 
-        let constant_bytes = if job.constants.is_empty() {
-            0
-        } else {
-            self.constant_bytes(&job.constants)
-        };
         // The first slot and the constants are reserved together (no hold-and-wait).
         let mut slots: Vec<InFlight> = Vec::with_capacity(2);
         let first = self.pool.acquire(self, capacity, true, constant_bytes)?;
@@ -749,6 +759,13 @@ impl Gpu {
         }
         let mut job = job;
         if result.is_ok() {
+            // Resident buffers are borrowed for the whole call: one flush covers every chunk.
+            result = job
+                .streams()
+                .filter_map(|(_, _, resident)| resident)
+                .try_for_each(|r| r.flush(&self.device));
+        }
+        if result.is_ok() {
             result = self.stream(&mut job, &layout, chunk, chunks, &mut slots, constants.as_mut());
         }
         // Whatever happened, no slot goes back while the device may still use it.
@@ -763,7 +780,7 @@ impl Gpu {
                         during: "a chunk".into(),
                     })
                 } else {
-                    self.wait(&s.slot, "finishing after an error")
+                    self.wait_fence(s.slot.fence, "finishing after an error")
                 };
                 match waited {
                     Ok(()) => self.pool.release(s.slot),
@@ -825,10 +842,10 @@ impl Gpu {
         Ok(())
     }
 
-    /// Waits for the slot's fence with the configured timeout.
-    fn wait(&self, slot: &Slot, during: &str) -> Result<()> {
+    /// Waits for `fence` with the configured timeout; a timeout is counted in `timed_out`.
+    pub(crate) fn wait_fence(&self, fence: vk::Fence, during: &str) -> Result<()> {
         let ns = u64::try_from(self.options.timeout.as_nanos()).unwrap_or(u64::MAX);
-        match unsafe { self.device.wait_for_fences(&[slot.fence], true, ns) } {
+        match unsafe { self.device.wait_for_fences(&[fence], true, ns) } {
             Ok(()) => Ok(()),
             Err(vk::Result::TIMEOUT) => {
                 self.timed_out.fetch_add(1, Ordering::SeqCst);
@@ -873,11 +890,6 @@ impl Gpu {
             }
         }
         host.flush(d)?;
-        for (_, _, resident) in job.streams() {
-            if let Some(r) = resident {
-                r.flush(d)?;
-            }
-        }
         if let Some(p) = slot.status.mapped {
             unsafe { p.as_ptr().cast::<u32>().write(u32::MAX) };
         }
@@ -1004,16 +1016,7 @@ impl Gpu {
             }
             let host_inputs: Vec<&Input<'_>> = job.inputs.iter().filter(|i| i.resident.is_none()).collect();
             if let (Some(staging), false) = (&slot.staging, host_inputs.is_empty()) {
-                let regions: Vec<_> = host_inputs
-                    .iter()
-                    .map(|i| {
-                        let k = i.binding as usize - 1;
-                        vk::BufferCopy::default()
-                            .src_offset(layout.offsets[k])
-                            .dst_offset(layout.offsets[k])
-                            .size(layout.strides[k] * len as u64)
-                    })
-                    .collect();
+                let regions = layout.copy_regions(host_inputs.iter().map(|i| i.binding), len);
                 d.cmd_copy_buffer(cmd, staging.buffer, slot.device.buffer, &regions);
                 barrier(
                     d,
@@ -1081,16 +1084,7 @@ impl Gpu {
                     ),
                     (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_READ),
                 );
-                let regions: Vec<_> = host_outputs
-                    .iter()
-                    .map(|o| {
-                        let k = o.binding as usize - 1;
-                        vk::BufferCopy::default()
-                            .src_offset(layout.offsets[k])
-                            .dst_offset(layout.offsets[k])
-                            .size(layout.strides[k] * len as u64)
-                    })
-                    .collect();
+                let regions = layout.copy_regions(host_outputs.iter().map(|o| o.binding), len);
                 d.cmd_copy_buffer(cmd, slot.device.buffer, staging.buffer, &regions);
                 barrier(
                     d,
@@ -1130,7 +1124,7 @@ impl Gpu {
         let Some((start, len)) = s.pending else {
             return Ok(());
         };
-        self.wait(&s.slot, "waiting for a chunk")?;
+        self.wait_fence(s.slot.fence, "waiting for a chunk")?;
         s.pending = None;
         let d = &self.device;
         if let Some(bad) = job.bad_item {

@@ -323,8 +323,11 @@ impl Gpu {
 
     /// Frees what timed-out calls left behind once their work is done: one-off command pools
     /// whose fence has signalled, then, when no stuck slot or one-off copy remains, their memory.
-    /// Never waits.
+    /// Never waits; does nothing until a wait has timed out.
     pub(crate) fn reclaim_stuck_constants(&self) {
+        if self.timed_out.load(Ordering::SeqCst) == 0 {
+            return;
+        }
         if let Ok(mut v) = self.stuck_one_offs.lock() {
             v.retain(|&(pool, fence)| {
                 // An error means the device is lost: the fence never signals, keep the objects.

@@ -21,7 +21,8 @@ use crate::error::{check_len, Error, Result};
 use crate::gpu::Gpu;
 use crate::kernels::{Kernel, Modes};
 use crate::tracks::{
-    Extrapolation, Interpolation, RotationTracks, SampleOptions, TransformTracks, Vec3Tracks,
+    check_sample_times, Extrapolation, Interpolation, RotationTracks, SampleOptions, TransformTracks,
+    Vec3Tracks,
 };
 use glam::{Mat4, Quat, Vec4};
 use std::borrow::Cow;
@@ -38,10 +39,6 @@ struct SampleParams {
     i0: u32,
     j0: u32,
 }
-
-/// Byte offsets of `i0` and `j0` inside [`SampleParams`].
-const I0_OFFSET: usize = 4;
-const J0_OFFSET: usize = 8;
 
 /// The `sample_tracks` kernel's modes: interpolation, extrapolation, pose output, and whether
 /// each item names its own track and time.
@@ -97,15 +94,10 @@ impl<'a> PackedTracks<'a> {
 
     /// The track arrays as the kernel's constant bindings 1-3.
     fn constants(&self) -> Vec<Constant<'_>> {
-        let host = |binding, bytes| Constant {
-            binding,
-            bytes,
-            resident: None,
-        };
         vec![
-            host(1, bytemuck::cast_slice(&self.offsets)),
-            host(2, bytemuck::cast_slice(&self.times)),
-            host(3, bytemuck::cast_slice(&self.keys)),
+            Constant::host(1, bytemuck::cast_slice(&self.offsets)),
+            Constant::host(2, bytemuck::cast_slice(&self.times)),
+            Constant::host(3, bytemuck::cast_slice(&self.keys)),
         ]
     }
 
@@ -124,17 +116,6 @@ impl<'a> PackedTracks<'a> {
         self.times.to_mut().extend_from_slice(t.times());
         self.keys.to_mut().extend(t.keys().iter().map(|v| v.extend(0.0)));
         Ok(())
-    }
-}
-
-fn check_times(argument: &str, times: &[f32]) -> Result<()> {
-    match times.iter().position(|t| !t.is_finite()) {
-        Some(j) => Err(Error::invalid(
-            argument,
-            Some(j),
-            format!("sample time {} is not finite", times[j]),
-        )),
-        None => Ok(()),
     }
 }
 
@@ -171,9 +152,9 @@ impl Gpu {
             Error::InvalidInput { index: Some(i), .. } => {
                 let bad = |q: Quat| !q.is_finite() || q.length_squared() == 0.0;
                 let (argument, reason) = if bad(a[i]) {
-                    ("a", "quaternion is zero or has a NaN or infinite component")
+                    ("a", crate::quat::BAD_QUAT)
                 } else if bad(b[i]) {
-                    ("b", "quaternion is zero or has a NaN or infinite component")
+                    ("b", crate::quat::BAD_QUAT)
                 } else {
                     ("t", "interpolation parameter is NaN or infinite")
                 };
@@ -197,7 +178,7 @@ impl Gpu {
 
     /// Number of samples of `ntracks` tracks at `times`, after checking the times.
     fn sample_count(ntracks: usize, times: &[f32]) -> Result<usize> {
-        check_times("times", times)?;
+        check_sample_times("times", times)?;
         if u32::try_from(times.len()).is_err() {
             return Err(Error::invalid("times", None, "more than u32::MAX sample times"));
         }
@@ -238,17 +219,16 @@ impl Gpu {
         if items == 0 {
             return Ok(());
         }
-        tracks.push(Constant {
-            binding: 4,
-            bytes: bytemuck::cast_slice(times),
-            resident: None,
-        });
+        tracks.push(Constant::host(4, bytemuck::cast_slice(times)));
         let params = sample_params(ntracks);
         let hook = move |start: usize, p: &mut [u8]| {
-            let i0 = (start % ntracks) as u32;
-            let j0 = (start / ntracks) as u32;
-            p[I0_OFFSET..I0_OFFSET + 4].copy_from_slice(&i0.to_ne_bytes());
-            p[J0_OFFSET..J0_OFFSET + 4].copy_from_slice(&j0.to_ne_bytes());
+            let chunk = SampleParams {
+                i0: (start % ntracks) as u32,
+                j0: (start / ntracks) as u32,
+                ..params
+            };
+            let bytes = bytemuck::bytes_of(&chunk);
+            p[..bytes.len()].copy_from_slice(bytes);
         };
         self.run(Job {
             kernel: Kernel::SampleTracks,
@@ -272,12 +252,14 @@ impl Gpu {
         poses: bool,
     ) -> Result<Vec<T>> {
         let items = Self::sample_count(ntracks, times)?;
-        let mut out: Vec<T> = Vec::new();
-        out.try_reserve_exact(items).map_err(|_| Error::OutOfMemory {
-            kind: "host",
-            during: "allocating the sampled output".into(),
-        })?;
-        out = crate::memory::output_vec(items);
+        // A failed allocation is an error, not an abort; the probe is freed before the real one.
+        Vec::<T>::new()
+            .try_reserve_exact(items)
+            .map_err(|_| Error::OutOfMemory {
+                kind: "host",
+                during: "allocating the sampled output".into(),
+            })?;
+        let mut out = crate::memory::output_vec(items);
         self.sample_into(
             packed.constants(),
             ntracks,
@@ -383,29 +365,8 @@ impl Gpu {
             modes: sample_modes(opts, false, true),
             params: bytemuck::bytes_of(&params),
             items: track.len(),
-            inputs: vec![
-                Input {
-                    binding: 4,
-                    resident: None,
-                    resident_offset: 0,
-                    bytes: bytemuck::cast_slice(time),
-                    stride: 4,
-                },
-                Input {
-                    binding: 5,
-                    resident: None,
-                    resident_offset: 0,
-                    bytes: bytemuck::cast_slice(track),
-                    stride: 4,
-                },
-            ],
-            outputs: vec![Output {
-                binding: 6,
-                resident: None,
-                resident_offset: 0,
-                bytes: bytemuck::cast_slice_mut(&mut out),
-                stride: 16,
-            }],
+            inputs: vec![Input::host(4, time), Input::host(5, track)],
+            outputs: vec![Output::host(6, &mut out)],
             constants: packed.constants(),
             per_chunk: None,
             bad_item: Some(BadItem {

@@ -221,6 +221,18 @@ fn track_range(offsets: &[u32], i: usize) -> Option<std::ops::Range<usize>> {
     Some(start..end)
 }
 
+/// Rejects the first non-finite sample time in `times`, naming `argument` and its index.
+pub(crate) fn check_sample_times(argument: &str, times: &[f32]) -> Result<(), Error> {
+    match times.iter().position(|t| !t.is_finite()) {
+        Some(j) => Err(Error::invalid(
+            argument,
+            Some(j),
+            format!("sample time {} is not finite", times[j]),
+        )),
+        None => Ok(()),
+    }
+}
+
 /// Shared validation and packing; `fix_key(key, previous_fixed_key)` validates
 /// and transforms one key or returns the reason it is invalid.
 fn build_flat<'a, K, I, F>(tracks: I, mut fix_key: F) -> Result<FlatParts<K>, Error>

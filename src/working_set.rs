@@ -72,13 +72,13 @@ impl Slot {
             vk::BufferUsageFlags::STORAGE_BUFFER,
             Placement::Staging,
         )?;
-        if status.mapped.is_none() {
-            parts.status = Some(status);
+        let mapped = status.mapped.is_some();
+        parts.status = Some(status);
+        if !mapped {
             return Err(Error::Unsupported {
                 what: "host-visible memory for the status buffer".into(),
             });
         }
-        parts.status = Some(status);
         let pool_info = vk::CommandPoolCreateInfo::default()
             .queue_family_index(gpu.queue_family)
             .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER | vk::CommandPoolCreateFlags::TRANSIENT);

@@ -8,7 +8,7 @@
 //! value of the same f32 inputs to far better than that, so `|gpu - f64| <= bound` is the test.
 
 use crate::affine::{check_affine, normal_matrix};
-use crate::error::{Error, Result};
+use crate::error::{check_len, Result};
 use glam::{DVec3, Mat4, Vec3};
 use rayon::prelude::*;
 
@@ -35,13 +35,7 @@ pub fn transform_normals(m: &Mat4, n: &[Vec3]) -> Result<Vec<Vec3>> {
 
 /// p'_i = M_i p_i, single thread; errors like the GPU version.
 pub fn transform_points_each(ms: &[Mat4], points: &[Vec3]) -> Result<Vec<Vec3>> {
-    if ms.len() != points.len() {
-        return Err(Error::invalid(
-            "ms",
-            None,
-            format!("has {} elements but `points` has {}", ms.len(), points.len()),
-        ));
-    }
+    check_len("ms", ms.len(), "points", points.len())?;
     for (i, m) in ms.iter().enumerate() {
         check_affine(m, "ms", Some(i))?;
     }

@@ -24,7 +24,8 @@ use rayon::prelude::*;
 
 use crate::cpu::slerp::{nlerp_f32, nlerp_f64, slerp_f32, slerp_f64};
 use crate::tracks::{
-    Extrapolation, Interpolation, RotationTracks, SampleOptions, TransformTracks, Vec3Tracks,
+    check_sample_times, Extrapolation, Interpolation, RotationTracks, SampleOptions, TransformTracks,
+    Vec3Tracks,
 };
 use crate::Error;
 
@@ -41,7 +42,7 @@ pub fn sample_tracks(
     times: &[f32],
     opts: SampleOptions,
 ) -> Result<Vec<Quat>, Error> {
-    check_finite("times", times)?;
+    check_sample_times("times", times)?;
     let n = tracks.len();
     let mut out = alloc_output::<Quat>(n, times.len())?;
     for &t in times {
@@ -59,7 +60,7 @@ pub fn sample_tracks_rayon(
     times: &[f32],
     opts: SampleOptions,
 ) -> Result<Vec<Quat>, Error> {
-    check_finite("times", times)?;
+    check_sample_times("times", times)?;
     let n = tracks.len();
     let mut out = alloc_output::<Quat>(n, times.len())?;
     out.resize(n * times.len(), Quat::IDENTITY);
@@ -138,7 +139,7 @@ pub fn sample_poses(
     times: &[f32],
     opts: SampleOptions,
 ) -> Result<Vec<Mat4>, Error> {
-    check_finite("times", times)?;
+    check_sample_times("times", times)?;
     let n = tracks.len();
     let mut out = alloc_output::<Mat4>(n, times.len())?;
     for &t in times {
@@ -160,12 +161,12 @@ pub fn sample_tracks_f64(
     times: &[f32],
     opts: SampleOptions,
 ) -> Result<Vec<DQuat>, Error> {
-    check_finite("times", times)?;
+    check_sample_times("times", times)?;
     let n = tracks.len();
     let mut out = alloc_output::<DQuat>(n, times.len())?;
     for &t in times {
         for i in 0..n {
-            let (ts, ks) = track_slices(tracks.offsets(), tracks.times(), tracks.keys(), i);
+            let (ts, ks) = tracks.track(i).expect("track index in range");
             let (k, u) = locate_f64(ts, t as f64, opts.extrapolation);
             let a = ks[k].as_dquat();
             out.push(if u == 0.0 || opts.interpolation == Interpolation::Step {
@@ -185,7 +186,7 @@ pub fn sample_tracks_f64(
 /// Rotation of track `i` at time `t` (`i` in range, `t` finite).
 #[inline]
 fn sample_rotation(tracks: &RotationTracks, i: usize, t: f32, opts: SampleOptions) -> Quat {
-    let (ts, ks) = track_slices(tracks.offsets(), tracks.times(), tracks.keys(), i);
+    let (ts, ks) = tracks.track(i).expect("track index in range");
     let (k, u) = locate(ts, t, opts.extrapolation);
     if u == 0.0 {
         return ks[k];
@@ -200,20 +201,13 @@ fn sample_rotation(tracks: &RotationTracks, i: usize, t: f32, opts: SampleOption
 /// Value of `Vec3` track `i` at time `t`: linear, or held with Step.
 #[inline]
 fn sample_vec3(tracks: &Vec3Tracks, i: usize, t: f32, opts: SampleOptions) -> Vec3 {
-    let (ts, ks) = track_slices(tracks.offsets(), tracks.times(), tracks.keys(), i);
+    let (ts, ks) = tracks.track(i).expect("track index in range");
     let (k, u) = locate(ts, t, opts.extrapolation);
     if u == 0.0 || opts.interpolation == Interpolation::Step {
         return ks[k];
     }
     // Convex form: cannot overflow for finite keys, exact at u = 0.
     ks[k] * (1.0 - u) + ks[k + 1] * u
-}
-
-/// Times and keys of track `i` of a validated flat track set.
-#[inline]
-fn track_slices<'a, K>(offsets: &[u32], times: &'a [f32], keys: &'a [K], i: usize) -> (&'a [f32], &'a [K]) {
-    let r = offsets[i] as usize..offsets[i + 1] as usize;
-    (&times[r.clone()], &keys[r])
 }
 
 /// Maps finite `t` onto a non-empty, strictly increasing, finite-span key
@@ -294,18 +288,6 @@ fn locate_f64(times: &[f32], t: f64, ext: Extrapolation) -> (usize, f64) {
     let i = times.partition_point(|&x| (x as f64) <= t) - 1;
     let (a, b) = (times[i] as f64, times[i + 1] as f64);
     (i, (t - a) / (b - a))
-}
-
-/// Rejects the first non-finite element of `values`.
-fn check_finite(argument: &str, values: &[f32]) -> Result<(), Error> {
-    match values.iter().position(|v| !v.is_finite()) {
-        Some(j) => Err(Error::invalid(
-            argument,
-            Some(j),
-            format!("sample time {} is not finite", values[j]),
-        )),
-        None => Ok(()),
-    }
 }
 
 /// Empty vector with room for `tracks * times` elements, or an error instead

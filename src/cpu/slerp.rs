@@ -184,17 +184,11 @@ fn interpolate_each(
     t: &[f32],
     f: fn(Quat, Quat, f32) -> Quat,
 ) -> crate::Result<Vec<Quat>> {
+    use crate::error::check_len;
     use crate::quat::unit_quat;
     use crate::Error;
-    for (arg, len) in [("b", b.len()), ("t", t.len())] {
-        if len != a.len() {
-            return Err(Error::invalid(
-                arg,
-                None,
-                format!("has {len} elements but `a` has {}", a.len()),
-            ));
-        }
-    }
+    check_len("b", b.len(), "a", a.len())?;
+    check_len("t", t.len(), "a", a.len())?;
     (0..a.len())
         .map(|i| {
             let qa = unit_quat(a[i], "a", Some(i))?;
