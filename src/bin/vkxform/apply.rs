@@ -15,7 +15,7 @@ use std::error::Error;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::time::Instant;
-use vkxform::{Gpu, GpuOptions};
+use vkxform::Gpu;
 
 /// Shown after the options by `vkxform apply --help`.
 const AFTER_HELP: &str = "\
@@ -409,11 +409,7 @@ pub fn run(args: &ApplyArgs, matches: &ArgMatches) -> CliResult {
     }
     let chunk = usize::try_from(args.chunk).unwrap_or(usize::MAX);
 
-    let mut options = GpuOptions::from_env();
-    if let Some(s) = &args.device {
-        options.device = Some(vkxform::DeviceSelector::parse(s));
-    }
-    let gpu = Gpu::with_options(options)?;
+    let gpu = Gpu::with_options(crate::gpu_options(args.device.as_deref()))?;
 
     let bar = progress_bar(header.points, args.quiet);
     let start = Instant::now();
@@ -425,16 +421,15 @@ pub fn run(args: &ApplyArgs, matches: &ArgMatches) -> CliResult {
             gpu.transform_normals_in_place(&m, bytemuck::cast_slice_mut::<[f32; 3], Vec3>(n))?;
             renormalise(n);
         }
-        if gpu.validation_enabled() {
-            let errors = gpu.validation_errors();
-            if let Some(first) = errors.first() {
-                return Err(format!(
-                    "the Vulkan validation layer reported {} error(s), the first: {}",
-                    errors.len(),
-                    first.text
-                )
-                .into());
-            }
+        // Empty when validation is off.
+        let errors = gpu.validation_errors();
+        if let Some(first) = errors.first() {
+            return Err(format!(
+                "the Vulkan validation layer reported {} error(s), the first: {}",
+                errors.len(),
+                first.text
+            )
+            .into());
         }
         Ok(())
     };

@@ -15,7 +15,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::time::Instant;
-use vkxform::{cpu, Gpu, GpuOptions, RotationTracks, SampleOptions};
+use vkxform::{cpu, Gpu, RotationTracks, SampleOptions};
 
 /// Arguments of `vkxform bench`.
 #[derive(Args)]
@@ -51,18 +51,16 @@ const OPS: [&str; 7] = [
     "copy",
 ];
 
-/// One measured (or unavailable) path.
+/// One measured path.
 #[derive(Serialize, Clone)]
 struct Row {
     op: String,
     n: usize,
     path: &'static str,
-    median_s: Option<f64>,
-    min_s: Option<f64>,
-    max_s: Option<f64>,
+    median_s: f64,
+    min_s: f64,
+    max_s: f64,
     max_rel_err: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    unavailable: Option<String>,
     #[serde(skip)]
     bytes: u64,
 }
@@ -133,18 +131,24 @@ pub fn points(n: usize, seed: u64, scale: f32) -> Vec<Vec3> {
         .collect()
 }
 
+/// Items the error checks of the element-wise operations sample (about; every item below it).
+const ERR_SAMPLES: usize = 1_000_000;
+
+/// The largest `err(i)` (0 when none is larger) over every `(len / cap).max(1)`-th index of
+/// `0..len`: about `cap` items at most.
+fn max_sampled(len: usize, cap: usize, err: impl Fn(usize) -> f64) -> f64 {
+    let step = (len / cap).max(1);
+    (0..len).step_by(step).map(err).fold(0.0, f64::max)
+}
+
 /// Largest |got - exact| / sum|terms| over up to ~1M sampled items (a multiple of f32::EPSILON).
 fn affine_rel_err(m: &Mat4, p: &[Vec3], got: &[Vec3]) -> f64 {
-    let step = (p.len() / 1_000_000).max(1);
-    (0..p.len())
-        .step_by(step)
-        .map(|i| {
-            let exact = cpu::exact::transform_point(m, p[i]);
-            let scale = (cpu::bound::point(m, p[i]) / (4.0 * f32::EPSILON)).as_dvec3();
-            let d = (got[i].as_dvec3() - exact).abs() / scale;
-            d.max_element()
-        })
-        .fold(0.0, f64::max)
+    max_sampled(p.len(), ERR_SAMPLES, |i| {
+        let exact = cpu::exact::transform_point(m, p[i]);
+        let scale = (cpu::bound::point(m, p[i]) / (4.0 * f32::EPSILON)).as_dvec3();
+        let d = (got[i].as_dvec3() - exact).abs() / scale;
+        d.max_element()
+    })
 }
 
 /// Pause before each timed run.
@@ -213,11 +217,10 @@ impl<'a> Measured<'a> {
                 op: self.op.into(),
                 n: self.n,
                 path,
-                median_s: Some(median),
-                min_s: Some(min),
-                max_s: Some(max),
+                median_s: median,
+                min_s: min,
+                max_s: max,
                 max_rel_err: err,
-                unavailable: None,
                 bytes: self.bytes,
             });
         }
@@ -271,20 +274,16 @@ fn bench_affine(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliRes
 
 /// Largest |got - exact| / |v| over up to ~1M sampled items.
 fn rotate_rel_err(q: &[Quat], t: Option<&[Vec3]>, p: &[Vec3], got: &[Vec3]) -> f64 {
-    let step = (p.len() / 1_000_000).max(1);
-    (0..p.len())
-        .step_by(step)
-        .map(|i| {
-            let qi = if q.len() == 1 { q[0] } else { q[i] };
-            let mut exact = cpu::quat::exact::rotate(qi, p[i]);
-            let mut scale = f64::from(p[i].length()).max(f64::MIN_POSITIVE);
-            if let Some(t) = t {
-                exact += t[i].as_dvec3();
-                scale += f64::from(t[i].length());
-            }
-            (got[i].as_dvec3() - exact).abs().max_element() / scale
-        })
-        .fold(0.0, f64::max)
+    max_sampled(p.len(), ERR_SAMPLES, |i| {
+        let qi = if q.len() == 1 { q[0] } else { q[i] };
+        let mut exact = cpu::quat::exact::rotate(qi, p[i]);
+        let mut scale = f64::from(p[i].length()).max(f64::MIN_POSITIVE);
+        if let Some(t) = t {
+            exact += t[i].as_dvec3();
+            scale += f64::from(t[i].length());
+        }
+        (got[i].as_dvec3() - exact).abs().max_element() / scale
+    })
 }
 
 fn bench_rotate(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResult {
@@ -370,17 +369,16 @@ fn bench_rigid(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResu
     ms.finish()
 }
 
+/// Largest component of |got - want| between `got` and `want` or `-want` (the same rotation).
+fn quat_dist(got: Quat, want: glam::DQuat) -> f64 {
+    let g = glam::Vec4::from(got).as_dvec4();
+    let w = glam::DVec4::new(want.x, want.y, want.z, want.w);
+    (g - w).abs().max_element().min((g + w).abs().max_element())
+}
+
+/// Largest [`quat_dist`] over up to ~1M sampled items.
 fn quat_err(got: &[Quat], want: impl Fn(usize) -> glam::DQuat) -> f64 {
-    let step = (got.len() / 1_000_000).max(1);
-    (0..got.len())
-        .step_by(step)
-        .map(|i| {
-            let g = glam::Vec4::from(got[i]).as_dvec4();
-            let w = want(i);
-            let w = glam::DVec4::new(w.x, w.y, w.z, w.w);
-            (g - w).abs().max_element().min((g + w).abs().max_element())
-        })
-        .fold(0.0, f64::max)
+    max_sampled(got.len(), ERR_SAMPLES, |i| quat_dist(got[i], want(i)))
 }
 
 fn unit_quats(n: usize, seed: u64) -> Vec<Quat> {
@@ -438,6 +436,9 @@ fn bench_slerp(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResu
 fn bench_sample(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>, uneven: bool) -> CliResult {
     let op = if uneven { "sample_uneven" } else { "sample" };
     let (ntracks, nkeys) = (1000usize, 1000usize);
+    if n < ntracks {
+        return Err(format!("--n: {op} needs at least {ntracks} samples (one time for every track)").into());
+    }
     let keys = unit_quats(ntracks * nkeys, 12);
     let jitter = points(ntracks * nkeys, 13, 0.015);
     let times: Vec<Vec<f32>> = (0..ntracks)
@@ -456,21 +457,13 @@ fn bench_sample(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>, uneven: b
         .collect();
     let tracks =
         RotationTracks::new((0..ntracks).map(|i| (&times[i][..], &keys[i * nkeys..(i + 1) * nkeys])))?;
-    if n < ntracks {
-        return Err(format!("--n: {op} needs at least {ntracks} samples (one time for every track)").into());
-    }
     let nt = n / ntracks;
     let sample_times: Vec<f32> = (0..nt).map(|j| -1.0 + 42.0 * j as f32 / nt as f32).collect();
     let n = nt * ntracks;
     let opts = SampleOptions::default();
     let got = gpu.sample_tracks(&tracks, &sample_times, opts)?;
-    let step = (n / 200_000).max(1);
-    let subset: Vec<usize> = (0..n).step_by(step).collect();
     let want = cpu::sample::sample_tracks_f64(&tracks, &sample_times, opts)?;
-    let err = subset
-        .iter()
-        .map(|&k| quat_err(&got[k..=k], |_| want[k]))
-        .fold(0.0, f64::max);
+    let err = max_sampled(n, 200_000, |k| quat_dist(got[k], want[k]));
     drop((got, want));
     let uploaded = gpu.upload_tracks(&tracks)?;
     let mut dst = gpu.buffer::<Quat>(n)?;
@@ -545,41 +538,31 @@ fn print_table(report: &Report) {
                 .results
                 .iter()
                 .find(|x| x.op == r.op && x.n == r.n && x.path == path)
-                .and_then(|x| x.median_s)
+                .map(|x| x.median_s)
         };
-        match r.median_s {
-            Some(t) => {
-                let ratio = same("glam_1t")
-                    .map(|g| format!("{:.2}x", g / t))
-                    .unwrap_or_else(|| "-".into());
-                let ceiling = same("memcpy")
-                    .map(|c| format!("{:.0} %", 100.0 * c / t))
-                    .unwrap_or_else(|| "-".into());
-                let err = r
-                    .max_rel_err
-                    .map(|e| format!("{e:.2e}"))
-                    .unwrap_or_else(|| "-".into());
-                println!(
-                    "| {:<13} | {:>11} | {:<12} | {:>10.2} | {:>8.1} | {:>6.2} | {:>8} | {:>8} | {:>10} |",
-                    r.op,
-                    r.n,
-                    r.path,
-                    t * 1e3,
-                    r.n as f64 / t / 1e6,
-                    r.bytes as f64 / t / 1e9,
-                    ratio,
-                    ceiling,
-                    err
-                );
-            }
-            None => println!(
-                "| {:<13} | {:>11} | {:<12} | n/a: {} |",
-                r.op,
-                r.n,
-                r.path,
-                r.unavailable.as_deref().unwrap_or("")
-            ),
-        }
+        let t = r.median_s;
+        let ratio = same("glam_1t")
+            .map(|g| format!("{:.2}x", g / t))
+            .unwrap_or_else(|| "-".into());
+        let ceiling = same("memcpy")
+            .map(|c| format!("{:.0} %", 100.0 * c / t))
+            .unwrap_or_else(|| "-".into());
+        let err = r
+            .max_rel_err
+            .map(|e| format!("{e:.2e}"))
+            .unwrap_or_else(|| "-".into());
+        println!(
+            "| {:<13} | {:>11} | {:<12} | {:>10.2} | {:>8.1} | {:>6.2} | {:>8} | {:>8} | {:>10} |",
+            r.op,
+            r.n,
+            r.path,
+            t * 1e3,
+            r.n as f64 / t / 1e6,
+            r.bytes as f64 / t / 1e9,
+            ratio,
+            ceiling,
+            err
+        );
     }
     println!();
     println!("vs glam: glam 1-thread time / this time (higher is faster). % memcpy: share of a 1-thread memcpy of the same bytes.");
@@ -599,11 +582,7 @@ pub fn run(args: &BenchArgs) -> CliResult {
         }
         ops
     };
-    let mut options = GpuOptions::from_env();
-    if let Some(s) = &args.device {
-        options.device = Some(vkxform::DeviceSelector::parse(s));
-    }
-    let gpu = Gpu::with_options(options)?;
+    let gpu = Gpu::with_options(crate::gpu_options(args.device.as_deref()))?;
     let info = gpu.device_info();
     let bar = ProgressBar::new((ops.len() * sizes.len()) as u64);
     bar.set_style(

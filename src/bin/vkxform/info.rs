@@ -2,7 +2,7 @@
 
 use crate::CliResult;
 use clap::Args;
-use vkxform::{DeviceInfo, GpuOptions};
+use vkxform::DeviceInfo;
 
 /// Arguments of `vkxform info`.
 #[derive(Args)]
@@ -56,10 +56,7 @@ fn print_device(d: &DeviceInfo, reason: &str) {
 
 /// Runs `vkxform info`.
 pub fn run(args: &InfoArgs) -> CliResult {
-    let mut options = GpuOptions::from_env();
-    if let Some(s) = &args.device {
-        options.device = Some(vkxform::DeviceSelector::parse(s));
-    }
+    let options = crate::gpu_options(args.device.as_deref());
     let (devices, choice) = vkxform::enumerate_devices(&options)?;
     if args.json {
         let value = serde_json::json!({

@@ -53,5 +53,15 @@ fn main() -> ExitCode {
     }
 }
 
+/// The device options of every subcommand: the environment's (`GpuOptions::from_env`), with
+/// `device` (a `--device` selector: index or name substring), when given, replacing its device.
+pub fn gpu_options(device: Option<&str>) -> vkxform::GpuOptions {
+    let mut options = vkxform::GpuOptions::from_env();
+    if let Some(s) = device {
+        options.device = Some(vkxform::DeviceSelector::parse(s));
+    }
+    options
+}
+
 /// Errors of the command line: library errors and everything else, with context.
 pub type CliResult<T = ()> = Result<T, Box<dyn std::error::Error + Send + Sync>>;
