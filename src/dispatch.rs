@@ -305,8 +305,9 @@ impl Gpu {
         let mut end = 0;
         for c in &constants {
             let off = align_up(end, self.limits.offset_align);
-            ranges.push((c.binding, off, c.bytes.len().max(4) as u64));
-            end = off + c.bytes.len().max(4) as u64;
+            let len = c.bytes.len().max(4) as u64;
+            ranges.push((c.binding, off, len));
+            end = off + len;
         }
         let usage = vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST;
         let d = &self.device;

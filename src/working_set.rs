@@ -33,7 +33,6 @@ pub(crate) struct Slot {
     pub(crate) fence: vk::Fence,
     descriptor_pool: vk::DescriptorPool,
     pub(crate) set: vk::DescriptorSet,
-    cost: u64,
 }
 
 impl Slot {
@@ -105,7 +104,7 @@ impl Slot {
             .set_layouts(&layouts);
         let set =
             unsafe { d.allocate_descriptor_sets(&set_info) }.ctx("vkAllocateDescriptorSets", during)?[0];
-        Ok(parts.finish(capacity, cmd, set, Slot::cost_of(capacity, direct)))
+        Ok(parts.finish(capacity, cmd, set))
     }
 
     /// Frees everything. The device must no longer use the slot.
@@ -153,7 +152,7 @@ impl<'g> SlotParts<'g> {
         }
     }
 
-    fn finish(mut self, capacity: u64, cmd: vk::CommandBuffer, set: vk::DescriptorSet, cost: u64) -> Slot {
+    fn finish(mut self, capacity: u64, cmd: vk::CommandBuffer, set: vk::DescriptorSet) -> Slot {
         let slot = Slot {
             capacity,
             device: self.device.take().expect("set in new"),
@@ -164,7 +163,6 @@ impl<'g> SlotParts<'g> {
             fence: std::mem::take(&mut self.fence),
             descriptor_pool: std::mem::take(&mut self.descriptor_pool),
             set,
-            cost,
         };
         std::mem::forget(self);
         slot
@@ -273,7 +271,7 @@ impl SlotPool {
                 };
             }
             if let Some(s) = st.free.pop() {
-                st.reserved -= s.cost;
+                st.reserved -= Slot::cost_of(s.capacity, gpu.memory.direct);
                 unsafe { s.destroy(gpu) };
                 continue;
             }
