@@ -15,6 +15,7 @@
 mod error;
 mod npy;
 mod ply;
+mod raw;
 mod xyz32;
 
 #[cfg(test)]
@@ -183,11 +184,11 @@ pub fn transcode<E>(
         Format::Npy => {
             let h = npy::read_header(job.inp)?;
             h.check_size(job.inp)?;
-            job.run(&mut npy::NpySource::new(h))
+            job.run(&mut npy::source(h))
         }
         Format::Xyz32 => {
             let info = xyz32::file_info(job.inp)?;
-            job.run(&mut xyz32::XyzSource::new(info))
+            job.run(&mut xyz32::source(info))
         }
     }
 }
@@ -331,18 +332,35 @@ fn target_info(fmt: Format, points: u64, precision: Precision) -> FileInfo {
     }
 }
 
+/// Writes `v` as an f32 or f64 in the given byte order to the first
+/// `precision.size()` bytes of `dst`.
+pub(crate) fn encode_value(v: f32, precision: Precision, be: bool, dst: &mut [u8]) {
+    match (precision, be) {
+        (Precision::F32, false) => dst[..4].copy_from_slice(&v.to_le_bytes()),
+        (Precision::F32, true) => dst[..4].copy_from_slice(&v.to_be_bytes()),
+        (Precision::F64, false) => dst[..8].copy_from_slice(&f64::from(v).to_le_bytes()),
+        (Precision::F64, true) => dst[..8].copy_from_slice(&f64::from(v).to_be_bytes()),
+    }
+}
+
+/// Decodes an f32 or f64 from the first `precision.size()` bytes of `b`; an f64
+/// outside the f32 range (see [`f64_to_f32`]) gives `Err` with its value.
+pub(crate) fn decode_value(b: &[u8], precision: Precision, be: bool) -> Result<f32, f64> {
+    match precision {
+        Precision::F32 => Ok(get_f32(b, be)),
+        Precision::F64 => {
+            let v = get_f64(b, be);
+            f64_to_f32(v).ok_or(v)
+        }
+    }
+}
+
 /// Appends `pos` as f32 or f64 triples in the given byte order.
 pub(crate) fn encode_triples(pos: &[[f32; 3]], precision: Precision, be: bool, out: &mut Vec<u8>) {
-    out.reserve(pos.len() * 3 * precision.size());
-    for p in pos {
-        for &v in p {
-            match (precision, be) {
-                (Precision::F32, false) => out.extend_from_slice(&v.to_le_bytes()),
-                (Precision::F32, true) => out.extend_from_slice(&v.to_be_bytes()),
-                (Precision::F64, false) => out.extend_from_slice(&f64::from(v).to_le_bytes()),
-                (Precision::F64, true) => out.extend_from_slice(&f64::from(v).to_be_bytes()),
-            }
-        }
+    let (start, size) = (out.len(), precision.size());
+    out.resize(start + pos.len() * 3 * size, 0);
+    for (dst, &v) in out[start..].chunks_exact_mut(size).zip(pos.iter().flatten()) {
+        encode_value(v, precision, be, dst);
     }
 }
 
@@ -361,13 +379,7 @@ pub(crate) fn decode_triples(
     for (i, rec) in buf.chunks_exact(3 * size).enumerate() {
         let mut p = [0f32; 3];
         for (k, c) in rec.chunks_exact(size).enumerate() {
-            p[k] = match precision {
-                Precision::F32 => get_f32(c, be),
-                Precision::F64 => {
-                    let v = get_f64(c, be);
-                    f64_to_f32(v).ok_or((3 * i + k, v))?
-                }
-            };
+            p[k] = decode_value(c, precision, be).map_err(|v| (3 * i + k, v))?;
         }
         out.push(p);
     }
@@ -505,6 +517,17 @@ impl Input {
         Ok(got)
     }
 
+    /// The error for finding only `got` of the `want` bytes for `what` that start
+    /// at byte offset `start`.
+    fn truncated(&self, start: u64, want: u64, got: u64, what: &dyn Fn() -> String) -> FormatError {
+        FormatError::Truncated {
+            path: self.path.clone(),
+            at: Location::Offset(start),
+            expected: format!("{want} bytes for {}", what()),
+            found: format!("{got} bytes before end of file"),
+        }
+    }
+
     /// Fills `buf` or fails with [`FormatError::Truncated`] naming `what`.
     pub(crate) fn read_exact(
         &mut self,
@@ -514,12 +537,23 @@ impl Input {
         let start = self.pos;
         let got = self.read_full(buf)?;
         if got < buf.len() {
-            return Err(FormatError::Truncated {
-                path: self.path.clone(),
-                at: Location::Offset(start),
-                expected: format!("{} bytes for {}", buf.len(), what()),
-                found: format!("{got} bytes before end of file"),
-            });
+            return Err(self.truncated(start, buf.len() as u64, got as u64, what));
+        }
+        Ok(())
+    }
+
+    /// Copies `n` bytes to `out` (or skips them) or fails with
+    /// [`FormatError::Truncated`] naming `what`, as [`Input::read_exact`] does.
+    pub(crate) fn copy_exact(
+        &mut self,
+        n: u64,
+        out: Option<&mut Output>,
+        what: &dyn Fn() -> String,
+    ) -> Result<(), FormatError> {
+        let start = self.pos;
+        let got = self.copy(n, out)?;
+        if got < n {
+            return Err(self.truncated(start, n, got, what));
         }
         Ok(())
     }

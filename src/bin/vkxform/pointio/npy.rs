@@ -2,10 +2,8 @@
 //! float32/float64 arrays, in either byte order, and version 1.0 writing.
 
 use crate::pointio::error::show_bytes;
-use crate::pointio::{
-    decode_triples, encode_triples, triple_range_error, FileInfo, Format, FormatError, Input, Location,
-};
-use crate::pointio::{Output, PointSource, Precision};
+use crate::pointio::raw::RawSource;
+use crate::pointio::{FileInfo, Format, FormatError, Input, Location, Precision};
 
 const MAGIC: &[u8; 6] = b"\x93NUMPY";
 /// Largest header dictionary accepted.
@@ -522,93 +520,16 @@ pub(crate) fn written_info(points: u64, precision: Precision) -> FileInfo {
     }
 }
 
-/// Streams the rows of an NPY file.
-pub(crate) struct NpySource {
-    hdr: NpyHeader,
-    buf: Vec<u8>,
-    pos: Vec<[f32; 3]>,
-    done: u64,
-}
-
-impl NpySource {
-    /// A source positioned right after the header.
-    pub(crate) fn new(hdr: NpyHeader) -> NpySource {
-        NpySource {
-            hdr,
-            buf: Vec::new(),
-            pos: Vec::new(),
-            done: 0,
-        }
-    }
-}
-
-impl PointSource for NpySource {
-    fn info(&self) -> FileInfo {
-        self.hdr.file_info()
-    }
-
-    fn begin(&mut self, _inp: &mut Input, out: Option<&mut Output>) -> Result<(), FormatError> {
-        match out {
-            Some(o) => o.write_all(&self.hdr.raw),
-            None => Ok(()),
-        }
-    }
-
-    fn read_chunk(&mut self, inp: &mut Input, n: usize) -> Result<(), FormatError> {
-        let rec = self.hdr.record_size();
-        self.buf.resize(n * rec as usize, 0);
-        let start = inp.pos;
-        let got = inp.read_full(&mut self.buf)? as u64;
-        if got < self.buf.len() as u64 {
-            let idx = got / rec;
-            return Err(FormatError::Truncated {
-                path: inp.path.clone(),
-                at: Location::Offset(start + idx * rec),
-                expected: format!(
-                    "{rec} bytes for point {} (of {})",
-                    self.done + idx,
-                    self.hdr.points
-                ),
-                found: format!("{} bytes before end of file", got % rec),
-            });
-        }
-        self.pos.clear();
-        decode_triples(
-            &self.buf,
-            self.hdr.precision,
-            self.hdr.info.big_endian,
-            &mut self.pos,
-        )
-        .map_err(|bad| triple_range_error(&inp.path, start, self.done, bad))?;
-        self.done += n as u64;
-        Ok(())
-    }
-
-    fn points(&mut self) -> (&mut [[f32; 3]], Option<&mut [[f32; 3]]>) {
-        (&mut self.pos[..], None)
-    }
-
-    fn write_chunk(&mut self, out: &mut Output) -> Result<(), FormatError> {
-        self.buf.clear();
-        encode_triples(
-            &self.pos,
-            self.hdr.precision,
-            self.hdr.info.big_endian,
-            &mut self.buf,
-        );
-        out.write_all(&self.buf)
-    }
-
-    fn finish(&mut self, inp: &mut Input, _out: Option<&mut Output>) -> Result<(), FormatError> {
-        if inp.at_eof()? {
-            return Ok(());
-        }
-        Err(FormatError::TrailingData {
-            path: inp.path.clone(),
-            at: Location::Offset(inp.pos),
-            found: "extra bytes after the last point".to_string(),
-        })
-    }
+/// Streams the rows of an NPY file, keeping its header.
+pub(crate) fn source(hdr: NpyHeader) -> RawSource {
+    let info = hdr.file_info();
+    RawSource::new(
+        info,
+        hdr.raw,
+        hdr.info.big_endian,
+        true,
+        "extra bytes after the last point",
+    )
 }
 
 #[cfg(test)]

@@ -2,7 +2,7 @@
 //! of everything else, in ASCII, binary little-endian and binary big-endian.
 
 use crate::pointio::error::show_bytes;
-use crate::pointio::{f64_to_f32, get_f32, get_f64, range_error};
+use crate::pointio::{decode_value, encode_value, f64_to_f32, range_error};
 use crate::pointio::{FileInfo, Format, FormatError, Input, Line, Location};
 use crate::pointio::{Output, PointSource, Precision};
 use std::path::Path;
@@ -469,10 +469,10 @@ pub(crate) fn read_header(inp: &mut Input) -> Result<PlyHeader, FormatError> {
         }
     }
     coords.sort_by_key(|c| c.prop);
-    let precision = match coords.iter().find(|c| c.slot == 0).map(|c| c.ty) {
-        Some(ScalarType::Double) => Precision::F64,
-        _ => Precision::F32,
-    };
+    let precision = coords
+        .iter()
+        .find(|c| c.slot == 0)
+        .map_or(Precision::F32, |c| precision_of(c.ty));
 
     Ok(PlyHeader {
         info: PlyInfo {
@@ -492,10 +492,7 @@ pub(crate) fn read_header(inp: &mut Input) -> Result<PlyHeader, FormatError> {
 
 /// Header of a minimal binary little-endian PLY with only x, y, z.
 pub(crate) fn minimal_header(points: u64, precision: Precision) -> Vec<u8> {
-    let t = match precision {
-        Precision::F32 => "float",
-        Precision::F64 => "double",
-    };
+    let t = float_type_of(precision).name();
     format!(
         "ply\nformat binary_little_endian 1.0\nelement vertex {points}\n\
          property {t} x\nproperty {t} y\nproperty {t} z\nend_header\n"
@@ -505,10 +502,7 @@ pub(crate) fn minimal_header(points: u64, precision: Precision) -> Vec<u8> {
 
 /// [`FileInfo`] of a file written with [`minimal_header`].
 pub(crate) fn minimal_info(points: u64, precision: Precision) -> FileInfo {
-    let t = match precision {
-        Precision::F32 => ScalarType::Float,
-        Precision::F64 => ScalarType::Double,
-    };
+    let t = float_type_of(precision);
     FileInfo {
         format: Format::Ply,
         points,
@@ -570,26 +564,43 @@ fn decode_int(b: &[u8], ty: ScalarType, be: bool) -> i64 {
     }
 }
 
-/// Decodes a float or double coordinate; a double outside the f32 range (see
-/// [`f64_to_f32`]) gives `Err` with its value.
-fn decode_coord(b: &[u8], ty: ScalarType, be: bool) -> Result<f32, f64> {
+/// The precision of a coordinate of type `ty` (`double` is f64, anything else f32).
+fn precision_of(ty: ScalarType) -> Precision {
     match ty {
-        ScalarType::Double => {
-            let v = get_f64(b, be);
-            f64_to_f32(v).ok_or(v)
-        }
-        _ => Ok(get_f32(b, be)),
+        ScalarType::Double => Precision::F64,
+        _ => Precision::F32,
     }
 }
 
-/// Encodes a coordinate in its float or double type.
-fn encode_coord(v: f32, ty: ScalarType, be: bool, dst: &mut [u8]) {
-    match (ty, be) {
-        (ScalarType::Double, false) => dst[..8].copy_from_slice(&f64::from(v).to_le_bytes()),
-        (ScalarType::Double, true) => dst[..8].copy_from_slice(&f64::from(v).to_be_bytes()),
-        (_, false) => dst[..4].copy_from_slice(&v.to_le_bytes()),
-        (_, true) => dst[..4].copy_from_slice(&v.to_be_bytes()),
+/// The PLY type (`float` or `double`) of coordinates of the given precision.
+fn float_type_of(precision: Precision) -> ScalarType {
+    match precision {
+        Precision::F32 => ScalarType::Float,
+        Precision::F64 => ScalarType::Double,
     }
+}
+
+/// Reads a list length of type `count` into `buf` (exactly `count.size()` bytes) and
+/// rejects a negative one; `what` names the list's property.
+fn read_list_len(
+    inp: &mut Input,
+    buf: &mut [u8],
+    count: ScalarType,
+    be: bool,
+    what: &dyn Fn() -> String,
+) -> Result<u64, FormatError> {
+    let start = inp.pos;
+    inp.read_exact(buf, &|| format!("the list length of {}", what()))?;
+    let n = decode_int(buf, count, be);
+    if n < 0 {
+        return Err(FormatError::InvalidValue {
+            path: inp.path.clone(),
+            at: Location::Offset(start),
+            expected: format!("a non-negative list length for {}", what()),
+            found: n.to_string(),
+        });
+    }
+    Ok(n as u64)
 }
 
 /// Byte spans of the whitespace-separated tokens of `line`, offset by `base`.
@@ -881,45 +892,17 @@ impl PlySource {
                 let what = || format!("property `{}` of element `{}` number {i}", p.name, el.name);
                 match p.kind {
                     PropertyKind::Scalar(t) => {
-                        let start = inp.pos;
-                        let got = inp.copy(t.size() as u64, out.as_deref_mut())?;
-                        if got < t.size() as u64 {
-                            return Err(FormatError::Truncated {
-                                path: inp.path.clone(),
-                                at: Location::Offset(start),
-                                expected: format!("{} bytes for {}", t.size(), what()),
-                                found: format!("{got} bytes before end of file"),
-                            });
-                        }
+                        inp.copy_exact(t.size() as u64, out.as_deref_mut(), &what)?;
                     }
                     PropertyKind::List { count, item } => {
                         let mut b = [0u8; 4];
                         let cb = &mut b[..count.size()];
-                        let start = inp.pos;
-                        inp.read_exact(cb, &|| format!("the list length of {}", what()))?;
-                        let n = decode_int(cb, count, be);
-                        if n < 0 {
-                            return Err(FormatError::InvalidValue {
-                                path: inp.path.clone(),
-                                at: Location::Offset(start),
-                                expected: format!("a non-negative list length for {}", what()),
-                                found: n.to_string(),
-                            });
-                        }
+                        let n = read_list_len(inp, cb, count, be, &what)?;
                         if let Some(o) = out.as_deref_mut() {
                             o.write_all(cb)?;
                         }
-                        let bytes = n as u64 * item.size() as u64;
-                        let start = inp.pos;
-                        let got = inp.copy(bytes, out.as_deref_mut())?;
-                        if got < bytes {
-                            return Err(FormatError::Truncated {
-                                path: inp.path.clone(),
-                                at: Location::Offset(start),
-                                expected: format!("{bytes} bytes for the {n} items of {}", what()),
-                                found: format!("{got} bytes before end of file"),
-                            });
-                        }
+                        let items = || format!("the {n} items of {}", what());
+                        inp.copy_exact(n * item.size() as u64, out.as_deref_mut(), &items)?;
                     }
                 }
             }
@@ -1010,7 +993,7 @@ impl PlySource {
             for c in &self.hdr.coords {
                 let s = self.prop_tok[c.prop];
                 let span = (s, s + c.ty.size());
-                vals[c.slot] = match decode_coord(&self.raw[span.0..span.1], c.ty, be) {
+                vals[c.slot] = match decode_value(&self.raw[span.0..span.1], precision_of(c.ty), be) {
                     Ok(v) => v,
                     Err(v) => {
                         // `raw` ends with this record, which ends at `inp.pos`.
@@ -1045,16 +1028,7 @@ impl PlySource {
                 PropertyKind::Scalar(t) => t.size(),
                 PropertyKind::List { count, item } => {
                     self.raw.resize(at + count.size(), 0);
-                    inp.read_exact(&mut self.raw[at..], &|| format!("the list length of {}", what()))?;
-                    let n = decode_int(&self.raw[at..], count, be);
-                    if n < 0 {
-                        return Err(FormatError::InvalidValue {
-                            path: inp.path.clone(),
-                            at: Location::Offset(inp.pos - count.size() as u64),
-                            expected: format!("a non-negative list length for {}", what()),
-                            found: n.to_string(),
-                        });
-                    }
+                    let n = read_list_len(inp, &mut self.raw[at..], count, be, &what)?;
                     (n as usize).saturating_mul(item.size())
                 }
             };
@@ -1160,7 +1134,7 @@ impl PointSource for PlySource {
             for j in 0..self.spans.len() {
                 let (v, ty) = value(j);
                 let (s, e) = self.spans[j];
-                encode_coord(v, ty, be, &mut self.raw[s..e]);
+                encode_value(v, precision_of(ty), be, &mut self.raw[s..e]);
             }
             return out.write_all(&self.raw);
         }
