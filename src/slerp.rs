@@ -150,7 +150,9 @@ impl Gpu {
         ))
         .map_err(|e| match e {
             Error::InvalidInput { index: Some(i), .. } => {
-                let bad = |q: Quat| !q.is_finite() || q.length_squared() == 0.0;
+                // As the kernel's quat_bad: non-finite, or every component zero (a tiny
+                // quaternion, whose squared length underflows, is valid).
+                let bad = |q: Quat| !q.is_finite() || q == Quat::from_xyzw(0.0, 0.0, 0.0, 0.0);
                 let (argument, reason) = if bad(a[i]) {
                     ("a", crate::quat::BAD_QUAT)
                 } else if bad(b[i]) {

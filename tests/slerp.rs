@@ -165,12 +165,17 @@ fn interpolation_errors_name_the_argument() {
     bad_b[20].y = f32::NAN;
     let mut bad_t = t.clone();
     bad_t[30] = f32::INFINITY;
+    let mut tiny_a = a.clone();
+    tiny_a[30] = Quat::from_xyzw(0.0, 0.0, 0.0, 1e-25);
     for (err, arg, idx) in [
         (gpu.slerp_each(&bad_a, &b, &t).unwrap_err(), "a", 10),
         (gpu.slerp_each(&a, &bad_b, &t).unwrap_err(), "b", 20),
         (gpu.nlerp_each(&a, &b, &bad_t).unwrap_err(), "t", 30),
         (csl::slerp_each(&bad_a, &b, &t).unwrap_err(), "a", 10),
         (csl::slerp_each(&a, &b, &bad_t).unwrap_err(), "t", 30),
+        // A tiny quaternion is valid (it is scaled before normalising): the NaN t is at fault.
+        (gpu.slerp_each(&tiny_a, &b, &bad_t).unwrap_err(), "t", 30),
+        (csl::slerp_each(&tiny_a, &b, &bad_t).unwrap_err(), "t", 30),
     ] {
         assert!(
             matches!(&err, Error::InvalidInput { argument, index: Some(i), .. } if argument == arg && *i == idx),
