@@ -1,4 +1,5 @@
-//! Compiles every `shaders/*.comp` to SPIR-V with glslang, once per shader variant, into `OUT_DIR`.
+//! Compiles every `shaders/ops/*.comp` (kernels; `#include`s come from `shaders/lib/`) to SPIR-V
+//! with glslang, once per shader variant, into `OUT_DIR`.
 //!
 //! Variants are selected with preprocessor defines: `VARIANT_WIDE` (several items per invocation,
 //! wide vec4 accesses, for CPU devices) and `VARIANT_LANE` (one item per invocation, for GPUs).
@@ -36,7 +37,7 @@ impl IncludeHandler for ShaderDirIncludes {
     }
 }
 
-fn compile(compiler: &Compiler, dir: &Path, path: &Path, define: &str) -> Result<Vec<u32>, String> {
+fn compile(compiler: &Compiler, lib: &Path, path: &Path, define: &str) -> Result<Vec<u32>, String> {
     let text = fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
     let source = ShaderSource::from(text);
     let options = CompilerOptions {
@@ -50,7 +51,7 @@ fn compile(compiler: &Compiler, dir: &Path, path: &Path, define: &str) -> Result
     };
     let defines = [(define, Some("1"))];
     let mut includes = ShaderDirIncludes {
-        dir: dir.to_path_buf(),
+        dir: lib.to_path_buf(),
     };
     let input = ShaderInput::new(
         &source,
@@ -69,13 +70,19 @@ fn compile(compiler: &Compiler, dir: &Path, path: &Path, define: &str) -> Result
 }
 
 fn main() {
-    let dir = PathBuf::from("shaders");
+    let dir = PathBuf::from("shaders/ops");
+    let lib = PathBuf::from("shaders/lib");
     println!("cargo:rerun-if-changed=shaders");
+    println!("cargo:rerun-if-changed=shaders/lib");
+    println!("cargo:rerun-if-changed=shaders/ops");
+    for e in fs::read_dir(&lib).expect("shaders/lib exists").flatten() {
+        println!("cargo:rerun-if-changed={}", e.path().display());
+    }
     let out = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets OUT_DIR"));
     let compiler = Compiler::acquire().expect("glslang compiler is available once per process");
 
     let mut entries: Vec<PathBuf> = fs::read_dir(&dir)
-        .expect("shaders/ exists")
+        .expect("shaders/ops exists")
         .filter_map(|e| e.ok().map(|e| e.path()))
         .collect();
     entries.sort();
@@ -91,7 +98,7 @@ fn main() {
             .unwrap_or_default()
             .to_string();
         for (variant, define) in VARIANTS {
-            match compile(compiler, &dir, &path, define) {
+            match compile(compiler, &lib, &path, define) {
                 Ok(words) => {
                     let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
                     fs::write(out.join(format!("{stem}.{variant}.spv")), bytes).expect("OUT_DIR is writable");

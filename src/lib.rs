@@ -16,21 +16,24 @@
 //! ## Convention
 //! vkxform uses glam's column-vector convention: **p' = M p**, translation in the last column
 //! (`m.w_axis`), matrices composed right to left (`A * B` applies B first). Texts that use row
-//! vectors (p' = p M, translation in the bottom row, as DirectXMath and many game-math lectures
+//! vectors (p' = p M, translation in the bottom row, as DirectXMath and many game-math texts
 //! write it) print the transpose of that matrix, so a row-vector matrix written out row by row
 //! is *byte-identical* to glam's column-major `Mat4`: its first printed row is glam's `x_axis`,
 //! its bottom row (the translation) is glam's `w_axis`. [`row_vector::from_rows`] takes the rows
 //! as printed. A row-vector chain `p A B` (A first) is glam's `B * A`. The test
-//! `tests/seed_matrices.rs` proves this on the lecture's own T, S, Rx, Ry, Rz and basis-change
-//! matrices. Quaternions are (x, y, z, w) in both.
+//! `tests/seed_matrices.rs` proves this on a row-vector text's own T, S, Rx, Ry, Rz and
+//! basis-change matrices. Quaternions are (x, y, z, w) in both.
 //!
 //! ## What is here
 //! - [`affine`]: points, vectors, normals, one matrix or one per point.
 //! - [`quat`]: rotations, rigid transforms, products, inverses, axis-angle, matrices.
-//! - [`slerp`] and [`tracks`]: SLERP/NLERP of pairs and sampling of keyframe tracks and poses.
+//! - [`interpolate`], [`sample`] and [`tracks`]: SLERP/NLERP of pairs and sampling of keyframe
+//!   tracks and poses.
 //! - [`GpuBuffer`]: data that stays on the device; every operation has a `_buf` form.
 //!   [`GpuTracks`] keeps keyframe tracks on the device between samplings.
 //! - [`cpu`]: the same operations with glam (one thread and rayon), f64 references and bounds.
+//! - [`OPERATIONS`]: every operation and its forms (`op`, `op_into`, `op_in_place` where an
+//!   argument has the output's type, `op_buf`), all generated from one declaration each.
 //!
 //! Input of any size streams through a bounded working set ([`GpuOptions::memory_budget`]),
 //! within the device's binding and dispatch limits. Large slices are read and written in place
@@ -43,38 +46,27 @@
 
 #![warn(missing_docs)]
 
-pub mod affine;
-mod buffer;
-mod buffer_ops;
+mod context;
 pub mod cpu;
-mod device_select;
-mod dispatch;
 mod error;
-mod gpu;
-mod gpu_tracks;
-mod kernels;
-mod memory;
-mod options;
-pub mod quat;
+mod exec;
+mod mem;
+mod ops;
+mod resident;
 pub mod row_vector;
-pub mod slerp;
 pub mod tracks;
-mod validation;
-mod working_set;
 
-pub use affine::AFFINE_TOLERANCE;
-pub use buffer::GpuBuffer;
-pub use device_select::{choose as choose_device, Choice, DeviceInfo, HeapInfo};
-pub use error::{Error, Result, INSTALL_HINT};
-pub use gpu::{enumerate_devices, Gpu, MemoryStats};
-pub use gpu_tracks::GpuTracks;
-pub use options::{
-    parse_size, DeviceSelector, GpuOptions, MemoryStrategy, ShaderVariant, DEFAULT_LOCAL_SIZE,
+pub use context::{
+    choose_device, enumerate_devices, parse_size, Choice, DeviceInfo, DeviceSelector, Gpu, GpuOptions,
+    HeapInfo, MemoryStats, MemoryStrategy, Severity, ShaderVariant, ValidationMessage, DEFAULT_LOCAL_SIZE,
     DEFAULT_MEMORY_BUDGET, DEFAULT_TIMEOUT, DEFAULT_ZERO_COPY_MIN_BYTES,
 };
+pub use error::{Error, Result, INSTALL_HINT};
+pub use ops::affine::AFFINE_TOLERANCE;
+pub use ops::{affine, interpolate, quat, sample, Operation, OPERATIONS};
+pub use resident::{GpuBuffer, GpuTracks};
 pub use tracks::{
     Extrapolation, Interpolation, RotationTracks, SampleOptions, Tracks, TransformTracks, Vec3Tracks,
 };
-pub use validation::{Severity, ValidationMessage};
 
 pub use glam;

@@ -4,7 +4,8 @@
 //! entries, `u32`), `times` and `keys`; track `i` owns
 //! `times[offsets[i]..offsets[i + 1]]` and the same range of `keys`.
 
-use glam::{Quat, Vec3};
+use glam::{Quat, Vec3, Vec4};
+use std::sync::OnceLock;
 
 use crate::Error;
 
@@ -152,11 +153,31 @@ impl<K> Tracks<K> {
 
 /// Rotation, translation and scale channels for the same set of tracks
 /// (e.g. joints); each channel has its own key times.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub struct TransformTracks {
     rotations: RotationTracks,
     translations: Vec3Tracks,
     scales: Vec3Tracks,
+    /// The three channels in one flat set, built on first use by the device.
+    packed: OnceLock<PackedTransforms>,
+}
+
+impl PartialEq for TransformTracks {
+    fn eq(&self, other: &Self) -> bool {
+        self.rotations == other.rotations
+            && self.translations == other.translations
+            && self.scales == other.scales
+    }
+}
+
+/// The channels of transform tracks in one flat set, as the sampling kernel reads them:
+/// rotation tracks `0..n`, then translation tracks `n..2n`, then scale tracks `2n..3n`, every
+/// key a `Vec4` (quaternion, or xyz and 0).
+#[derive(Clone, Debug)]
+pub(crate) struct PackedTransforms {
+    pub(crate) offsets: Vec<u32>,
+    pub(crate) times: Vec<f32>,
+    pub(crate) keys: Vec<Vec4>,
 }
 
 impl TransformTracks {
@@ -181,10 +202,54 @@ impl TransformTracks {
                 });
             }
         }
+        let total = rotations.key_count() + translations.key_count() + scales.key_count();
+        if u32::try_from(total).is_err() {
+            return Err(Error::invalid(
+                "tracks",
+                None,
+                format!("{total} keys in all three channels exceed u32::MAX"),
+            ));
+        }
         Ok(Self {
             rotations,
             translations,
             scales,
+            packed: OnceLock::new(),
+        })
+    }
+
+    /// The channels in one flat set (built once; the key total fits `u32`, checked in `new`).
+    pub(crate) fn packed(&self) -> &PackedTransforms {
+        self.packed.get_or_init(|| {
+            let channels: [(&[u32], &[f32], Vec<Vec4>); 3] = [
+                (
+                    self.rotations.offsets(),
+                    self.rotations.times(),
+                    self.rotations.keys().iter().map(|q| Vec4::from(*q)).collect(),
+                ),
+                (
+                    self.translations.offsets(),
+                    self.translations.times(),
+                    self.translations.keys().iter().map(|v| v.extend(0.0)).collect(),
+                ),
+                (
+                    self.scales.offsets(),
+                    self.scales.times(),
+                    self.scales.keys().iter().map(|v| v.extend(0.0)).collect(),
+                ),
+            ];
+            let mut packed = PackedTransforms {
+                offsets: vec![0],
+                times: Vec::new(),
+                keys: Vec::new(),
+            };
+            for (offsets, times, keys) in channels {
+                let base = packed.keys.len() as u32;
+                packed.offsets.extend(offsets[1..].iter().map(|o| o + base));
+                packed.times.extend_from_slice(times);
+                packed.keys.extend(keys);
+            }
+            packed
         })
     }
 

@@ -17,7 +17,7 @@ pub fn allow_no_gpu() -> bool {
 pub fn test_options() -> GpuOptions {
     GpuOptions {
         validation: true,
-        ..GpuOptions::from_env()
+        ..GpuOptions::from_env().expect("the VKXFORM_* environment of the tests is valid")
     }
 }
 

@@ -409,7 +409,7 @@ pub fn run(args: &ApplyArgs, matches: &ArgMatches) -> CliResult {
     }
     let chunk = usize::try_from(args.chunk).unwrap_or(usize::MAX);
 
-    let gpu = Gpu::with_options(crate::gpu_options(args.device.as_deref()))?;
+    let gpu = Gpu::with_options(crate::gpu_options(args.device.as_deref())?)?;
 
     let bar = progress_bar(header.points, args.quiet);
     let start = Instant::now();

@@ -582,7 +582,7 @@ pub fn run(args: &BenchArgs) -> CliResult {
         }
         ops
     };
-    let gpu = Gpu::with_options(crate::gpu_options(args.device.as_deref()))?;
+    let gpu = Gpu::with_options(crate::gpu_options(args.device.as_deref())?)?;
     let info = gpu.device_info();
     let bar = ProgressBar::new((ops.len() * sizes.len()) as u64);
     bar.set_style(

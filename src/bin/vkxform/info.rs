@@ -56,7 +56,7 @@ fn print_device(d: &DeviceInfo, reason: &str) {
 
 /// Runs `vkxform info`.
 pub fn run(args: &InfoArgs) -> CliResult {
-    let options = crate::gpu_options(args.device.as_deref());
+    let options = crate::gpu_options(args.device.as_deref())?;
     let (devices, choice) = vkxform::enumerate_devices(&options)?;
     if args.json {
         let value = serde_json::json!({

@@ -26,7 +26,7 @@ enum Command {
     Apply(apply::ApplyArgs),
 }
 
-/// Exit code when no Vulkan device is usable.
+/// Exit code when no Vulkan device is usable, or the arguments or environment cannot be used.
 pub const EXIT_NO_DEVICE: u8 = 2;
 
 fn main() -> ExitCode {
@@ -45,6 +45,9 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("vkxform: {e}");
+            if e.downcast_ref::<UsageError>().is_some() {
+                return ExitCode::from(EXIT_NO_DEVICE);
+            }
             match e.downcast_ref::<vkxform::Error>() {
                 Some(vkxform::Error::NoDevice { .. }) => ExitCode::from(EXIT_NO_DEVICE),
                 _ => ExitCode::FAILURE,
@@ -55,13 +58,26 @@ fn main() -> ExitCode {
 
 /// The device options of every subcommand: the environment's (`GpuOptions::from_env`), with
 /// `device` (a `--device` selector: index or name substring), when given, replacing its device.
-pub fn gpu_options(device: Option<&str>) -> vkxform::GpuOptions {
-    let mut options = vkxform::GpuOptions::from_env();
+/// A malformed `VKXFORM_*` variable is a [`UsageError`] (exit 2).
+pub fn gpu_options(device: Option<&str>) -> CliResult<vkxform::GpuOptions> {
+    let mut options = vkxform::GpuOptions::from_env().map_err(|e| UsageError(e.to_string()))?;
     if let Some(s) = device {
         options.device = Some(vkxform::DeviceSelector::parse(s));
     }
-    options
+    Ok(options)
 }
+
+/// A command line or environment that cannot be used as given (exit 2, as for bad arguments).
+#[derive(Debug)]
+pub struct UsageError(pub String);
+
+impl std::fmt::Display for UsageError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for UsageError {}
 
 /// Errors of the command line: library errors and everything else, with context.
 pub type CliResult<T = ()> = Result<T, Box<dyn std::error::Error + Send + Sync>>;

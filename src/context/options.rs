@@ -77,7 +77,7 @@ pub struct GpuOptions {
     /// Caps `maxComputeWorkGroupCount[0]` below the device's limit (tests dispatch splitting).
     pub max_workgroups_per_dispatch: Option<u32>,
     /// Reads and writes large caller slices in place through `VK_EXT_external_memory_host`
-    /// where the device offers it, instead of copying them (see `Gpu::run`'s docs in README).
+    /// where the device offers it, instead of copying them (see the crate docs on zero-copy).
     pub zero_copy: bool,
     /// Smallest slice, in bytes, worth importing instead of copying.
     pub zero_copy_min_bytes: usize,
@@ -105,35 +105,65 @@ impl Default for GpuOptions {
 }
 
 impl GpuOptions {
-    /// Defaults, then `VKXFORM_DEVICE` (selector), `VKXFORM_VALIDATION=1`,
-    /// `VKXFORM_MEMORY_BUDGET` (bytes, or with a K/M/G suffix), `VKXFORM_TIMEOUT_MS` and
-    /// `VKXFORM_ZERO_COPY=0` (always copy).
-    pub fn from_env() -> Self {
+    /// Defaults, then the environment: `VKXFORM_DEVICE` (selector), `VKXFORM_VALIDATION`
+    /// (`1`/`0`), `VKXFORM_MEMORY_BUDGET` (bytes, or with a K/M/G suffix), `VKXFORM_TIMEOUT_MS`
+    /// and `VKXFORM_ZERO_COPY` (`0` always copies). A variable that is set but malformed is
+    /// [`crate::Error::InvalidInput`] naming the variable and its value, never ignored.
+    pub fn from_env() -> crate::Result<Self> {
         let mut o = GpuOptions::default();
-        if let Ok(s) = std::env::var("VKXFORM_DEVICE") {
-            if !s.trim().is_empty() {
-                o.device = Some(DeviceSelector::parse(&s));
-            }
+        if let Some(s) = env("VKXFORM_DEVICE") {
+            o.device = Some(DeviceSelector::parse(&s));
         }
-        if let Ok(s) = std::env::var("VKXFORM_VALIDATION") {
-            o.validation = matches!(s.trim(), "1" | "true" | "yes" | "on");
+        if let Some(s) = env("VKXFORM_VALIDATION") {
+            o.validation = parse_switch("VKXFORM_VALIDATION", &s)?;
         }
-        if let Some(b) = std::env::var("VKXFORM_MEMORY_BUDGET")
-            .ok()
-            .and_then(|s| parse_size(&s))
-        {
-            o.memory_budget = b;
+        if let Some(s) = env("VKXFORM_MEMORY_BUDGET") {
+            o.memory_budget = parse_size(&s).filter(|b| *b > 0).ok_or_else(|| {
+                bad_env(
+                    "VKXFORM_MEMORY_BUDGET",
+                    &s,
+                    "expected a positive byte count, optionally with a K, M or G suffix (e.g. 256M)",
+                )
+            })?;
         }
-        if let Ok(s) = std::env::var("VKXFORM_ZERO_COPY") {
-            o.zero_copy = !matches!(s.trim(), "0" | "false" | "no" | "off");
+        if let Some(s) = env("VKXFORM_ZERO_COPY") {
+            o.zero_copy = parse_switch("VKXFORM_ZERO_COPY", &s)?;
         }
-        if let Some(ms) = std::env::var("VKXFORM_TIMEOUT_MS")
-            .ok()
-            .and_then(|s| s.trim().parse().ok())
-        {
+        if let Some(s) = env("VKXFORM_TIMEOUT_MS") {
+            let ms: u64 = s.parse().ok().filter(|ms| *ms > 0).ok_or_else(|| {
+                bad_env(
+                    "VKXFORM_TIMEOUT_MS",
+                    &s,
+                    "expected a positive whole number of milliseconds",
+                )
+            })?;
             o.timeout = Duration::from_millis(ms);
         }
-        o
+        Ok(o)
+    }
+}
+
+/// The trimmed value of `name`, or `None` where it is unset or empty.
+fn env(name: &str) -> Option<String> {
+    let v = std::env::var_os(name)?;
+    let s = v.to_string_lossy().trim().to_string();
+    (!s.is_empty()).then_some(s)
+}
+
+fn bad_env(name: &str, value: &str, expected: &str) -> crate::Error {
+    crate::Error::invalid(name, None, format!("`{value}` is not valid: {expected}"))
+}
+
+/// `1`, `true`, `yes`, `on` or `0`, `false`, `no`, `off` (any case).
+fn parse_switch(name: &str, value: &str) -> crate::Result<bool> {
+    match value.to_ascii_lowercase().as_str() {
+        "1" | "true" | "yes" | "on" => Ok(true),
+        "0" | "false" | "no" | "off" => Ok(false),
+        _ => Err(bad_env(
+            name,
+            value,
+            "expected 1 or 0 (or true/false, yes/no, on/off)",
+        )),
     }
 }
 

@@ -10,9 +10,10 @@
 //! input element is rejected, a destination buffer may have been partly written (the sources
 //! are never modified).
 
-use crate::error::{Error, Result, VkContext};
-use crate::gpu::Gpu;
-use crate::memory::{Allocation, Placement};
+use crate::context::Gpu;
+use crate::error::{Error, Result};
+use crate::exec::call::Resident;
+use crate::mem::{DeviceBuffer, MappedPtr, Placement};
 use ash::vk;
 use std::marker::PhantomData;
 
@@ -22,7 +23,8 @@ const PAD_ITEMS: usize = 4;
 /// A typed buffer of `len` elements on the device of a [`Gpu`], which it borrows.
 pub struct GpuBuffer<'g, T: bytemuck::Pod> {
     gpu: &'g Gpu,
-    pub(crate) alloc: Allocation,
+    /// Always `Some` until `Drop` frees it.
+    buffer: Option<DeviceBuffer>,
     len: usize,
     _t: PhantomData<T>,
 }
@@ -31,7 +33,7 @@ impl<T: bytemuck::Pod> std::fmt::Debug for GpuBuffer<'_, T> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("GpuBuffer")
             .field("len", &self.len)
-            .field("mapped", &self.alloc.mapped.is_some())
+            .field("mapped", &self.mapped().is_some())
             .finish()
     }
 }
@@ -43,7 +45,7 @@ impl Gpu {
         if let Some(p) = b.mapped() {
             // SAFETY: the mapping spans the whole buffer and nothing else uses it yet.
             unsafe { std::ptr::write_bytes(p.as_ptr(), 0, b.padded_bytes()) };
-            b.alloc.flush(&self.device)?;
+            self.flush(b.raw())?;
         } else {
             b.fill_zero()?;
         }
@@ -63,7 +65,7 @@ impl Gpu {
                 std::ptr::copy_nonoverlapping(data.as_ptr().cast::<u8>(), p.as_ptr(), bytes);
                 std::ptr::write_bytes(p.as_ptr().add(bytes), 0, padded - bytes);
             }
-            b.alloc.flush(&self.device)?;
+            self.flush(b.raw())?;
         } else {
             // The staged write also zero-fills the padding.
             b.write(data)?;
@@ -90,100 +92,22 @@ impl Gpu {
         let usage = vk::BufferUsageFlags::STORAGE_BUFFER
             | vk::BufferUsageFlags::TRANSFER_SRC
             | vk::BufferUsageFlags::TRANSFER_DST;
-        let place = if self.memory.direct {
-            Placement::Direct
-        } else {
-            Placement::DeviceLocal
-        };
-        let alloc = Allocation::new(
-            &self.device,
-            &self.memory,
-            &self.counters,
-            bytes.max(16) as u64,
-            usage,
-            place,
-        )?;
+        let buffer = self.create_buffer(bytes.max(16) as u64, usage, self.memory().storage_placement())?;
         Ok(GpuBuffer {
             gpu: self,
-            alloc,
+            buffer: Some(buffer),
             len,
             _t: PhantomData,
         })
-    }
-
-    /// Runs `record` in a one-off command buffer and waits for it (with the timeout).
-    pub(crate) fn one_off(&self, during: &str, record: impl FnOnce(vk::CommandBuffer)) -> Result<()> {
-        self.reclaim_stuck_constants();
-        let d = &self.device;
-        let pool_info = vk::CommandPoolCreateInfo::default()
-            .queue_family_index(self.queue_family)
-            .flags(vk::CommandPoolCreateFlags::TRANSIENT);
-        let pool = unsafe { d.create_command_pool(&pool_info, None) }.ctx("vkCreateCommandPool", during)?;
-        let mut stuck_fence = None;
-        let result = (|| -> Result<()> {
-            let alloc = vk::CommandBufferAllocateInfo::default()
-                .command_pool(pool)
-                .level(vk::CommandBufferLevel::PRIMARY)
-                .command_buffer_count(1);
-            let cmd =
-                unsafe { d.allocate_command_buffers(&alloc) }.ctx("vkAllocateCommandBuffers", during)?[0];
-            unsafe {
-                d.begin_command_buffer(
-                    cmd,
-                    &vk::CommandBufferBeginInfo::default()
-                        .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
-                )
-                .ctx("vkBeginCommandBuffer", during)?;
-            }
-            record(cmd);
-            unsafe { d.end_command_buffer(cmd) }.ctx("vkEndCommandBuffer", during)?;
-            let fence = unsafe { d.create_fence(&vk::FenceCreateInfo::default(), None) }
-                .ctx("vkCreateFence", during)?;
-            let cmds = [cmd];
-            let submit = vk::SubmitInfo::default().command_buffers(&cmds);
-            let submitted = match self.queue.lock() {
-                Ok(q) => unsafe { d.queue_submit(*q, &[submit], fence) }.ctx("vkQueueSubmit", during),
-                Err(_) => Err(Error::Unsupported {
-                    what: "queue lock poisoned".into(),
-                }),
-            };
-            if let Err(e) = submitted {
-                unsafe { d.destroy_fence(fence, None) };
-                return Err(e);
-            }
-            let waited = self.wait_fence(fence, during);
-            if let Err(Error::Timeout { .. }) = waited {
-                stuck_fence = Some(fence);
-            } else {
-                unsafe { d.destroy_fence(fence, None) };
-            }
-            waited
-        })();
-        match result {
-            Ok(_) => {
-                unsafe { d.destroy_command_pool(pool, None) };
-                Ok(())
-            }
-            // After a timeout the command buffer may still run: the pool and fence are freed
-            // once the fence has signalled.
-            Err(e @ Error::Timeout { .. }) => {
-                if let (Some(fence), Ok(mut v)) = (stuck_fence, self.stuck_one_offs.lock()) {
-                    v.push((pool, fence));
-                }
-                Err(e)
-            }
-            Err(e) => {
-                self.wait_queue_idle();
-                unsafe { d.destroy_command_pool(pool, None) };
-                Err(e)
-            }
-        }
     }
 }
 
 /// Records a copy of `bytes` bytes from `src` to `dst` (and a zero fill of the `(offset, size)`
 /// range of `dst` in `zero`), ordered after earlier shader and transfer writes and before later
 /// host and shader reads.
+///
+/// # Safety
+/// `cmd` must be recording; both buffers must be live and at least that large.
 unsafe fn record_copy(
     d: &ash::Device,
     cmd: vk::CommandBuffer,
@@ -198,6 +122,7 @@ unsafe fn record_copy(
     let after = vk::MemoryBarrier::default()
         .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
         .dst_access_mask(vk::AccessFlags::HOST_READ | vk::AccessFlags::SHADER_READ);
+    // SAFETY: as the caller vouched.
     unsafe {
         d.cmd_pipeline_barrier(
             cmd,
@@ -224,12 +149,6 @@ unsafe fn record_copy(
     }
 }
 
-/// Staging copy direction.
-enum Copy {
-    ToDevice,
-    ToHost,
-}
-
 impl<'g, T: bytemuck::Pod> GpuBuffer<'g, T> {
     /// Number of elements.
     pub fn len(&self) -> usize {
@@ -246,10 +165,22 @@ impl<'g, T: bytemuck::Pod> GpuBuffer<'g, T> {
         self.gpu
     }
 
+    /// The device buffer.
+    pub(crate) fn raw(&self) -> &DeviceBuffer {
+        self.buffer
+            .as_ref()
+            .expect("a GpuBuffer holds its buffer until dropped")
+    }
+
+    /// The buffer bound in place from its first element.
+    pub(crate) fn resident(&self) -> Resident<'_> {
+        Resident::of(self.raw())
+    }
+
     /// The mapping, used only where the memory model maps streaming memory directly (with
     /// `MemoryStrategy::Staging` even host-visible memory is reached through copies).
-    fn mapped(&self) -> Option<crate::memory::MappedPtr> {
-        self.alloc.mapped.filter(|_| self.gpu.memory.direct)
+    fn mapped(&self) -> Option<MappedPtr> {
+        self.raw().mapped().filter(|_| self.gpu.memory().direct())
     }
 
     /// Bytes the elements take.
@@ -279,8 +210,9 @@ impl<'g, T: bytemuck::Pod> GpuBuffer<'g, T> {
         let p = self.mapped()?;
         // After a timeout the device may still be writing: wait for it first.
         self.gpu.settle_after_timeout();
-        // Device writes were made visible (and invalidated) when the operation that wrote them
-        // finished; `&self` excludes a concurrent device write through this crate.
+        // SAFETY: the mapping spans `len` elements; device writes were made visible (and
+        // invalidated) when the operation that wrote them finished, and `&self` excludes a
+        // concurrent device write through this crate.
         Some(unsafe { std::slice::from_raw_parts(p.as_ptr().cast::<T>(), self.len) })
     }
 
@@ -289,6 +221,7 @@ impl<'g, T: bytemuck::Pod> GpuBuffer<'g, T> {
     pub fn as_mut_slice(&mut self) -> Option<&mut [T]> {
         let p = self.mapped()?;
         self.gpu.settle_after_timeout();
+        // SAFETY: as in `as_slice`, with `&mut self` excluding every other access.
         Some(unsafe { std::slice::from_raw_parts_mut(p.as_ptr().cast::<T>(), self.len) })
     }
 
@@ -297,12 +230,9 @@ impl<'g, T: bytemuck::Pod> GpuBuffer<'g, T> {
         self.check_same_len("data", data.len())?;
         if let Some(s) = self.as_mut_slice() {
             s.copy_from_slice(data);
-            return self.alloc.flush(&self.gpu.device);
+            return self.gpu.flush(self.raw());
         }
-        self.staged(
-            Copy::ToDevice,
-            bytemuck::cast_slice::<T, u8>(data).as_ptr() as *mut u8,
-        )
+        self.staged_write(bytemuck::cast_slice(data))
     }
 
     /// Copies the buffer into `out` (same length).
@@ -312,7 +242,7 @@ impl<'g, T: bytemuck::Pod> GpuBuffer<'g, T> {
             out.copy_from_slice(s);
             return Ok(());
         }
-        self.staged(Copy::ToHost, bytemuck::cast_slice_mut(out).as_mut_ptr())
+        self.staged_read(bytemuck::cast_slice_mut(out))
     }
 
     /// Copies `src` (same length, same `Gpu`) into this buffer on the device, without passing
@@ -327,85 +257,101 @@ impl<'g, T: bytemuck::Pod> GpuBuffer<'g, T> {
             return Ok(());
         }
         self.gpu.settle_after_timeout();
-        let (from, to) = (src.alloc.buffer, self.alloc.buffer);
-        let d = &self.gpu.device;
+        let (from, to) = (src.raw().handle(), self.raw().handle());
+        let d = self.gpu.device();
         // Host writes through `as_mut_slice` reach the device first; the host sees the copy.
-        src.alloc.flush(d)?;
-        self.gpu.one_off("copying between device buffers", |cmd| unsafe {
-            record_copy(d, cmd, from, to, bytes as u64, None);
-        })?;
-        self.alloc.invalidate(d)
+        self.gpu.flush(src.raw())?;
+        self.gpu
+            .one_off("copying between device buffers", Vec::new(), |cmd| {
+                // SAFETY: `cmd` is recording; both buffers hold `bytes` bytes.
+                unsafe { record_copy(d, cmd, from, to, bytes as u64, None) };
+            })?;
+        self.gpu.invalidate(self.raw())
     }
 
     /// A copy of the elements.
     pub fn read(&self) -> Result<Vec<T>> {
-        let mut v = bytemuck::zeroed_vec(self.len);
+        let mut v = crate::mem::output_vec(self.len)?;
         self.read_into(&mut v)?;
         Ok(v)
     }
 
     fn fill_zero(&mut self) -> Result<()> {
-        let buffer = self.alloc.buffer;
-        let d = &self.gpu.device;
-        self.gpu.one_off("zeroing a device buffer", |cmd| unsafe {
-            d.cmd_fill_buffer(cmd, buffer, 0, vk::WHOLE_SIZE, 0);
-        })
+        let buffer = self.raw().handle();
+        let d = self.gpu.device();
+        self.gpu
+            .one_off("zeroing a device buffer", Vec::new(), |cmd| {
+                // SAFETY: `cmd` is recording; the buffer is live.
+                unsafe { d.cmd_fill_buffer(cmd, buffer, 0, vk::WHOLE_SIZE, 0) };
+            })
+            .map(drop)
     }
 
-    /// Copies through a temporary staging buffer; `host` points at `self.bytes()` bytes.
-    fn staged(&self, dir: Copy, host: *mut u8) -> Result<()> {
-        let gpu = self.gpu;
-        let d = &gpu.device;
+    /// A staging buffer of the elements' bytes.
+    fn staging(&self) -> Result<DeviceBuffer> {
+        let usage = vk::BufferUsageFlags::TRANSFER_SRC | vk::BufferUsageFlags::TRANSFER_DST;
+        let staging = self
+            .gpu
+            .create_buffer(self.bytes() as u64, usage, Placement::Staging)?;
+        if staging.mapped().is_none() {
+            self.gpu.free_buffer(staging);
+            return Err(Error::Unsupported {
+                what: "mapped staging memory".into(),
+            });
+        }
+        Ok(staging)
+    }
+
+    /// Copies `host` (the elements' bytes) in through a staging buffer, zero-filling the padding.
+    fn staged_write(&mut self, host: &[u8]) -> Result<()> {
         let (bytes, padded) = (self.bytes(), self.padded_bytes());
         if bytes == 0 {
             return Ok(());
         }
-        let usage = vk::BufferUsageFlags::TRANSFER_SRC | vk::BufferUsageFlags::TRANSFER_DST;
-        let staging = Allocation::new(
-            d,
-            &gpu.memory,
-            &gpu.counters,
-            bytes as u64,
-            usage,
-            Placement::Staging,
-        )?;
-        let result = (|| {
-            let p = staging.mapped.ok_or_else(|| Error::Unsupported {
-                what: "mapped staging memory".into(),
-            })?;
-            if let Copy::ToDevice = dir {
-                // SAFETY: both ranges span `bytes` bytes.
-                unsafe { std::ptr::copy_nonoverlapping(host, p.as_ptr(), bytes) };
-                staging.flush(d)?;
-            }
-            let (src, dst) = match dir {
-                Copy::ToDevice => (staging.buffer, self.alloc.buffer),
-                Copy::ToHost => (self.alloc.buffer, staging.buffer),
-            };
-            let pad = match dir {
-                Copy::ToDevice if padded > bytes => Some((bytes as u64, (padded - bytes) as u64)),
-                _ => None,
-            };
-            gpu.one_off("copying a device buffer", |cmd| unsafe {
-                record_copy(d, cmd, src, dst, bytes as u64, pad);
-            })?;
-            if let Copy::ToHost = dir {
-                staging.invalidate(d)?;
-                unsafe { std::ptr::copy_nonoverlapping(p.as_ptr(), host, bytes) };
-            }
-            Ok(())
-        })();
-        match &result {
-            // The copy may still run after a timeout: the staging memory is freed with the
-            // timed-out work's other leftovers, once that work is done.
-            // (A poisoned lock leaves it allocated instead.)
-            Err(Error::Timeout { .. }) => {
-                if let Ok(mut v) = gpu.stuck_constants.lock() {
-                    v.push((vec![staging], 0));
-                }
-            }
-            _ => unsafe { staging.destroy(d, &gpu.counters) },
+        let staging = self.staging()?;
+        let p = staging.mapped().expect("checked in staging()");
+        // SAFETY: both ranges span `bytes` bytes; the staging buffer is new.
+        unsafe { std::ptr::copy_nonoverlapping(host.as_ptr(), p.as_ptr(), bytes) };
+        if let Err(e) = self.gpu.flush(&staging) {
+            self.gpu.free_buffer(staging);
+            return Err(e);
         }
+        let (from, to) = (staging.handle(), self.raw().handle());
+        let pad = (padded > bytes).then(|| (bytes as u64, (padded - bytes) as u64));
+        let d = self.gpu.device();
+        let back = self
+            .gpu
+            .one_off("copying a device buffer", vec![staging], |cmd| {
+                // SAFETY: `cmd` is recording; both buffers hold `bytes` bytes, the target `padded`.
+                unsafe { record_copy(d, cmd, from, to, bytes as u64, pad) };
+            })?;
+        back.into_iter().for_each(|b| self.gpu.free_buffer(b));
+        Ok(())
+    }
+
+    /// Copies the elements out into `host` (their bytes) through a staging buffer.
+    fn staged_read(&self, host: &mut [u8]) -> Result<()> {
+        let bytes = self.bytes();
+        if bytes == 0 {
+            return Ok(());
+        }
+        let staging = self.staging()?;
+        let (from, to) = (self.raw().handle(), staging.handle());
+        let d = self.gpu.device();
+        let back = self
+            .gpu
+            .one_off("copying a device buffer", vec![staging], |cmd| {
+                // SAFETY: `cmd` is recording; both buffers hold `bytes` bytes.
+                unsafe { record_copy(d, cmd, from, to, bytes as u64, None) };
+            })?;
+        let staging = back.into_iter().next().expect("one buffer handed over");
+        let result = self.gpu.invalidate(&staging);
+        if result.is_ok() {
+            let p = staging.mapped().expect("checked in staging()");
+            // SAFETY: both ranges span `bytes` bytes; the copy has finished.
+            unsafe { std::ptr::copy_nonoverlapping(p.as_ptr(), host.as_mut_ptr(), bytes) };
+        }
+        self.gpu.free_buffer(staging);
         result
     }
 }
@@ -413,12 +359,13 @@ impl<'g, T: bytemuck::Pod> GpuBuffer<'g, T> {
 impl<T: bytemuck::Pod> Drop for GpuBuffer<'_, T> {
     fn drop(&mut self) {
         // Operations on the buffer finished before they returned, except one that timed out:
-        // after any timeout, wait for the device before freeing.
-        unsafe {
-            if self.gpu.timed_out.load(std::sync::atomic::Ordering::SeqCst) != 0 {
-                self.gpu.wait_queue_idle();
-            }
-            self.alloc.destroy(&self.gpu.device, &self.gpu.counters);
+        // while timed-out work may still run, wait for the device before freeing.
+        if self.gpu.has_retired() {
+            self.gpu.wait_queue_idle();
+            self.gpu.reclaim();
+        }
+        if let Some(b) = self.buffer.take() {
+            self.gpu.free_buffer(b);
         }
     }
 }

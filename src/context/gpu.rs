@@ -1,18 +1,25 @@
-//! The Vulkan context: instance, chosen device, one queue, pipelines and the streaming pool.
+//! The Vulkan context: instance, chosen device, one queue, pipelines, memory and the streaming
+//! pool. Its fields are private to this module; the executor reaches them through methods.
 
-use crate::device_select::{self, Choice, DeviceInfo};
-use crate::error::{Error, Result, VkContext, INSTALL_HINT};
-use crate::kernels::Kernels;
-use crate::memory::{HostImport, MemoryCounters, MemoryModel};
-use crate::options::{GpuOptions, MemoryStrategy, ShaderVariant};
-use crate::validation::{Messenger, ValidationLog, ValidationMessage, VALIDATION_LAYER};
-use crate::working_set::SlotPool;
+use crate::context::device_select::{self, Choice, DeviceInfo};
+use crate::context::instance::{create_instance, load_entry, physical_devices};
+use crate::context::options::{GpuOptions, MemoryStrategy, ShaderVariant};
+use crate::context::validation::{Messenger, ValidationLog, ValidationMessage};
+use crate::error::{Error, Result, VkContext};
+use crate::exec::pipelines::Pipelines;
+use crate::exec::slots::SlotPool;
+use crate::mem::import::HostImport;
+use crate::mem::retire::{Retired, Retiree, Retirement};
+use crate::mem::{DeviceBuffer, Memory, Placement};
 use ash::vk;
-use std::ffi::CStr;
-use std::sync::atomic::Ordering;
-use std::sync::Mutex;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Mutex, PoisonError};
 
-/// Limits the dispatch path works within, after option overrides.
+/// Most storage bindings (status buffer included) the shared descriptor-set layout declares,
+/// when the device allows that many per stage.
+const MAX_LAYOUT_BINDINGS: u32 = 16;
+
+/// Limits the executor works within, after option overrides.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Limits {
     /// Most bytes one storage binding may span.
@@ -27,16 +34,21 @@ pub(crate) struct Limits {
     pub(crate) max_allocation: u64,
 }
 
-/// Device memory held by a [`Gpu`] for streaming, in bytes.
+/// Device memory held by a [`Gpu`], in bytes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct MemoryStats {
-    /// Bytes allocated now.
+    /// Bytes of vkxform's buffers now (streaming slots, constant data, staging copies and
+    /// [`crate::GpuBuffer`]s). The streaming part stays within the memory budget.
     pub current: u64,
-    /// Most bytes allocated at any one time since creation.
+    /// Most bytes of buffers at any one time since creation.
     pub peak: u64,
     /// Caller memory read or written in place (zero-copy) so far, in bytes; not part of
     /// `current` or `peak`.
     pub imported: u64,
+    /// Device memory in the blocks that small buffers are sub-allocated from, free space
+    /// included (each block is one `vkAllocateMemory`; buffers larger than a block have their
+    /// own, counted here too).
+    pub blocks: u64,
 }
 
 /// A Vulkan device ready to transform data. `Send + Sync`: share it between threads by
@@ -44,125 +56,43 @@ pub struct MemoryStats {
 /// own working memory within the budget.
 pub struct Gpu {
     // Field order is drop-irrelevant: `Drop` tears everything down explicitly.
-    pub(crate) entry: ash::Entry,
-    pub(crate) instance: ash::Instance,
+    entry: ash::Entry,
+    instance: ash::Instance,
     messenger: Option<Messenger>,
     info: DeviceInfo,
     choice: Choice,
-    pub(crate) device: ash::Device,
-    pub(crate) queue: Mutex<vk::Queue>,
-    pub(crate) queue_family: u32,
-    pub(crate) kernels: Kernels,
-    pub(crate) memory: MemoryModel,
-    pub(crate) counters: MemoryCounters,
-    pub(crate) pool: SlotPool,
-    /// Constant buffers of calls whose work ran past the timeout; freed on drop.
-    pub(crate) stuck_constants: Mutex<Vec<(Vec<crate::memory::Allocation>, u64)>>,
-    /// Command pools and fences of one-off copies whose wait timed out, freed once the fence
-    /// has signalled. Memory those copies used waits in `stuck_constants` until then.
-    pub(crate) stuck_one_offs: Mutex<Vec<(vk::CommandPool, vk::Fence)>>,
+    device: ash::Device,
+    queue: Mutex<vk::Queue>,
+    queue_family: u32,
+    pipelines: Pipelines,
+    memory: Memory,
+    pool: SlotPool,
+    retired: Retirement,
     /// Number of waits that ran past the timeout so far (work may still be running).
-    pub(crate) timed_out: std::sync::atomic::AtomicU64,
-    pub(crate) limits: Limits,
-    pub(crate) options: GpuOptions,
+    timeouts: AtomicU64,
+    limits: Limits,
+    options: GpuOptions,
     /// Zero-copy import of caller memory, where enabled and offered.
-    pub(crate) host_import: Option<HostImport>,
+    host_import: Option<HostImport>,
 }
 
 impl std::fmt::Debug for Gpu {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Gpu")
             .field("device", &self.info.name)
-            .field("variant", &self.kernels.variant)
-            .field("direct_memory", &self.memory.direct)
+            .field("variant", &self.pipelines.variant())
+            .field("direct_memory", &self.memory.direct())
             .finish()
     }
-}
-
-fn load_entry() -> Result<ash::Entry> {
-    // SAFETY: loading the system Vulkan loader; vkxform calls only what it exports.
-    unsafe { ash::Entry::load() }.map_err(|e| Error::NoDevice {
-        reason: format!("the Vulkan loader (libvulkan.so.1) could not be loaded: {e}"),
-        hint: INSTALL_HINT.into(),
-    })
-}
-
-fn has_layer(entry: &ash::Entry, name: &CStr) -> bool {
-    unsafe { entry.enumerate_instance_layer_properties() }
-        .map(|ls| ls.iter().any(|l| l.layer_name_as_c_str().ok() == Some(name)))
-        .unwrap_or(false)
-}
-
-fn create_instance(entry: &ash::Entry, validation: bool, log: &ValidationLog) -> Result<ash::Instance> {
-    let app = vk::ApplicationInfo::default()
-        .application_name(c"vkxform")
-        .engine_name(c"vkxform")
-        .api_version(vk::API_VERSION_1_1);
-    let layers = [VALIDATION_LAYER.as_ptr()];
-    let exts = [
-        ash::ext::debug_utils::NAME.as_ptr(),
-        ash::ext::validation_features::NAME.as_ptr(),
-    ];
-    let enables = [vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION];
-    let mut features = vk::ValidationFeaturesEXT::default().enabled_validation_features(&enables);
-    let mut debug = Messenger::create_info(log);
-    let mut info = vk::InstanceCreateInfo::default().application_info(&app);
-    if validation {
-        if !has_layer(entry, VALIDATION_LAYER) {
-            return Err(Error::Unsupported {
-                what:
-                    "VK_LAYER_KHRONOS_validation is not installed (apt-get install vulkan-validationlayers)"
-                        .into(),
-            });
-        }
-        info = info
-            .enabled_layer_names(&layers)
-            .enabled_extension_names(&exts)
-            .push_next(&mut features)
-            .push_next(&mut debug);
-    }
-    unsafe { entry.create_instance(&info, None) }.map_err(|r| match r {
-        vk::Result::ERROR_INCOMPATIBLE_DRIVER => Error::NoDevice {
-            reason: "no Vulkan driver is installed (VK_ERROR_INCOMPATIBLE_DRIVER)".into(),
-            hint: INSTALL_HINT.into(),
-        },
-        r => Error::vk("vkCreateInstance", "creating the Vulkan instance", r),
-    })
-}
-
-fn physical_devices(instance: &ash::Instance) -> Result<Vec<(vk::PhysicalDevice, DeviceInfo)>> {
-    let pds = unsafe { instance.enumerate_physical_devices() }.map_err(|r| match r {
-        vk::Result::ERROR_INITIALIZATION_FAILED => Error::NoDevice {
-            reason: "the Vulkan loader found no driver".into(),
-            hint: INSTALL_HINT.into(),
-        },
-        r => Error::vk("vkEnumeratePhysicalDevices", "listing devices", r),
-    })?;
-    pds.into_iter()
-        .enumerate()
-        .map(|(i, pd)| Ok((pd, device_select::describe(instance, pd, i)?)))
-        .collect()
-}
-
-/// Lists every Vulkan device with what vkxform knows about it, and which one
-/// [`Gpu::with_options`] would choose given `options` (and why).
-pub fn enumerate_devices(options: &GpuOptions) -> Result<(Vec<DeviceInfo>, Result<Choice>)> {
-    let entry = load_entry()?;
-    let log = ValidationLog::default();
-    let instance = create_instance(&entry, false, &log)?;
-    let result = physical_devices(&instance);
-    unsafe { instance.destroy_instance(None) };
-    let infos: Vec<DeviceInfo> = result?.into_iter().map(|(_, i)| i).collect();
-    let choice = device_select::choose(&infos, options.device.as_ref());
-    Ok((infos, choice))
 }
 
 impl Gpu {
     /// Creates a context on the preferred device, with options from the environment
     /// ([`GpuOptions::from_env`]). With no Vulkan driver this fails with [`Error::NoDevice`],
-    /// whose message says how to install one.
+    /// whose message says how to install one; a malformed `VKXFORM_*` variable is
+    /// [`Error::InvalidInput`] naming it.
     pub fn new() -> Result<Self> {
-        Self::with_options(GpuOptions::from_env())
+        Self::with_options(GpuOptions::from_env()?)
     }
 
     /// Creates a context with explicit options.
@@ -188,6 +118,7 @@ impl Gpu {
             let loader =
                 ash::ext::debug_utils::Instance::new(partial.entry.as_ref().expect("just set"), instance);
             let info = Messenger::create_info(&log);
+            // SAFETY: the log outlives the messenger (both owned by the `Gpu`, destroyed in order).
             let handle = unsafe { loader.create_debug_utils_messenger(&info, None) }
                 .ctx("vkCreateDebugUtilsMessengerEXT", "enabling validation")?;
             partial.messenger = Some(Messenger { loader, handle, log });
@@ -197,6 +128,7 @@ impl Gpu {
         let choice = device_select::choose(&infos, options.device.as_ref())?;
         let (physical, info) = devices[choice.chosen].clone();
 
+        // SAFETY: `physical` belongs to `instance`.
         let families = unsafe { instance.get_physical_device_queue_family_properties(physical) };
         let queue_family = families
             .iter()
@@ -214,21 +146,16 @@ impl Gpu {
         if use_import {
             dinfo = dinfo.enabled_extension_names(&ext_names);
         }
+        // SAFETY: the create info and what it points to live until the call returns.
         let device = unsafe { instance.create_device(physical, &dinfo, None) }
             .ctx("vkCreateDevice", "opening the device")?;
         partial.device = Some(device);
         let device = partial.device.as_ref().expect("just set");
+        // SAFETY: the family and index were requested at device creation.
         let queue = unsafe { device.get_device_queue(queue_family, 0) };
-        let host_import = use_import.then(|| {
-            let mut ext_props = vk::PhysicalDeviceExternalMemoryHostPropertiesEXT::default();
-            let mut props2 = vk::PhysicalDeviceProperties2::default().push_next(&mut ext_props);
-            unsafe { instance.get_physical_device_properties2(physical, &mut props2) };
-            HostImport {
-                fp: ash::ext::external_memory_host::Device::new(instance, device),
-                align: ext_props.min_imported_host_pointer_alignment.max(1),
-            }
-        });
+        let host_import = use_import.then(|| HostImport::new(instance, physical, device));
 
+        // SAFETY: `physical` belongs to `instance`.
         let props = unsafe { instance.get_physical_device_properties(physical) };
         let lim = &props.limits;
         if options.local_size > lim.max_compute_work_group_size[0]
@@ -248,35 +175,46 @@ impl Gpu {
             ShaderVariant::Auto => ShaderVariant::Lane,
             v => v,
         };
-        let kernels = Kernels::new(device, variant, options.local_size)?;
-        let mem_props = unsafe { instance.get_physical_device_memory_properties(physical) };
-        let memory = MemoryModel::new(
-            mem_props,
-            options.memory == MemoryStrategy::Staging,
-            options.force_flush,
-        );
-        let mut max_binding = u64::from(props.limits.max_storage_buffer_range);
+        let bindings = lim
+            .max_per_stage_descriptor_storage_buffers
+            .min(lim.max_descriptor_set_storage_buffers)
+            .min(MAX_LAYOUT_BINDINGS);
+        let mut max_binding = u64::from(lim.max_storage_buffer_range);
         if info.max_allocation_size > 0 {
             max_binding = max_binding.min(info.max_allocation_size);
         }
-        let mut max_groups = props.limits.max_compute_work_group_count[0];
+        let mut max_groups = lim.max_compute_work_group_count[0];
         if let Some(cap) = options.max_workgroups_per_dispatch {
             max_groups = max_groups.min(cap.max(1));
         }
         let limits = Limits {
             max_binding_bytes: max_binding,
             max_groups,
-            offset_align: props
-                .limits
+            offset_align: lim
                 .min_storage_buffer_offset_alignment
-                .max(props.limits.non_coherent_atom_size)
+                .max(lim.non_coherent_atom_size)
                 .max(64),
-            storage_align: props.limits.min_storage_buffer_offset_alignment.max(1),
+            storage_align: lim.min_storage_buffer_offset_alignment.max(1),
             max_allocation: if info.max_allocation_size > 0 {
                 info.max_allocation_size
             } else {
                 u64::MAX
             },
+        };
+        let memory = Memory::new(
+            instance,
+            device,
+            physical,
+            options.memory == MemoryStrategy::Staging,
+            options.force_flush,
+            lim.non_coherent_atom_size,
+        )?;
+        let pipelines = match Pipelines::new(device, variant, options.local_size, bindings) {
+            Ok(p) => p,
+            Err(e) => {
+                memory.destroy();
+                return Err(e);
+            }
         };
         let (entry, instance, messenger, device) = partial.take();
         Ok(Gpu {
@@ -288,71 +226,168 @@ impl Gpu {
             device,
             queue: Mutex::new(queue),
             queue_family,
-            kernels,
+            pipelines,
             memory,
-            counters: MemoryCounters::default(),
             pool: SlotPool::new(),
-            stuck_constants: Mutex::new(Vec::new()),
-            stuck_one_offs: Mutex::new(Vec::new()),
-            timed_out: std::sync::atomic::AtomicU64::new(0),
+            retired: Retirement::default(),
+            timeouts: AtomicU64::new(0),
             limits,
             options,
             host_import,
         })
     }
 
-    /// Waits, without a time limit, until the queue has finished all submitted work. Used only
-    /// where memory the device may still access is about to be handed back to the caller
-    /// after a timeout. Takes the queue lock, as `vkQueueWaitIdle` requires.
-    pub(crate) fn wait_queue_idle(&self) {
-        if let Ok(q) = self.queue.lock() {
-            // An error here means the device is lost: nothing runs any more either way.
-            let _ = unsafe { self.device.queue_wait_idle(*q) };
-        }
+    /// The logical device.
+    pub(crate) fn device(&self) -> &ash::Device {
+        &self.device
     }
 
-    /// After any timeout, waits for the queue before mapped memory is handed out again, and
-    /// frees what timed-out calls left behind.
-    pub(crate) fn settle_after_timeout(&self) {
-        if self.timed_out.load(Ordering::SeqCst) == 0 {
-            return;
-        }
-        self.wait_queue_idle();
-        self.reclaim_stuck_constants();
+    /// Device memory: allocation, counters, mapping rules.
+    pub(crate) fn memory(&self) -> &Memory {
+        &self.memory
     }
 
-    /// Frees what timed-out calls left behind once their work is done: one-off command pools
-    /// whose fence has signalled, then, when no stuck slot or one-off copy remains, their memory.
-    /// Never waits; does nothing until a wait has timed out.
-    pub(crate) fn reclaim_stuck_constants(&self) {
-        if self.timed_out.load(Ordering::SeqCst) == 0 {
-            return;
-        }
-        if let Ok(mut v) = self.stuck_one_offs.lock() {
-            v.retain(|&(pool, fence)| {
-                // An error means the device is lost: the fence never signals, keep the objects.
-                let done = matches!(unsafe { self.device.get_fence_status(fence) }, Ok(true));
-                if done {
-                    unsafe {
-                        self.device.destroy_fence(fence, None);
-                        self.device.destroy_command_pool(pool, None);
-                    }
-                }
-                !done
-            });
-            if !v.is_empty() {
-                return;
+    /// Limits the executor works within.
+    pub(crate) fn limits(&self) -> &Limits {
+        &self.limits
+    }
+
+    /// The compute pipelines.
+    pub(crate) fn pipelines(&self) -> &Pipelines {
+        &self.pipelines
+    }
+
+    /// The streaming slots.
+    pub(crate) fn pool(&self) -> &SlotPool {
+        &self.pool
+    }
+
+    /// Zero-copy import, where enabled and offered.
+    pub(crate) fn host_import(&self) -> Option<&HostImport> {
+        self.host_import.as_ref()
+    }
+
+    /// The queue family of the one queue.
+    pub(crate) fn queue_family(&self) -> u32 {
+        self.queue_family
+    }
+
+    /// A buffer of `size` bytes for `usage`, placed as asked.
+    pub(crate) fn create_buffer(
+        &self,
+        size: u64,
+        usage: vk::BufferUsageFlags,
+        placement: Placement,
+    ) -> Result<DeviceBuffer> {
+        self.memory.create(&self.device, size, usage, placement)
+    }
+
+    /// Frees a buffer the device no longer uses.
+    pub(crate) fn free_buffer(&self, b: DeviceBuffer) {
+        self.memory.free(&self.device, b);
+    }
+
+    /// Makes host writes to `b` visible to the device.
+    pub(crate) fn flush(&self, b: &DeviceBuffer) -> Result<()> {
+        self.memory.flush(&self.device, b)
+    }
+
+    /// Makes device writes to `b` visible to the host.
+    pub(crate) fn invalidate(&self, b: &DeviceBuffer) -> Result<()> {
+        self.memory.invalidate(&self.device, b)
+    }
+
+    /// The queue, under its lock. A panic elsewhere while the lock was held leaves the queue
+    /// itself intact, so a poisoned lock is recovered, never skipped: waits on the queue guard
+    /// caller memory.
+    fn queue(&self) -> std::sync::MutexGuard<'_, vk::Queue> {
+        self.queue.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+
+    /// Submits `cmd`; `fence` signals when it has finished.
+    pub(crate) fn submit_commands(
+        &self,
+        cmd: vk::CommandBuffer,
+        fence: vk::Fence,
+        during: &str,
+    ) -> Result<()> {
+        let cmds = [cmd];
+        let submit = vk::SubmitInfo::default().command_buffers(&cmds);
+        let queue = self.queue();
+        // SAFETY: the command buffer is recorded and not pending; the fence is unsignalled and
+        // not in use; the queue is externally synchronised by its lock.
+        unsafe { self.device.queue_submit(*queue, &[submit], fence) }.ctx("vkQueueSubmit", during)
+    }
+
+    /// Waits for `fence` with the configured timeout; a timeout is counted.
+    pub(crate) fn wait_fence(&self, fence: vk::Fence, during: &str) -> Result<()> {
+        let ns = u64::try_from(self.options.timeout.as_nanos()).unwrap_or(u64::MAX);
+        // SAFETY: the fence is alive while its owner waits on it.
+        match unsafe { self.device.wait_for_fences(&[fence], true, ns) } {
+            Ok(()) => Ok(()),
+            Err(vk::Result::TIMEOUT) => {
+                self.timeouts.fetch_add(1, Ordering::SeqCst);
+                Err(Error::Timeout {
+                    timeout: self.options.timeout,
+                    during: during.to_string(),
+                })
             }
+            Err(r) => Err(Error::vk("vkWaitForFences", during, r)),
         }
-        if self.pool.has_stuck(self) {
-            return;
+    }
+
+    /// Number of waits that timed out so far.
+    pub(crate) fn timeouts(&self) -> u64 {
+        self.timeouts.load(Ordering::SeqCst)
+    }
+
+    /// Waits, without a time limit, until the queue has finished all submitted work. Used only
+    /// where memory the device may still access is about to be handed back to the caller or
+    /// freed after a timeout.
+    pub(crate) fn wait_queue_idle(&self) {
+        let queue = self.queue();
+        // SAFETY: the queue is externally synchronised by its lock. An error means the device
+        // is lost: nothing runs any more either way.
+        let _ = unsafe { self.device.queue_wait_idle(*queue) };
+    }
+
+    /// Keeps what a timed-out call left behind until its fences signal.
+    pub(crate) fn retire(&self, r: Retired) {
+        self.retired.push(r);
+    }
+
+    /// Whether work that ran past its timeout may still be running.
+    pub(crate) fn has_retired(&self) -> bool {
+        !self.retired.is_empty()
+    }
+
+    /// Releases what finished timed-out work left behind. Never waits.
+    pub(crate) fn reclaim(&self) {
+        for r in self.retired.take_done(&self.device) {
+            self.release(r);
         }
-        if let Ok(mut v) = self.stuck_constants.lock() {
-            for (allocs, bytes) in v.drain(..) {
-                for a in allocs {
-                    unsafe { a.destroy(&self.device, &self.counters) };
-                }
-                self.pool.unreserve_bytes(bytes);
+    }
+
+    /// After a timeout, waits for the queue before mapped memory is handed out again, and
+    /// releases what timed-out calls left behind.
+    pub(crate) fn settle_after_timeout(&self) {
+        if self.has_retired() {
+            self.wait_queue_idle();
+            self.reclaim();
+        }
+    }
+
+    /// Releases the items of a retired entry whose work has finished.
+    fn release(&self, r: Retired) {
+        for item in r.items {
+            match item {
+                Retiree::Slot(s) => self.pool.release(*s),
+                Retiree::Buffer(b) => self.free_buffer(b),
+                // SAFETY: the entry's fences have signalled: nothing uses these any more.
+                Retiree::Fence(f) => unsafe { self.device.destroy_fence(f, None) },
+                // SAFETY: as above.
+                Retiree::CommandPool(p) => unsafe { self.device.destroy_command_pool(p, None) },
+                Retiree::Budget(bytes) => self.pool.unreserve_bytes(bytes),
             }
         }
     }
@@ -374,7 +409,7 @@ impl Gpu {
 
     /// The shader variant compiled for this device (never `Auto`).
     pub fn shader_variant(&self) -> ShaderVariant {
-        self.kernels.variant
+        self.pipelines.variant()
     }
 
     /// Whether large caller slices are read and written in place (`VK_EXT_external_memory_host`).
@@ -384,15 +419,17 @@ impl Gpu {
 
     /// Whether streamed buffers are mapped in place (`true`) or staged through copies.
     pub fn uses_direct_memory(&self) -> bool {
-        self.memory.direct
+        self.memory.direct()
     }
 
-    /// Streaming memory held now and at peak.
+    /// Device memory held now and at peak.
     pub fn memory_stats(&self) -> MemoryStats {
+        let (current, peak, imported, blocks) = self.memory.stats();
         MemoryStats {
-            current: self.counters.current.load(Ordering::SeqCst),
-            peak: self.counters.peak.load(Ordering::SeqCst),
-            imported: self.counters.imported.load(Ordering::SeqCst),
+            current,
+            peak,
+            imported,
+            blocks,
         }
     }
 
@@ -417,24 +454,17 @@ impl Gpu {
 
 impl Drop for Gpu {
     fn drop(&mut self) {
+        // SAFETY: after the wait nothing on the device runs; every object is destroyed once,
+        // children before the device, the device before the instance.
         unsafe {
             // Errors here mean the device is lost; everything is destroyed regardless.
             let _ = self.device.device_wait_idle();
+            for r in self.retired.take_all() {
+                self.release(r);
+            }
             self.pool.destroy(self);
-            if let Ok(mut v) = self.stuck_one_offs.lock() {
-                for (pool, fence) in v.drain(..) {
-                    self.device.destroy_fence(fence, None);
-                    self.device.destroy_command_pool(pool, None);
-                }
-            }
-            if let Ok(mut v) = self.stuck_constants.lock() {
-                for (allocs, _) in v.drain(..) {
-                    for a in allocs {
-                        a.destroy(&self.device, &self.counters);
-                    }
-                }
-            }
-            self.kernels.destroy(&self.device);
+            self.memory.destroy();
+            self.pipelines.destroy(&self.device);
             self.device.destroy_device(None);
             if let Some(m) = &self.messenger {
                 m.destroy();
@@ -466,6 +496,7 @@ impl Partial {
 
 impl Drop for Partial {
     fn drop(&mut self) {
+        // SAFETY: whatever exists was created here and is not used by anything else.
         unsafe {
             if let Some(d) = self.device.take() {
                 d.destroy_device(None);
@@ -485,7 +516,7 @@ impl Drop for Partial {
 }
 
 // The Vulkan handles inside are plain integers or ash dispatch tables; every piece of mutable
-// state (queue, pool, logs, counters) sits behind a Mutex or an atomic.
+// state (queue, pool, allocator, logs, counters) sits behind a Mutex or an atomic.
 const _: () = {
     const fn assert_send_sync<T: Send + Sync>() {}
     assert_send_sync::<Gpu>();

@@ -18,7 +18,7 @@ vec3 apply_checked(uint i, vec3 p) {
         || any_non_finite(m[0]) || any_non_finite(m[1]) || any_non_finite(m[2])
         || any_non_finite(m[3]);
     if (bad && i < pc.count) {
-        report_bad(i);
+        report_bad(0u, i);
     }
     return affine_apply(m, p);
 }

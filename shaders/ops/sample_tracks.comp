@@ -6,8 +6,8 @@
 //
 // Item i of the chunk is either (AT_MODE = 0) track (i0 + i) % ntracks at time
 // sample_times[j0 + (i0 + i) / ntracks], the pose layout out[j * ntracks + k]; or (AT_MODE = 1)
-// track track_index[i] at sample_times[i]. Out-of-range track indices and non-finite times are
-// reported through the status buffer.
+// track track[i] at time[i]. Out-of-range track indices (check 0) and non-finite times (check 1)
+// are reported through the status buffer.
 #extension GL_GOOGLE_include_directive : require
 #include "common.glsl"
 #include "math.glsl"
@@ -29,8 +29,9 @@ layout(std430, set = 0, binding = 1) readonly buffer Offsets { uint offsets[]; }
 layout(std430, set = 0, binding = 2) readonly buffer Times { float times[]; };
 layout(std430, set = 0, binding = 3) readonly buffer Keys { vec4 keys[]; };
 layout(std430, set = 0, binding = 4) readonly buffer SampleTimes { float sample_times[]; };
-layout(std430, set = 0, binding = 5) readonly buffer TrackIndex { uint track_index[]; };
-layout(std430, set = 0, binding = 6) writeonly buffer Dst { vec4 dst[]; };
+layout(std430, set = 0, binding = 5) readonly buffer Track { uint track[]; };
+layout(std430, set = 0, binding = 6) readonly buffer Time { float time[]; };
+layout(std430, set = 0, binding = 7) writeonly buffer Dst { vec4 dst[]; };
 
 // Largest float below 1.
 const float ONE_BELOW = 1.0 - 5.96046448e-8;
@@ -117,10 +118,17 @@ void main() {
     uint k;
     float t;
     if (AT_MODE != 0u) {
-        k = track_index[i];
-        t = sample_times[i];
-        if (k >= pc.ntracks || non_finite(t)) {
-            report_bad(i);
+        k = track[i];
+        t = time[i];
+        bool bad_track = k >= pc.ntracks;
+        bool bad_time = non_finite(t);
+        if (bad_track) {
+            report_bad(0u, i);
+        }
+        if (bad_time) {
+            report_bad(1u, i);
+        }
+        if (bad_track || bad_time) {
             k = 0u;
             t = 0.0;
         }

@@ -4,8 +4,8 @@
 //! virtual GPU > CPU implementation (lavapipe) > anything else. A device is usable when it
 //! speaks Vulkan 1.1 or later and has a compute queue.
 
+use crate::context::options::DeviceSelector;
 use crate::error::{Error, Result, INSTALL_HINT};
-use crate::options::DeviceSelector;
 use ash::vk;
 use serde::Serialize;
 

@@ -16,7 +16,7 @@ layout(std430, set = 0, binding = 2) readonly buffer Rot { vec4 rot[]; };
 vec3 apply_checked(uint i, vec3 v, vec3 t) {
     vec4 q = rot[i];
     if (quat_bad(q) && i < pc.count) {
-        report_bad(i);
+        report_bad(0u, i);
     }
     return quat_rotate(q, v) + t;
 }

@@ -22,8 +22,11 @@ void main() {
     float angle = angles[i];
     // Scale by the largest |component| first so that |axis|^2 neither overflows nor underflows.
     float m = max(max(abs(axis.x), abs(axis.y)), abs(axis.z));
-    if (m == 0.0 || any_non_finite(vec4(axis, angle))) {
-        report_bad(i);
+    if (m == 0.0 || any_non_finite(vec4(axis, 0.0))) {
+        report_bad(0u, i);
+    }
+    if (non_finite(angle)) {
+        report_bad(1u, i);
     }
     axis /= m;
     float len2 = dot(axis, axis);

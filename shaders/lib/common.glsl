@@ -1,8 +1,9 @@
 // Shared declarations for every vkxform kernel.
 //
-// Binding 0 is the status buffer: a kernel that validates its input records the lowest bad item
-// index of the chunk with atomicMin (the host initialises it to 0xFFFFFFFF). Bindings 1.. are the
-// streamed inputs, then outputs, in the order the host passes them.
+// Binding 0 is the status buffer: a kernel that validates its input records, for each of its
+// checks, the lowest bad item index of the chunk with atomicMin (the host initialises every slot
+// to 0xFFFFFFFF). Bindings 1.. are the kernel's table in its operation file (src/ops/*.rs), which
+// names each binding as the shader names its array; a test checks the two agree.
 //
 // Every push-constant block starts with PUSH_HEADER: `base` is the first unit (invocation) of this
 // dispatch inside the chunk (a chunk may need several dispatches when it has more workgroups than
@@ -16,7 +17,7 @@ layout(local_size_x_id = 0) in;
 #define PUSH_HEADER uint base; uint count; uint pad0; uint pad1
 
 layout(std430, set = 0, binding = 0) buffer Status {
-    uint first_bad;
+    uint first_bad[4];
 } status;
 
 // Invocation index of this lane inside the chunk.
@@ -24,9 +25,10 @@ uint unit_index(uint base) {
     return gl_GlobalInvocationID.x + base;
 }
 
-// Records item `i` of the chunk as invalid; the host reports the lowest one.
-void report_bad(uint i) {
-    atomicMin(status.first_bad, i);
+// Records item `i` of the chunk as failing check `check` (its position in the kernel's check
+// list); the host reports the lowest item, and for one item the first check.
+void report_bad(uint check, uint i) {
+    atomicMin(status.first_bad[check], i);
 }
 
 // True when `x` is NaN or infinite. Integer test, so it survives fast-math compilers.

@@ -25,8 +25,14 @@ void main() {
     vec4 a = qa[i];
     vec4 b = qb[i];
     float t = ts[i];
-    if (quat_bad(a) || quat_bad(b) || non_finite(t)) {
-        report_bad(i);
+    if (quat_bad(a)) {
+        report_bad(0u, i);
+    }
+    if (quat_bad(b)) {
+        report_bad(1u, i);
+    }
+    if (non_finite(t)) {
+        report_bad(2u, i);
     }
     a = quat_unit(a);
     b = quat_unit(b);

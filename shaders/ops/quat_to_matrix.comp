@@ -23,7 +23,7 @@ void main() {
     }
     vec4 q = src[i];
     if (quat_bad(q)) {
-        report_bad(i);
+        report_bad(0u, i);
     }
     mat3 r = quat_to_mat3(quat_unit(q));
     vec3 r0 = r[0], r1 = r[1], r2 = r[2];

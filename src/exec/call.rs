@@ -1,0 +1,271 @@
+//! The executor's job model: one [`Call`] runs one kernel over `items` items, with streamed
+//! inputs and outputs (host slices or device buffers) and constant data bound whole. Nothing
+//! here knows which operation it runs.
+
+use crate::error::Error;
+use crate::exec::pipelines::{PUSH_BYTES, PUSH_HEADER_BYTES};
+use crate::exec::spec::{KernelSpec, Modes};
+use crate::mem::DeviceBuffer;
+use ash::vk;
+
+/// Bytes of kernel parameters a call may push (after the header).
+pub(crate) const PARAM_BYTES: usize = PUSH_BYTES - PUSH_HEADER_BYTES;
+
+/// Kernel parameters (push constants after the header), by value.
+#[derive(Clone, Copy)]
+pub(crate) struct Params {
+    bytes: [u8; PARAM_BYTES],
+    len: usize,
+}
+
+impl Params {
+    /// No parameters.
+    pub(crate) const NONE: Params = Params {
+        bytes: [0; PARAM_BYTES],
+        len: 0,
+    };
+
+    /// The bytes of `value` (at most [`PARAM_BYTES`]; more is an internal error).
+    pub(crate) fn of<T: bytemuck::Pod>(value: &T) -> Params {
+        let b = bytemuck::bytes_of(value);
+        assert!(
+            b.len() <= PARAM_BYTES,
+            "kernel parameters of {} bytes exceed the {PARAM_BYTES} push-constant bytes",
+            b.len()
+        );
+        let mut bytes = [0; PARAM_BYTES];
+        bytes[..b.len()].copy_from_slice(b);
+        Params { bytes, len: b.len() }
+    }
+
+    /// The parameter bytes.
+    pub(crate) fn bytes(&self) -> &[u8] {
+        &self.bytes[..self.len]
+    }
+}
+
+/// A device buffer bound in place: the buffer, the byte offset of item 0, and (where it is
+/// vkxform's own memory) the buffer to flush and invalidate.
+#[derive(Clone, Copy)]
+pub(crate) struct Resident<'a> {
+    pub(crate) buffer: vk::Buffer,
+    pub(crate) offset: u64,
+    pub(crate) memory: Option<&'a DeviceBuffer>,
+}
+
+impl<'a> Resident<'a> {
+    /// `b` from its start.
+    pub(crate) fn of(b: &'a DeviceBuffer) -> Self {
+        Resident {
+            buffer: b.handle(),
+            offset: 0,
+            memory: Some(b),
+        }
+    }
+
+    /// The same buffer `bytes` further on.
+    pub(crate) fn advanced(self, bytes: u64) -> Self {
+        Resident {
+            offset: self.offset + bytes,
+            ..self
+        }
+    }
+}
+
+/// Where a streamed input comes from.
+#[derive(Clone, Copy)]
+pub(crate) enum Src<'a> {
+    /// The caller's bytes, `items * stride` long.
+    Host(&'a [u8]),
+    /// A device buffer.
+    Resident(Resident<'a>),
+}
+
+/// Where a streamed output goes.
+pub(crate) enum Dst<'a> {
+    /// The caller's bytes, `items * stride` long.
+    Host(&'a mut [u8]),
+    /// A device buffer.
+    Resident(Resident<'a>),
+}
+
+/// A streamed input at a binding.
+#[derive(Clone, Copy)]
+pub(crate) struct Input<'a> {
+    /// The argument it came from, as the public signature spells it.
+    pub(crate) name: &'static str,
+    pub(crate) binding: u32,
+    pub(crate) stride: usize,
+    pub(crate) data: Src<'a>,
+}
+
+/// A streamed output at a binding.
+pub(crate) struct Output<'a> {
+    pub(crate) binding: u32,
+    pub(crate) stride: usize,
+    pub(crate) data: Dst<'a>,
+}
+
+/// Data every item may read (e.g. keyframe tracks), bound whole for the whole call.
+#[derive(Clone, Copy)]
+pub(crate) struct Constant<'a> {
+    pub(crate) binding: u32,
+    pub(crate) data: ConstantData<'a>,
+}
+
+/// The bytes of a constant binding.
+#[derive(Clone, Copy)]
+pub(crate) enum ConstantData<'a> {
+    /// Uploaded for the call.
+    Host(&'a [u8]),
+    /// A device buffer bound in place, and the bytes of it to bind.
+    Resident(Resident<'a>, u64),
+}
+
+impl<'a> Constant<'a> {
+    /// Host bytes at `binding`, uploaded for the call.
+    pub(crate) fn host(binding: u32, bytes: &'a [u8]) -> Self {
+        Constant {
+            binding,
+            data: ConstantData::Host(bytes),
+        }
+    }
+
+    /// The first `bytes` of `buffer`, bound in place at `binding`.
+    pub(crate) fn resident(binding: u32, buffer: &'a DeviceBuffer, bytes: u64) -> Self {
+        Constant {
+            binding,
+            data: ConstantData::Resident(Resident::of(buffer), bytes),
+        }
+    }
+
+    /// Bytes the binding spans.
+    pub(crate) fn len(&self) -> u64 {
+        match self.data {
+            ConstantData::Host(b) => b.len() as u64,
+            ConstantData::Resident(_, len) => len,
+        }
+    }
+}
+
+/// Rewrites the kernel parameters for the chunk that starts at the given item.
+pub(crate) type ChunkHook<'a> = dyn Fn(usize, &mut [u8]) + Sync + 'a;
+
+/// A borrowed [`ChunkHook`].
+pub(crate) type PerChunk<'a> = &'a ChunkHook<'a>;
+
+/// What an operation adds to a call beyond its streams: modes, parameters, constant data and
+/// a per-chunk parameter hook; for operations without input streams, the item count.
+pub(crate) struct Launch<'a> {
+    pub(crate) modes: [u32; 4],
+    pub(crate) params: Params,
+    pub(crate) constants: Vec<Constant<'a>>,
+    pub(crate) per_chunk: Option<Box<ChunkHook<'a>>>,
+    /// Items of an operation whose output count does not follow an input's length.
+    pub(crate) items: Option<usize>,
+}
+
+impl<'a> Launch<'a> {
+    /// Default modes, no parameters.
+    pub(crate) fn plain() -> Self {
+        Launch {
+            modes: [0; 4],
+            params: Params::NONE,
+            constants: Vec::new(),
+            per_chunk: None,
+            items: None,
+        }
+    }
+
+    /// With `params` pushed.
+    pub(crate) fn params<T: bytemuck::Pod>(mut self, params: &T) -> Self {
+        self.params = Params::of(params);
+        self
+    }
+
+    /// In `modes`.
+    pub(crate) fn modes(mut self, modes: impl Modes) -> Self {
+        self.modes = modes.values();
+        self
+    }
+}
+
+/// One run of a kernel over `items` items.
+pub(crate) struct Call<'a> {
+    pub(crate) kernel: &'static KernelSpec,
+    pub(crate) modes: [u32; 4],
+    pub(crate) params: Params,
+    pub(crate) items: usize,
+    pub(crate) inputs: Vec<Input<'a>>,
+    pub(crate) outputs: Vec<Output<'a>>,
+    /// Whole buffers bound for every chunk.
+    pub(crate) constants: Vec<Constant<'a>>,
+    /// Per-chunk parameter hook (after `params` are copied in).
+    pub(crate) per_chunk: Option<PerChunk<'a>>,
+}
+
+impl Call<'_> {
+    /// `(binding, stride, resident)` of every streamed binding.
+    pub(crate) fn streams(&self) -> impl Iterator<Item = (u32, usize, Option<Resident<'_>>)> + '_ {
+        let ins = self.inputs.iter().map(|i| {
+            let r = match i.data {
+                Src::Resident(r) => Some(r),
+                Src::Host(_) => None,
+            };
+            (i.binding, i.stride, r)
+        });
+        let outs = self.outputs.iter().map(|o| {
+            let r = match &o.data {
+                Dst::Resident(r) => Some(*r),
+                Dst::Host(_) => None,
+            };
+            (o.binding, o.stride, r)
+        });
+        ins.chain(outs)
+    }
+
+    /// Whether any stream is bound in place.
+    pub(crate) fn has_resident(&self) -> bool {
+        self.streams().any(|s| s.2.is_some())
+    }
+
+    /// Highest binding number the call uses.
+    pub(crate) fn max_binding(&self) -> u32 {
+        self.streams()
+            .map(|s| s.0)
+            .chain(self.constants.iter().map(|c| c.binding))
+            .max()
+            .unwrap_or(0)
+    }
+}
+
+/// How a run failed: an error, or an item the kernel rejected (check slot, item index within
+/// the run), which the top of the executor turns into [`Error::InvalidInput`] naming the
+/// argument.
+#[derive(Debug)]
+pub(crate) enum Fault {
+    Error(Error),
+    Bad { check: usize, index: usize },
+}
+
+impl From<Error> for Fault {
+    fn from(e: Error) -> Self {
+        Fault::Error(e)
+    }
+}
+
+impl Fault {
+    /// The same fault with item indices `by` further on.
+    pub(crate) fn shifted(self, by: usize) -> Self {
+        match self {
+            Fault::Bad { check, index } => Fault::Bad {
+                check,
+                index: index + by,
+            },
+            e => e,
+        }
+    }
+}
+
+/// Result of the executor's internal steps.
+pub(crate) type RunResult<T = ()> = std::result::Result<T, Fault>;

@@ -1,0 +1,50 @@
+//! Every operation, one file per family, and the registry that lists them.
+//!
+//! An operation lives in its family's file: the kernel's [`KernelSpec`] (shader, bindings,
+//! checks), a launch function (host-side validation and parameters) and one `forms!`
+//! declaration that generates its public forms. Its CPU reference lives in [`crate::cpu`].
+//! [`OPERATIONS`] lists them all; pipelines, tests and the benchmark walk that list.
+
+pub mod affine;
+pub(crate) mod forms;
+pub mod interpolate;
+pub mod quat;
+pub mod sample;
+
+use crate::exec::spec::KernelSpec;
+pub use forms::Operation;
+
+/// Every operation, with its public forms.
+pub const OPERATIONS: &[Operation] = &[
+    affine::TRANSFORM_POINTS,
+    affine::TRANSFORM_VECTORS,
+    affine::TRANSFORM_NORMALS,
+    affine::TRANSFORM_POINTS_EACH,
+    quat::ROTATE_VECTORS,
+    quat::ROTATE_VECTORS_EACH,
+    quat::TRANSFORM_POINTS_RIGID_EACH,
+    quat::QUAT_MUL_EACH,
+    quat::QUAT_NORMALIZE_EACH,
+    quat::QUAT_INVERSE_EACH,
+    quat::QUATS_FROM_AXIS_ANGLE,
+    quat::QUATS_TO_MAT4,
+    quat::QUATS_TO_MAT3,
+    interpolate::SLERP_EACH,
+    interpolate::NLERP_EACH,
+    sample::SAMPLE_TRACKS,
+    sample::SAMPLE_POSES,
+    sample::SAMPLE_UPLOADED_TRACKS,
+    sample::SAMPLE_UPLOADED_POSES,
+    sample::SAMPLE_TRACKS_AT,
+];
+
+/// Every kernel the operations use, once each.
+pub(crate) fn kernels() -> Vec<&'static KernelSpec> {
+    let mut ks: Vec<&'static KernelSpec> = Vec::new();
+    for op in OPERATIONS {
+        if !ks.iter().any(|k| k.name == op.kernel.name) {
+            ks.push(op.kernel);
+        }
+    }
+    ks
+}
