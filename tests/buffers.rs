@@ -226,7 +226,7 @@ fn mapped_access_after_a_timeout_waits_for_the_device() {
             std::thread::sleep(std::time::Duration::from_millis(200));
             assert_eq!(dst.as_slice().unwrap(), &first[..]);
         }
-        Ok(()) => eprintln!("finished within 50 us; nothing to check"),
+        Ok(()) => panic!("256 MB of work finished within the 50 us timeout: no timeout to test"),
         Err(e) => panic!("{e}"),
     }
 }
@@ -254,10 +254,10 @@ fn staged_copies_that_time_out_free_their_memory_once_the_device_is_done() {
             Err(e) => panic!("{e}"),
         }
     }
-    if timeouts == 0 {
-        eprintln!("every copy finished within 1 ns; nothing to check");
-        return;
-    }
+    assert!(
+        timeouts > 0,
+        "every 24 MB copy finished within the 1 ns timeout: no timeout to test"
+    );
     // Each timed-out copy leaves its staging buffer, command pool and fence behind while the
     // device may still use them; a later call frees them once the device is done.
     std::thread::sleep(std::time::Duration::from_millis(500));

@@ -1,4 +1,5 @@
-//! Quaternion batch operations against glam, f64 and the lecture's own listings.
+//! Quaternion batch operations against glam, f64 and the listings of the row-vector text the
+//! README cites (Fulmański, "Podstawy grafiki 3D").
 mod common;
 
 use common::*;
@@ -456,9 +457,9 @@ fn axis_angle_and_matrices() {
     assert_no_validation_errors(gpu);
 }
 
-/// The lecture's listings, re-typed: QUATERNION, AxisToQuaternion, QuaternionRotationX, the
+/// That text's listings, re-typed: QUATERNION, AxisToQuaternion, QuaternionRotationX, the
 /// product, norm, conjugate, inverse, rotate = q v_q q^-1 and the matrix formula.
-mod lecture {
+mod listings {
     #[derive(Clone, Copy, Debug)]
     pub struct Quaternion {
         pub x: f32,
@@ -541,7 +542,7 @@ mod lecture {
         [r.x, r.y, r.z]
     }
 
-    /// The lecture's matrix M (row-vector form), rows as printed.
+    /// The text's matrix M (row-vector form), rows as printed.
     pub fn matrix(q: Quaternion) -> [[f32; 3]; 3] {
         let Quaternion { x, y, z, w } = q;
         [
@@ -564,20 +565,20 @@ mod lecture {
     }
 }
 
-fn to_glam(q: lecture::Quaternion) -> Quat {
+fn to_glam(q: listings::Quaternion) -> Quat {
     Quat::from_xyzw(q.x, q.y, q.z, q.w)
 }
 
 #[test]
-fn lecture_listings_match_the_gpu() {
+fn row_vector_listings_match_the_gpu() {
     let Some(gpu) = gpu() else { return };
     let mut r = rng(16);
     let n = 5_000;
     let axes: Vec<Vec3> = (0..n).map(|_| random_quat(&mut r).xyz().normalize()).collect();
     let angles: Vec<f32> = (0..n).map(|_| r.gen_range(-PI..PI)).collect();
     let gpu_q = gpu.quats_from_axis_angle(&axes, &angles).unwrap();
-    let lq: Vec<lecture::Quaternion> = (0..n)
-        .map(|i| lecture::axis_to_quaternion(axes[i].to_array(), angles[i]))
+    let lq: Vec<listings::Quaternion> = (0..n)
+        .map(|i| listings::axis_to_quaternion(axes[i].to_array(), angles[i]))
         .collect();
     for i in 0..n {
         assert_quat_close(
@@ -595,7 +596,7 @@ fn lecture_listings_match_the_gpu() {
             "QuaternionRotationX",
             i,
             xq[i],
-            to_glam(lecture::quaternion_rotation_x(angles[i])).as_dquat(),
+            to_glam(listings::quaternion_rotation_x(angles[i])).as_dquat(),
             2.0 * cq::bound::from_axis_angle(angles[i]),
         );
     }
@@ -608,7 +609,7 @@ fn lecture_listings_match_the_gpu() {
     let rotated = gpu.rotate_vectors_each(&q, &v).unwrap();
     let mats = gpu.quats_to_mat3(&q).unwrap();
     for i in 0..n {
-        let lp = lecture::Quaternion {
+        let lp = listings::Quaternion {
             x: p[i].x,
             y: p[i].y,
             z: p[i].z,
@@ -619,17 +620,17 @@ fn lecture_listings_match_the_gpu() {
             "product formula",
             i,
             prod[i],
-            to_glam(lecture::product(lp, lq[i])).as_dquat(),
+            to_glam(listings::product(lp, lq[i])).as_dquat(),
             2.0 * b,
         );
         assert_quat_close(
             "inverse = conj / |q|^2",
             i,
             inv[i],
-            to_glam(lecture::inverse(lp)).as_dquat(),
+            to_glam(listings::inverse(lp)).as_dquat(),
             4.0 * cq::bound::inverse(p[i]),
         );
-        let ln = lecture::norm(lp);
+        let ln = listings::norm(lp);
         assert_quat_close(
             "normalize = q / |q|",
             i,
@@ -637,7 +638,7 @@ fn lecture_listings_match_the_gpu() {
             Quat::from_xyzw(lp.x / ln, lp.y / ln, lp.z / ln, lp.w / ln).as_dquat(),
             2.0 * cq::bound::UNIT,
         );
-        let lr = lecture::rotate(v[i].to_array(), lq[i]);
+        let lr = listings::rotate(v[i].to_array(), lq[i]);
         assert_vec_close(
             "q v_q q^-1",
             i,
@@ -645,8 +646,8 @@ fn lecture_listings_match_the_gpu() {
             Vec3::from(lr).as_dvec3(),
             4.0 * cq::bound::rotate(v[i]),
         );
-        // The lecture's rows are glam's columns.
-        let lm = lecture::matrix(lq[i]);
+        // The text's rows are glam's columns.
+        let lm = listings::matrix(lq[i]);
         for (c, col) in [mats[i].x_axis, mats[i].y_axis, mats[i].z_axis]
             .into_iter()
             .enumerate()

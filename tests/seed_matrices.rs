@@ -1,4 +1,5 @@
-//! The lecture's matrices, typed in exactly as it prints them (row-vector form, p' = p M,
+//! The matrices of the row-vector text the README cites (Fulmański, "Podstawy grafiki 3D"),
+//! typed in exactly as it prints them (row-vector form, p' = p M,
 //! translation in the bottom row), give the same points as glam's constructors and the GPU.
 mod common;
 
@@ -64,7 +65,7 @@ fn child_to_parent(i: Vec3, j: Vec3, k: Vec3, t: Vec3) -> [[f32; 4]; 4] {
     ]
 }
 
-/// Each lecture matrix with the glam constructor that must equal it byte for byte.
+/// Each of the text's matrices with the glam constructor that must equal it byte for byte.
 fn cases() -> Vec<(&'static str, [[f32; 4]; 4], Mat4)> {
     let (i, j, k) = (
         Vec3::new(0.0, 1.0, 0.0),
@@ -95,7 +96,7 @@ fn cases() -> Vec<(&'static str, [[f32; 4]; 4], Mat4)> {
 }
 
 #[test]
-fn lecture_matrices_are_byte_identical_to_glam() {
+fn row_vector_matrices_are_byte_identical_to_glam() {
     for (name, rows, glam_m) in cases() {
         let from_rows = row_vector::from_rows(rows);
         assert_eq!(
@@ -110,7 +111,7 @@ fn lecture_matrices_are_byte_identical_to_glam() {
             .fold(0.0f32, f32::max);
         assert!(
             diff <= 1e-7,
-            "{name}: lecture matrix differs from glam's constructor by {diff}\n{from_rows}\n{glam_m}"
+            "{name}: the row-vector matrix differs from glam's constructor by {diff}\n{from_rows}\n{glam_m}"
         );
         assert_eq!(row_vector::to_rows(&from_rows), rows);
     }
@@ -124,10 +125,10 @@ fn row_vector_products_match_glam_and_gpu() {
         let m = row_vector::from_rows(rows);
         let on_gpu = gpu.transform_points(&m, &points).unwrap();
         for (n, p) in points.iter().enumerate() {
-            let lecture = row_vector::transform_point(*p, &rows);
+            let row_form = row_vector::transform_point(*p, &rows);
             let b = cpu::bound::point(&m, *p);
-            assert_within(name, n, lecture, glam_m.transform_point3(*p).as_dvec3(), 2.0 * b);
-            assert_within(name, n, on_gpu[n], lecture.as_dvec3(), 2.0 * b);
+            assert_within(name, n, row_form, glam_m.transform_point3(*p).as_dvec3(), 2.0 * b);
+            assert_within(name, n, on_gpu[n], row_form.as_dvec3(), 2.0 * b);
         }
     }
     // Concatenation: p (A B) applies A first; in glam that is B * A.

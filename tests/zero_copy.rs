@@ -107,3 +107,84 @@ fn imported_slices_match_the_copy_path_at_every_alignment_and_length() {
         assert_no_validation_errors(&copy);
     }
 }
+
+/// Imported inputs are read in place, by their enclosing pages: neither the slice nor anything
+/// around it on those pages is written, whatever its alignment and length.
+#[test]
+fn imported_inputs_and_their_neighbours_are_never_written() {
+    let Some(gpu) = gpu_with(GpuOptions {
+        zero_copy: true,
+        zero_copy_min_bytes: 0,
+        ..test_options()
+    }) else {
+        return;
+    };
+    let mut r = rng(5);
+    let m = random_affine(&mut r);
+    let guard = Vec3::splat(-7.5);
+    let mut big = vec![guard; 40_000];
+    let inner = random_points(6, 30_000, 20.0);
+    let q = random_quat(&mut r);
+    for start in [0usize, 1, 3, 1000, 4096] {
+        for len in [4usize, 255, 4097, 20_001] {
+            big.fill(guard);
+            big[start..start + len].copy_from_slice(&inner[..len]);
+            let before = big.clone();
+            let p = &big[start..start + len];
+            let moved = gpu.transform_points(&m, p).unwrap();
+            let turned = gpu.rotate_vectors(q, p).unwrap();
+            let each = gpu.transform_points_each(&vec![m; len], p).unwrap();
+            assert_eq!(moved, each, "{start} {len}");
+            assert_eq!(moved.len(), len);
+            assert_eq!(turned.len(), len);
+            assert!(
+                big == before,
+                "input or its neighbours written: start {start}, len {len}"
+            );
+        }
+    }
+    assert!(!gpu.uses_zero_copy() || gpu.memory_stats().imported > 0);
+    assert_no_validation_errors(&gpu);
+}
+
+/// When a wait times out with caller memory imported (the input and the returned `Vec`), the
+/// call waits for the device before it returns: memory freed by the failed call and handed out
+/// again is never written by the device afterwards.
+#[test]
+fn a_timeout_with_imported_memory_waits_before_the_memory_is_released() {
+    let Some(gpu) = gpu_with(GpuOptions {
+        zero_copy: true,
+        timeout: std::time::Duration::from_nanos(1),
+        ..test_options()
+    }) else {
+        return;
+    };
+    if !gpu.uses_zero_copy() {
+        eprintln!(
+            "{}: no VK_EXT_external_memory_host; nothing is imported",
+            gpu.device_info().name
+        );
+        return;
+    }
+    let n = 4_000_000;
+    let p = random_points(7, n, 10.0);
+    let mut timeouts = 0;
+    for _ in 0..3 {
+        match gpu.transform_points(&glam::Mat4::from_translation(Vec3::ONE), &p) {
+            Err(vkxform::Error::Timeout { .. }) => timeouts += 1,
+            Ok(_) => {}
+            Err(e) => panic!("{e}"),
+        }
+        // The freed result's pages are likely handed out again right away.
+        let fresh = vec![Vec3::splat(3.0); n];
+        std::thread::sleep(std::time::Duration::from_millis(150));
+        assert!(
+            fresh.iter().all(|v| *v == Vec3::splat(3.0)),
+            "the device wrote into memory after the call returned"
+        );
+    }
+    assert!(
+        timeouts > 0,
+        "48 MB finished within 1 ns three times: no timeout to test"
+    );
+}

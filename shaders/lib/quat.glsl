@@ -3,7 +3,7 @@
 #include "math.glsl"
 
 // Quaternion math shared by the quaternion kernels. Quaternions are vec4(x, y, z, w): vector part
-// in xyz, scalar part in w, as in the lecture and glam.
+// in xyz, scalar part in w, as glam stores them.
 
 // Hamilton (Grassman) product a b: (r1 r2 - v1.v2, r1 v2 + r2 v1 + v1 x v2). Rotation b first.
 vec4 quat_mul(vec4 a, vec4 b) {

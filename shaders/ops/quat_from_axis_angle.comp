@@ -1,6 +1,6 @@
 #version 450
-// q_i = (sin(a_i / 2) * normalize(axis_i), cos(a_i / 2)): the lecture's AxisToQuaternion with the
-// axis normalised first. A zero or non-finite axis, or a non-finite angle, is reported.
+// q_i = (sin(a_i / 2) * normalize(axis_i), cos(a_i / 2)): the axis-angle quaternion, with the axis
+// normalised first. A zero or non-finite axis, or a non-finite angle, is reported.
 #extension GL_GOOGLE_include_directive : require
 #include "common.glsl"
 #include "math.glsl"

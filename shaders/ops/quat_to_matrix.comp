@@ -1,6 +1,6 @@
 #version 450
-// The lecture's rotation matrix of q = (x, y, z, w), for q normalised first (so any non-zero q
-// gives a pure rotation). Its rows, in the lecture's row-vector form, are glam's columns, so the
+// The rotation matrix of q = (x, y, z, w), for q normalised first (so any non-zero q gives a pure
+// rotation). Its rows in the row-vector form (p' = p M) are glam's columns, so the
 // 3x3 block is written column by column as glam stores it. `MAT3_OUT != 0` writes 9 floats per item
 // (glam Mat3), else 16 (glam Mat4 with zero translation).
 #extension GL_GOOGLE_include_directive : require

@@ -26,6 +26,10 @@ pub struct ValidationMessage {
     pub severity: Severity,
     /// The layer's text, with its message id.
     pub text: String,
+    /// Name of the thread whose Vulkan call the layer reported on (the layer reports during
+    /// the call), where the thread has a name: tests use it to attribute a message to the test
+    /// that caused it when several tests share one `Gpu`.
+    pub thread: Option<String>,
 }
 
 /// Messages collected by the messenger callback; shared with the callback through a raw pointer
@@ -117,6 +121,11 @@ unsafe extern "system" fn callback(
     if severity == Severity::Error {
         eprintln!("vkxform: validation error: {text}");
     }
-    log.push(ValidationMessage { severity, text });
+    let thread = std::thread::current().name().map(str::to_string);
+    log.push(ValidationMessage {
+        severity,
+        text,
+        thread,
+    });
     vk::FALSE
 }

@@ -32,19 +32,13 @@ pub fn transform_points_rigid_each(rot: &[Quat], trans: &[Vec3], p: &[Vec3]) -> 
         .collect()
 }
 
-/// a_i b_i (glam `Quat * Quat`).
+/// a_i b_i (glam `Quat * Quat`); zero or non-finite inputs are errors, as everywhere.
 pub fn quat_mul_each(a: &[Quat], b: &[Quat]) -> Result<Vec<Quat>> {
     check_len("b", b.len(), "a", a.len())?;
     (0..a.len())
         .map(|i| {
             for (arg, q) in [("a", a[i]), ("b", b[i])] {
-                if !q.is_finite() {
-                    return Err(Error::invalid(
-                        arg,
-                        Some(i),
-                        "quaternion has a NaN or infinite component",
-                    ));
-                }
+                unit_quat(q, arg, Some(i))?;
             }
             Ok(a[i] * b[i])
         })

@@ -8,9 +8,10 @@
 //!   Should rounding put a mapped time outside the range (only possible within
 //!   one ulp of the seam), it is snapped to `t0`.
 //!
-//! Inside the range the segment is found by binary search (upper bound):
-//! `times[i] <= t < times[i + 1]`, local `u = (t - times[i]) / (times[i + 1] - times[i])`
-//! in `[0, 1)`. `u == 0` (a time equal to a key time) returns that key bit for bit;
+//! Inside the range the segment `times[i] <= t < times[i + 1]` is found as on the device:
+//! first guessed from the track's key spacing and checked against the two key times, and only
+//! where the guess misses by a binary search (upper bound). Either way the segment is the
+//! same. The local `u = (t - times[i]) / (times[i + 1] - times[i])` is in `[0, 1)`. `u == 0` (a time equal to a key time) returns that key bit for bit;
 //! [`Interpolation::Step`] returns key `i`; Slerp / Nlerp interpolate rotations with
 //! [`slerp_f32`] / [`nlerp_f32`]; translation and scale are always linear
 //! (except with Step).

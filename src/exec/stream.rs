@@ -143,6 +143,8 @@ impl Gpu {
             let len = chunk.min(n - start);
             self.submit(call, layout, &w.slots[s].slot, start, len, w.constants.as_mut())?;
             w.slots[s].pending = Some((start, len));
+            #[cfg(test)]
+            tests::maybe_panic();
         }
         // Finish in submission order so the lowest bad index is the one reported.
         for k in 0..nslots {
@@ -252,5 +254,57 @@ impl Gpu {
             };
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use crate::context::{Gpu, GpuOptions};
+    use std::cell::Cell;
+
+    thread_local! {
+        /// Panic right after the next chunk is submitted (fault injection for the guards).
+        static PANIC_AFTER_SUBMIT: Cell<bool> = const { Cell::new(false) };
+    }
+
+    pub(crate) fn maybe_panic() {
+        if PANIC_AFTER_SUBMIT.with(|p| p.replace(false)) {
+            panic!("injected after a submission");
+        }
+    }
+
+    /// A panic while chunks are on the device unwinds through the guards: the slots come back
+    /// after their fences, the imports wait for the device before they are freed, and the
+    /// context stays usable.
+    #[test]
+    fn a_panic_mid_call_leaves_nothing_the_device_still_uses() {
+        let gpu = Gpu::with_options(GpuOptions {
+            validation: true,
+            zero_copy_min_bytes: 0,
+            ..GpuOptions::default()
+        })
+        .expect("a Vulkan device for the tests");
+        let n = 3_000_001;
+        let p: Vec<glam::Vec3> = (0..n).map(|i| glam::Vec3::splat(i as f32)).collect();
+        let m = glam::Mat4::from_translation(glam::Vec3::ONE);
+        let want = gpu.transform_points(&m, &p).unwrap();
+        let waits = super::super::zero_copy::tests::import_waits();
+        PANIC_AFTER_SUBMIT.with(|f| f.set(true));
+        let caught = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| gpu.transform_points(&m, &p)));
+        assert!(caught.is_err(), "the injected panic did not happen");
+        if gpu.uses_zero_copy() {
+            assert_eq!(
+                super::super::zero_copy::tests::import_waits(),
+                waits + 1,
+                "the imports were freed without waiting for the device"
+            );
+        }
+        assert!(!gpu.has_retired(), "a slot was left with work on the device");
+        assert_eq!(gpu.transform_points(&m, &p).unwrap(), want);
+        assert!(
+            gpu.validation_errors().is_empty(),
+            "{:?}",
+            gpu.validation_errors()
+        );
     }
 }

@@ -21,6 +21,8 @@ struct Imports<'g> {
 impl Drop for Imports<'_> {
     fn drop(&mut self) {
         if !self.settled {
+            #[cfg(test)]
+            tests::WAITS.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
             self.gpu.wait_queue_idle();
         }
         for (b, _) in self.buffers.drain(..).flatten() {
@@ -185,5 +187,17 @@ impl Gpu {
             result = self.run_streams(&mut tail).map_err(|f| f.shifted(main));
         }
         result
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+
+    /// How often an import guard waited for the device before freeing.
+    pub(crate) static WAITS: AtomicUsize = AtomicUsize::new(0);
+
+    pub(crate) fn import_waits() -> usize {
+        WAITS.load(Ordering::SeqCst)
     }
 }

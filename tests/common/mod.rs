@@ -43,15 +43,27 @@ pub fn gpu() -> Option<&'static Gpu> {
     GPU.get_or_init(|| gpu_with(test_options())).as_ref()
 }
 
-/// Fails if the validation layer reported any error so far.
+/// Fails if the validation layer reported an error caused by this test: one raised on this
+/// test's thread, on a thread named `<test>/...`, or on an unnamed thread (which cannot be
+/// told apart). Errors of other tests sharing the `Gpu` are left for those tests to report.
 pub fn assert_no_validation_errors(gpu: &Gpu) {
-    let errors = gpu.validation_errors();
+    let me = std::thread::current().name().map(str::to_string);
+    let mine = |t: &Option<String>| match (t, &me) {
+        (None, _) => true,
+        (Some(t), Some(me)) => t == me || t.starts_with(&format!("{me}/")),
+        (Some(_), None) => false,
+    };
+    let errors: Vec<_> = gpu
+        .validation_errors()
+        .into_iter()
+        .filter(|m| mine(&m.thread))
+        .collect();
     assert!(
         errors.is_empty(),
         "validation errors:\n{}",
         errors
             .iter()
-            .map(|m| m.text.as_str())
+            .map(|m| format!("[{}] {}", m.thread.as_deref().unwrap_or("unnamed thread"), m.text))
             .collect::<Vec<_>>()
             .join("\n")
     );

@@ -21,7 +21,7 @@ use vkxform::{cpu, Gpu, RotationTracks, SampleOptions};
 #[derive(Args)]
 pub struct BenchArgs {
     /// Operations: affine, rotate, rigid, slerp, sample, sample_uneven, copy, all
-    /// (comma-separated). `sample` samples 1,000 rotation tracks of 1,000 evenly spaced keys
+    /// (comma-separated; the registered operation's name, e.g. transform_points, works too). `sample` samples 1,000 rotation tracks of 1,000 evenly spaced keys
     /// each at n / 1,000 times (n samples in all), `sample_uneven` the same with unevenly spaced
     /// keys; `copy` copies n points between two device buffers, the device's bandwidth ceiling.
     #[arg(long, default_value = "all")]
@@ -40,16 +40,76 @@ pub struct BenchArgs {
     json: Option<std::path::PathBuf>,
 }
 
-/// Operations the benchmark knows.
-const OPS: [&str; 7] = [
-    "affine",
-    "rotate",
-    "rigid",
-    "slerp",
-    "sample",
-    "sample_uneven",
-    "copy",
+/// A benchmark scenario: its name in `--op`, the registered operation it measures (its name
+/// is accepted in `--op` too) and the function that measures it.
+struct Scenario {
+    name: &'static str,
+    operation: &'static str,
+    run: fn(&Gpu, usize, usize, &mut Vec<Row>) -> CliResult,
+}
+
+/// Every scenario, in the order `--op all` runs them. `copy` measures no operation but the
+/// device's own copy, the bandwidth ceiling.
+const SCENARIOS: &[Scenario] = &[
+    Scenario {
+        name: "affine",
+        operation: "transform_points",
+        run: bench_affine,
+    },
+    Scenario {
+        name: "rotate",
+        operation: "rotate_vectors",
+        run: bench_rotate,
+    },
+    Scenario {
+        name: "rigid",
+        operation: "transform_points_rigid_each",
+        run: bench_rigid,
+    },
+    Scenario {
+        name: "slerp",
+        operation: "slerp_each",
+        run: bench_slerp,
+    },
+    Scenario {
+        name: "sample",
+        operation: "sample_tracks",
+        run: |g, n, r, rows| bench_sample(g, n, r, rows, false),
+    },
+    Scenario {
+        name: "sample_uneven",
+        operation: "sample_tracks",
+        run: |g, n, r, rows| bench_sample(g, n, r, rows, true),
+    },
+    Scenario {
+        name: "copy",
+        operation: "",
+        run: bench_copy,
+    },
 ];
+
+/// The scenarios `--op` names (scenario or operation names, comma-separated, or `all`).
+fn scenarios(op: &str) -> CliResult<Vec<&'static Scenario>> {
+    if op == "all" {
+        return Ok(SCENARIOS.iter().collect());
+    }
+    op.split(',')
+        .map(str::trim)
+        .map(|name| {
+            SCENARIOS
+                .iter()
+                .find(|s| s.name == name || (!s.operation.is_empty() && s.operation == name))
+                .ok_or_else(|| {
+                    let known: Vec<&str> = SCENARIOS.iter().map(|s| s.name).collect();
+                    format!(
+                        "--op: unknown operation `{name}` (known: {}, all)",
+                        known.join(", ")
+                    )
+                    .into()
+                })
+        })
+        .collect()
+}
 
 /// One measured path.
 #[derive(Serialize, Clone)]
@@ -573,15 +633,7 @@ fn print_table(report: &Report) {
 /// Runs `vkxform bench`.
 pub fn run(args: &BenchArgs) -> CliResult {
     let sizes = parse_sizes(&args.n)?;
-    let ops: Vec<&str> = if args.op == "all" {
-        OPS.to_vec()
-    } else {
-        let ops: Vec<&str> = args.op.split(',').map(str::trim).collect();
-        if let Some(bad) = ops.iter().find(|o| !OPS.contains(o)) {
-            return Err(format!("--op: unknown operation `{bad}` (known: {}, all)", OPS.join(", ")).into());
-        }
-        ops
-    };
+    let ops = scenarios(&args.op)?;
     let gpu = Gpu::with_options(crate::gpu_options(args.device.as_deref())?)?;
     let info = gpu.device_info();
     let bar = ProgressBar::new((ops.len() * sizes.len()) as u64);
@@ -592,17 +644,8 @@ pub fn run(args: &BenchArgs) -> CliResult {
     let mut rows = Vec::new();
     for op in &ops {
         for &n in &sizes {
-            bar.set_message(format!("{op} n={n}"));
-            match *op {
-                "affine" => bench_affine(&gpu, n, args.runs, &mut rows)?,
-                "rotate" => bench_rotate(&gpu, n, args.runs, &mut rows)?,
-                "rigid" => bench_rigid(&gpu, n, args.runs, &mut rows)?,
-                "slerp" => bench_slerp(&gpu, n, args.runs, &mut rows)?,
-                "sample" => bench_sample(&gpu, n, args.runs, &mut rows, false)?,
-                "sample_uneven" => bench_sample(&gpu, n, args.runs, &mut rows, true)?,
-                "copy" => bench_copy(&gpu, n, args.runs, &mut rows)?,
-                _ => unreachable!("checked above"),
-            }
+            bar.set_message(format!("{} n={n}", op.name));
+            (op.run)(&gpu, n, args.runs, &mut rows)?;
             bar.inc(1);
         }
     }
@@ -635,4 +678,24 @@ pub fn run(args: &BenchArgs) -> CliResult {
         eprintln!("wrote {}", path.display());
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::SCENARIOS;
+
+    /// Every scenario measures a registered operation (by its registry name), and every name is
+    /// unique.
+    #[test]
+    fn scenarios_measure_registered_operations() {
+        for s in SCENARIOS {
+            assert!(
+                s.operation.is_empty() || vkxform::OPERATIONS.iter().any(|o| o.name == s.operation),
+                "scenario `{}` names `{}`, which is not registered",
+                s.name,
+                s.operation
+            );
+            assert_eq!(SCENARIOS.iter().filter(|t| t.name == s.name).count(), 1);
+        }
+    }
 }

@@ -1,0 +1,382 @@
+//! Every registered operation x every form x memory strategy x shader variant x zero-copy on
+//! and off, on random data against the CPU reference; and a bad element named identically by
+//! every form, with the caller's buffers untouched.
+mod common;
+
+use common::*;
+use glam::{Mat3, Mat4, Quat, Vec3, Vec4};
+use rand::Rng;
+use std::collections::BTreeSet;
+use vkxform::cpu::{quat as cq, sample as cs, slerp as csl};
+use vkxform::{
+    cpu, Error, Gpu, GpuOptions, MemoryStrategy, RotationTracks, SampleOptions, ShaderVariant,
+    TransformTracks, Vec3Tracks, OPERATIONS,
+};
+
+/// Items per case: not a multiple of any kernel unit, and enough for zero-copy to import the
+/// head and copy the tail.
+const N: usize = 1_003;
+
+/// The forms each case ran, by operation.
+type Seen = std::collections::BTreeMap<&'static str, BTreeSet<&'static str>>;
+
+/// Largest component difference of two f32 sequences, relative to the larger magnitude.
+fn max_rel(a: &[f32], b: &[f32]) -> f32 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs() / x.abs().max(y.abs()).max(1.0))
+        .fold(0.0, f32::max)
+}
+
+fn floats<T: bytemuck::Pod>(v: &[T]) -> &[f32] {
+    bytemuck::cast_slice(v)
+}
+
+/// Quaternions compare up to sign.
+fn quat_rel(a: &[Quat], b: &[Quat]) -> f32 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| {
+            let (x, y) = (Vec4::from(*x), Vec4::from(*y));
+            (x - y).abs().max_element().min((x + y).abs().max_element())
+        })
+        .fold(0.0, f32::max)
+}
+
+/// Runs the forms of one operation, checks they agree bit for bit and returns the result.
+macro_rules! forms {
+    ($seen:expr, $name:literal, $gpu:expr, plain: $plain:expr, into: |$o:ident| $into:expr,
+     $(in_place: ($t:ident = $init:expr) => $ip:expr,)? buf: |$dst:ident| $buf:expr) => {{
+        let seen = $seen.entry($name).or_default();
+        let plain = $plain.unwrap();
+        seen.insert($name);
+        let mut $o = vec![Default::default(); plain.len()];
+        $into.unwrap();
+        assert!($o == plain, "{}_into differs from {}", $name, $name);
+        seen.insert(concat!($name, "_into"));
+        $(
+            let mut $t = $init;
+            $ip.unwrap();
+            assert!($t == plain, "{}_in_place differs", $name);
+            seen.insert(concat!($name, "_in_place"));
+        )?
+        let mut $dst = $gpu.buffer(plain.len()).unwrap();
+        $buf.unwrap();
+        assert!($dst.read().unwrap() == plain, "{}_buf differs", $name);
+        seen.insert(concat!($name, "_buf"));
+        plain
+    }};
+}
+
+/// The argument and index of an `InvalidInput` error.
+fn named(e: Error) -> (String, Option<usize>) {
+    match e {
+        Error::InvalidInput { argument, index, .. } => (argument, index),
+        other => panic!("expected InvalidInput, got {other}"),
+    }
+}
+
+/// Every form of one operation rejects the same bad element with the same argument and index,
+/// and leaves `out` / the in-place data as they were.
+macro_rules! bad {
+    ($want:expr, $name:literal, $gpu:expr, plain: $plain:expr, into: |$o:ident $(: $ot:ty)?| $into:expr,
+     $(in_place: ($t:ident = $init:expr) => $ip:expr,)? buf: |$dst:ident| $buf:expr) => {{
+        let want: (&str, Option<usize>) = $want;
+        let got = named($plain.unwrap_err());
+        assert_eq!((got.0.as_str(), got.1), want, "{}", $name);
+        let mut $o $(: $ot)? = vec![Default::default(); N];
+        let before = $o.clone();
+        let got = named($into.unwrap_err());
+        assert_eq!((got.0.as_str(), got.1), want, "{}_into", $name);
+        assert!($o == before, "{}_into changed `out`", $name);
+        $(
+            let mut $t = $init;
+            let before = $t.clone();
+            let got = named($ip.unwrap_err());
+            assert_eq!((got.0.as_str(), got.1), want, "{}_in_place", $name);
+            assert!($t == before, "{}_in_place changed its data", $name);
+        )?
+        let mut $dst = $gpu.buffer(N).unwrap();
+        let got = named($buf.unwrap_err());
+        assert_eq!((got.0.as_str(), got.1), want, "{}_buf", $name);
+    }};
+}
+
+fn tracks(seed: u64, n: usize, keys: usize) -> (RotationTracks, TransformTracks) {
+    let mut r = rng(seed);
+    let times: Vec<Vec<f32>> = (0..n)
+        .map(|_| {
+            let mut t = 0.0;
+            (0..keys)
+                .map(|_| {
+                    t += r.gen_range(0.01..0.5);
+                    t
+                })
+                .collect()
+        })
+        .collect();
+    let rot: Vec<Vec<Quat>> = (0..n)
+        .map(|_| (0..keys).map(|_| random_quat(&mut r)).collect())
+        .collect();
+    let vecs: Vec<Vec<Vec3>> = (0..n).map(|_| random_points(r.gen(), keys, 3.0)).collect();
+    let rt = RotationTracks::new(times.iter().zip(&rot).map(|(t, k)| (&t[..], &k[..]))).unwrap();
+    let vt = Vec3Tracks::new(times.iter().zip(&vecs).map(|(t, k)| (&t[..], &k[..]))).unwrap();
+    let st = Vec3Tracks::new(times.iter().zip(&vecs).map(|(t, k)| (&t[..], &k[..]))).unwrap();
+    (rt.clone(), TransformTracks::new(rt, vt, st).unwrap())
+}
+
+/// All operations on one context.
+fn all_operations(gpu: &Gpu, seen: &mut Seen) {
+    let mut r = rng(42);
+    let m = random_affine(&mut r);
+    let q = random_quat(&mut r);
+    let p = random_points(1, N, 50.0);
+    let ms: Vec<Mat4> = (0..N).map(|_| random_affine(&mut r)).collect();
+    let qs: Vec<Quat> = (0..N)
+        .map(|_| random_quat(&mut r) * r.gen_range(0.5..2.0))
+        .collect();
+    let qb: Vec<Quat> = (0..N).map(|_| random_quat(&mut r)).collect();
+    let t: Vec<f32> = (0..N).map(|_| r.gen_range(-0.5..1.5)).collect();
+    let angles: Vec<f32> = (0..N).map(|_| r.gen_range(-7.0..7.0)).collect();
+    let buf = |v: &[Vec3]| gpu.buffer_from(v).unwrap();
+    let (bp, bms, bqs, bqb, bt) = (
+        buf(&p),
+        gpu.buffer_from(&ms).unwrap(),
+        gpu.buffer_from(&qs).unwrap(),
+        gpu.buffer_from(&qb).unwrap(),
+        gpu.buffer_from(&t).unwrap(),
+    );
+
+    let got = forms!(seen, "transform_points", gpu, plain: gpu.transform_points(&m, &p),
+        into: |o| gpu.transform_points_into(&m, &p, &mut o),
+        in_place: (d = p.clone()) => gpu.transform_points_in_place(&m, &mut d),
+        buf: |dst| gpu.transform_points_buf(&m, &bp, &mut dst));
+    assert!(max_rel(floats(&got), floats(&cpu::transform_points(&m, &p).unwrap())) < 1e-5);
+    let got = forms!(seen, "transform_vectors", gpu, plain: gpu.transform_vectors(&m, &p),
+        into: |o| gpu.transform_vectors_into(&m, &p, &mut o),
+        in_place: (d = p.clone()) => gpu.transform_vectors_in_place(&m, &mut d),
+        buf: |dst| gpu.transform_vectors_buf(&m, &bp, &mut dst));
+    assert!(max_rel(floats(&got), floats(&cpu::transform_vectors(&m, &p).unwrap())) < 1e-5);
+    let got = forms!(seen, "transform_normals", gpu, plain: gpu.transform_normals(&m, &p),
+        into: |o| gpu.transform_normals_into(&m, &p, &mut o),
+        in_place: (d = p.clone()) => gpu.transform_normals_in_place(&m, &mut d),
+        buf: |dst| gpu.transform_normals_buf(&m, &bp, &mut dst));
+    assert!(max_rel(floats(&got), floats(&cpu::transform_normals(&m, &p).unwrap())) < 1e-5);
+    let got = forms!(seen, "transform_points_each", gpu, plain: gpu.transform_points_each(&ms, &p),
+        into: |o| gpu.transform_points_each_into(&ms, &p, &mut o),
+        in_place: (d = p.clone()) => gpu.transform_points_each_in_place(&ms, &mut d),
+        buf: |dst| gpu.transform_points_each_buf(&bms, &bp, &mut dst));
+    assert!(
+        max_rel(
+            floats(&got),
+            floats(&cpu::transform_points_each(&ms, &p).unwrap())
+        ) < 1e-5
+    );
+
+    let got = forms!(seen, "rotate_vectors", gpu, plain: gpu.rotate_vectors(q, &p),
+        into: |o| gpu.rotate_vectors_into(q, &p, &mut o),
+        in_place: (d = p.clone()) => gpu.rotate_vectors_in_place(q, &mut d),
+        buf: |dst| gpu.rotate_vectors_buf(q, &bp, &mut dst));
+    assert!(max_rel(floats(&got), floats(&cq::rotate_vectors(q, &p).unwrap())) < 1e-5);
+    let got = forms!(seen, "rotate_vectors_each", gpu, plain: gpu.rotate_vectors_each(&qs, &p),
+        into: |o| gpu.rotate_vectors_each_into(&qs, &p, &mut o),
+        in_place: (d = p.clone()) => gpu.rotate_vectors_each_in_place(&qs, &mut d),
+        buf: |dst| gpu.rotate_vectors_each_buf(&bqs, &bp, &mut dst));
+    assert!(max_rel(floats(&got), floats(&cq::rotate_vectors_each(&qs, &p).unwrap())) < 1e-5);
+    let got = forms!(seen, "transform_points_rigid_each", gpu,
+        plain: gpu.transform_points_rigid_each(&qs, &p, &p),
+        into: |o| gpu.transform_points_rigid_each_into(&qs, &p, &p, &mut o),
+        in_place: (d = p.clone()) => gpu.transform_points_rigid_each_in_place(&qs, &p, &mut d),
+        buf: |dst| gpu.transform_points_rigid_each_buf(&bqs, &bp, &bp, &mut dst));
+    assert!(
+        max_rel(
+            floats(&got),
+            floats(&cq::transform_points_rigid_each(&qs, &p, &p).unwrap())
+        ) < 1e-5
+    );
+
+    let got = forms!(seen, "quat_mul_each", gpu, plain: gpu.quat_mul_each(&qs, &qb),
+        into: |o| gpu.quat_mul_each_into(&qs, &qb, &mut o),
+        in_place: (d = qs.clone()) => gpu.quat_mul_each_in_place(&mut d, &qb),
+        buf: |dst| gpu.quat_mul_each_buf(&bqs, &bqb, &mut dst));
+    assert!(quat_rel(&got, &cq::quat_mul_each(&qs, &qb).unwrap()) < 1e-5);
+    let got = forms!(seen, "quat_normalize_each", gpu, plain: gpu.quat_normalize_each(&qs),
+        into: |o| gpu.quat_normalize_each_into(&qs, &mut o),
+        in_place: (d = qs.clone()) => gpu.quat_normalize_each_in_place(&mut d),
+        buf: |dst| gpu.quat_normalize_each_buf(&bqs, &mut dst));
+    assert!(quat_rel(&got, &cq::quat_normalize_each(&qs).unwrap()) < 1e-6);
+    let got = forms!(seen, "quat_inverse_each", gpu, plain: gpu.quat_inverse_each(&qs),
+        into: |o| gpu.quat_inverse_each_into(&qs, &mut o),
+        in_place: (d = qs.clone()) => gpu.quat_inverse_each_in_place(&mut d),
+        buf: |dst| gpu.quat_inverse_each_buf(&bqs, &mut dst));
+    assert!(quat_rel(&got, &cq::quat_inverse_each(&qs).unwrap()) < 1e-5);
+    let baxes = buf(&p);
+    let got = forms!(seen, "quats_from_axis_angle", gpu, plain: gpu.quats_from_axis_angle(&p, &angles),
+        into: |o| gpu.quats_from_axis_angle_into(&p, &angles, &mut o),
+        buf: |dst| gpu.quats_from_axis_angle_buf(&baxes, &gpu.buffer_from(&angles).unwrap(), &mut dst));
+    assert!(quat_rel(&got, &cq::quats_from_axis_angle(&p, &angles).unwrap()) < 2e-6);
+    let got: Vec<Mat4> = forms!(seen, "quats_to_mat4", gpu, plain: gpu.quats_to_mat4(&qs),
+        into: |o| gpu.quats_to_mat4_into(&qs, &mut o),
+        buf: |dst| gpu.quats_to_mat4_buf(&bqs, &mut dst));
+    assert!(max_rel(floats(&got), floats(&cq::quats_to_mat4(&qs).unwrap())) < 1e-5);
+    let got: Vec<Mat3> = forms!(seen, "quats_to_mat3", gpu, plain: gpu.quats_to_mat3(&qs),
+        into: |o| gpu.quats_to_mat3_into(&qs, &mut o),
+        buf: |dst| gpu.quats_to_mat3_buf(&bqs, &mut dst));
+    assert!(max_rel(floats(&got), floats(&cq::quats_to_mat3(&qs).unwrap())) < 1e-5);
+
+    let got = forms!(seen, "slerp_each", gpu, plain: gpu.slerp_each(&qs, &qb, &t),
+        into: |o| gpu.slerp_each_into(&qs, &qb, &t, &mut o),
+        in_place: (d = qs.clone()) => gpu.slerp_each_in_place(&mut d, &qb, &t),
+        buf: |dst| gpu.slerp_each_buf(&bqs, &bqb, &bt, &mut dst));
+    assert!(quat_rel(&got, &csl::slerp_each(&qs, &qb, &t).unwrap()) < 2e-6);
+    let got = forms!(seen, "nlerp_each", gpu, plain: gpu.nlerp_each(&qs, &qb, &t),
+        into: |o| gpu.nlerp_each_into(&qs, &qb, &t, &mut o),
+        in_place: (d = qs.clone()) => gpu.nlerp_each_in_place(&mut d, &qb, &t),
+        buf: |dst| gpu.nlerp_each_buf(&bqs, &bqb, &bt, &mut dst));
+    assert!(quat_rel(&got, &csl::nlerp_each(&qs, &qb, &t).unwrap()) < 2e-6);
+
+    let (rt, tt) = tracks(7, 17, 23);
+    let times: Vec<f32> = (0..59).map(|_| r.gen_range(-1.0..12.0)).collect();
+    let opts = SampleOptions::default();
+    let want = cs::sample_tracks(&rt, &times, opts).unwrap();
+    let got = forms!(seen, "sample_tracks", gpu, plain: gpu.sample_tracks(&rt, &times, opts),
+        into: |o| gpu.sample_tracks_into(&rt, &times, opts, &mut o),
+        buf: |dst| gpu.sample_tracks_buf(&rt, &times, opts, &mut dst));
+    assert!(quat_rel(&got, &want) < 2e-6);
+    let up = gpu.upload_tracks(&rt).unwrap();
+    let got = forms!(seen, "sample_uploaded_tracks", gpu, plain: gpu.sample_uploaded_tracks(&up, &times, opts),
+        into: |o| gpu.sample_uploaded_tracks_into(&up, &times, opts, &mut o),
+        buf: |dst| gpu.sample_uploaded_tracks_buf(&up, &times, opts, &mut dst));
+    assert!(quat_rel(&got, &want) < 2e-6);
+    let want_poses = cs::sample_poses(&tt, &times, opts).unwrap();
+    let got = forms!(seen, "sample_poses", gpu, plain: gpu.sample_poses(&tt, &times, opts),
+        into: |o| gpu.sample_poses_into(&tt, &times, opts, &mut o),
+        buf: |dst| gpu.sample_poses_buf(&tt, &times, opts, &mut dst));
+    assert!(max_rel(floats(&got), floats(&want_poses)) < 1e-5);
+    let upt = gpu.upload_transform_tracks(&tt).unwrap();
+    let got = forms!(seen, "sample_uploaded_poses", gpu, plain: gpu.sample_uploaded_poses(&upt, &times, opts),
+        into: |o| gpu.sample_uploaded_poses_into(&upt, &times, opts, &mut o),
+        buf: |dst| gpu.sample_uploaded_poses_buf(&upt, &times, opts, &mut dst));
+    assert!(max_rel(floats(&got), floats(&want_poses)) < 1e-5);
+    let track: Vec<u32> = (0..N).map(|_| r.gen_range(0..rt.len() as u32)).collect();
+    let time: Vec<f32> = (0..N).map(|_| r.gen_range(-1.0..12.0)).collect();
+    let (btrack, btime) = (gpu.buffer_from(&track).unwrap(), gpu.buffer_from(&time).unwrap());
+    let got = forms!(seen, "sample_tracks_at", gpu, plain: gpu.sample_tracks_at(&rt, &track, &time, opts),
+        into: |o| gpu.sample_tracks_at_into(&rt, &track, &time, opts, &mut o),
+        buf: |dst| gpu.sample_tracks_at_buf(&rt, &btrack, &btime, opts, &mut dst));
+    assert!(quat_rel(&got, &cs::sample_tracks_at(&rt, &track, &time, opts).unwrap()) < 2e-6);
+}
+
+/// A bad element in the imported head and in the copied tail, named alike by every form.
+fn bad_elements(gpu: &Gpu) {
+    let mut r = rng(43);
+    let p = random_points(2, N, 50.0);
+    let bp = gpu.buffer_from(&p).unwrap();
+    let qb: Vec<Quat> = (0..N).map(|_| random_quat(&mut r)).collect();
+    let bqb = gpu.buffer_from(&qb).unwrap();
+    let zero = Quat::from_xyzw(0.0, 0.0, 0.0, 0.0);
+    for at in [5usize, N - 2] {
+        let mut ms: Vec<Mat4> = (0..N).map(|_| random_affine(&mut r)).collect();
+        ms[at].x_axis.w = 0.5;
+        let bms = gpu.buffer_from(&ms).unwrap();
+        bad!(("ms", Some(at)), "transform_points_each", gpu, plain: gpu.transform_points_each(&ms, &p),
+            into: |o| gpu.transform_points_each_into(&ms, &p, &mut o),
+            in_place: (d = p.clone()) => gpu.transform_points_each_in_place(&ms, &mut d),
+            buf: |dst| gpu.transform_points_each_buf(&bms, &bp, &mut dst));
+        let mut qs = qb.clone();
+        qs[at] = zero;
+        let bqs = gpu.buffer_from(&qs).unwrap();
+        bad!(("qs", Some(at)), "rotate_vectors_each", gpu, plain: gpu.rotate_vectors_each(&qs, &p),
+            into: |o| gpu.rotate_vectors_each_into(&qs, &p, &mut o),
+            in_place: (d = p.clone()) => gpu.rotate_vectors_each_in_place(&qs, &mut d),
+            buf: |dst| gpu.rotate_vectors_each_buf(&bqs, &bp, &mut dst));
+        bad!(("rot", Some(at)), "transform_points_rigid_each", gpu,
+            plain: gpu.transform_points_rigid_each(&qs, &p, &p),
+            into: |o| gpu.transform_points_rigid_each_into(&qs, &p, &p, &mut o),
+            in_place: (d = p.clone()) => gpu.transform_points_rigid_each_in_place(&qs, &p, &mut d),
+            buf: |dst| gpu.transform_points_rigid_each_buf(&bqs, &bp, &bp, &mut dst));
+        bad!(("b", Some(at)), "quat_mul_each", gpu, plain: gpu.quat_mul_each(&qb, &qs),
+            into: |o| gpu.quat_mul_each_into(&qb, &qs, &mut o),
+            in_place: (d = qb.clone()) => gpu.quat_mul_each_in_place(&mut d, &qs),
+            buf: |dst| gpu.quat_mul_each_buf(&bqb, &bqs, &mut dst));
+        bad!(("q", Some(at)), "quat_normalize_each", gpu, plain: gpu.quat_normalize_each(&qs),
+            into: |o| gpu.quat_normalize_each_into(&qs, &mut o),
+            in_place: (d = qs.clone()) => gpu.quat_normalize_each_in_place(&mut d),
+            buf: |dst| gpu.quat_normalize_each_buf(&bqs, &mut dst));
+        bad!(("q", Some(at)), "quat_inverse_each", gpu, plain: gpu.quat_inverse_each(&qs),
+            into: |o| gpu.quat_inverse_each_into(&qs, &mut o),
+            in_place: (d = qs.clone()) => gpu.quat_inverse_each_in_place(&mut d),
+            buf: |dst| gpu.quat_inverse_each_buf(&bqs, &mut dst));
+        bad!(("q", Some(at)), "quats_to_mat4", gpu, plain: gpu.quats_to_mat4(&qs),
+            into: |o: Vec<Mat4>| gpu.quats_to_mat4_into(&qs, &mut o),
+            buf: |dst| gpu.quats_to_mat4_buf(&bqs, &mut dst));
+        let mut angles = vec![0.5f32; N];
+        angles[at] = f32::NAN;
+        let bangles = gpu.buffer_from(&angles).unwrap();
+        bad!(("angles", Some(at)), "quats_from_axis_angle", gpu, plain: gpu.quats_from_axis_angle(&p, &angles),
+            into: |o| gpu.quats_from_axis_angle_into(&p, &angles, &mut o),
+            buf: |dst| gpu.quats_from_axis_angle_buf(&bp, &bangles, &mut dst));
+        let mut t = vec![0.5f32; N];
+        t[at] = f32::INFINITY;
+        let bt = gpu.buffer_from(&t).unwrap();
+        bad!(("t", Some(at)), "slerp_each", gpu, plain: gpu.slerp_each(&qb, &qb, &t),
+            into: |o| gpu.slerp_each_into(&qb, &qb, &t, &mut o),
+            in_place: (d = qb.clone()) => gpu.slerp_each_in_place(&mut d, &qb, &t),
+            buf: |dst| gpu.slerp_each_buf(&bqb, &bqb, &bt, &mut dst));
+        bad!(("a", Some(at)), "nlerp_each", gpu, plain: gpu.nlerp_each(&qs, &qb, &t),
+            into: |o| gpu.nlerp_each_into(&qs, &qb, &t, &mut o),
+            in_place: (d = qs.clone()) => gpu.nlerp_each_in_place(&mut d, &qb, &t),
+            buf: |dst| gpu.nlerp_each_buf(&bqs, &bqb, &bt, &mut dst));
+        let (rt, _) = tracks(9, 5, 4);
+        let mut track = vec![1u32; N];
+        track[at] = 5;
+        let time = vec![0.5f32; N];
+        let (btrack, btime) = (gpu.buffer_from(&track).unwrap(), gpu.buffer_from(&time).unwrap());
+        let opts = SampleOptions::default();
+        bad!(("track", Some(at)), "sample_tracks_at", gpu, plain: gpu.sample_tracks_at(&rt, &track, &time, opts),
+            into: |o| gpu.sample_tracks_at_into(&rt, &track, &time, opts, &mut o),
+            buf: |dst| gpu.sample_tracks_at_buf(&rt, &btrack, &btime, opts, &mut dst));
+    }
+}
+
+#[test]
+fn every_operation_in_every_form_on_every_path() {
+    if gpu().is_none() {
+        return;
+    }
+    let mut seen = Seen::new();
+    for memory in [MemoryStrategy::Auto, MemoryStrategy::Staging] {
+        for variant in [ShaderVariant::Wide, ShaderVariant::Lane] {
+            for zero_copy in [true, false] {
+                let gpu = gpu_with(GpuOptions {
+                    memory,
+                    variant,
+                    zero_copy,
+                    zero_copy_min_bytes: 0,
+                    // Small enough that the larger cases run in several chunks.
+                    memory_budget: 64 << 10,
+                    ..test_options()
+                })
+                .unwrap();
+                let what = format!("{memory:?} {variant:?} zero_copy={zero_copy}");
+                eprintln!("{what}");
+                all_operations(&gpu, &mut seen);
+                bad_elements(&gpu);
+                if zero_copy && gpu.uses_zero_copy() {
+                    assert!(gpu.memory_stats().imported > 0, "{what}: nothing was imported");
+                }
+                assert_no_validation_errors(&gpu);
+            }
+        }
+    }
+    // Every registered operation was run, in exactly its registered forms.
+    for op in OPERATIONS {
+        let ran = seen
+            .get(op.name)
+            .unwrap_or_else(|| panic!("`{}` has no case here", op.name));
+        let registered: BTreeSet<&str> = op.forms.iter().copied().collect();
+        assert_eq!(ran, &registered, "forms of `{}`", op.name);
+    }
+    assert_eq!(seen.len(), OPERATIONS.len(), "cases for unregistered operations");
+}
