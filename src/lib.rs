@@ -52,6 +52,8 @@ mod dispatch;
 mod error;
 mod gpu;
 mod gpu_tracks;
+#[cfg(feature = "io")]
+pub mod io;
 mod kernels;
 mod memory;
 mod options;

@@ -6,7 +6,7 @@
 //! transformed on the device, and the output is written to a temporary file that replaces OUT
 //! only on success.
 
-use crate::pointio::{self, Format, PlyEncoding, Precision, TranscodeError};
+use vkxform::io::{self as pointio, Format, PlyEncoding, Precision, TranscodeError};
 use crate::CliResult;
 use clap::{ArgMatches, Args};
 use glam::{Mat4, Quat, Vec3, Vec4};

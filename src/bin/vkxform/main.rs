@@ -3,7 +3,6 @@
 mod apply;
 mod bench;
 mod info;
-mod pointio;
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use std::process::ExitCode;

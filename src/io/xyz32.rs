@@ -1,7 +1,7 @@
 //! xyz32: raw little-endian f32 x, y, z triples without a header.
 
-use crate::pointio::raw::RawSource;
-use crate::pointio::{FileInfo, Format, FormatError, Input, Location, Precision};
+use crate::io::raw::RawSource;
+use crate::io::{FileInfo, Format, FormatError, Input, Location, Precision};
 
 /// Bytes per point.
 const RECORD: u64 = 12;

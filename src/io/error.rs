@@ -1,5 +1,5 @@
 //! Error types: [`FormatError`] for anything wrong with a file or the file
-//! system, [`TranscodeError`] for [`crate::pointio::transcode`], which can also fail in
+//! system, [`TranscodeError`] for [`crate::io::transcode`], which can also fail in
 //! the caller's transform.
 
 use std::error::Error;
@@ -307,7 +307,7 @@ impl Error for FormatError {
     }
 }
 
-/// Error of [`crate::pointio::transcode`]: either a file problem or an error returned
+/// Error of [`crate::io::transcode`]: either a file problem or an error returned
 /// by the caller's transform.
 #[derive(Debug)]
 pub enum TranscodeError<E> {

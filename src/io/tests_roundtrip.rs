@@ -2,8 +2,8 @@
 //! files and transform errors.
 
 use super::tests_common::*;
-use crate::pointio::{inspect, transcode, Format, PlyEncoding, Precision, PropertyKind, ScalarType};
-use crate::pointio::{FormatError, TranscodeError};
+use crate::io::{inspect, transcode, Format, PlyEncoding, Precision, PropertyKind, ScalarType};
+use crate::io::{FormatError, TranscodeError};
 use std::convert::Infallible;
 use std::fs;
 

@@ -3,7 +3,7 @@
 //! input unchanged (checked by `expect_failure`).
 
 use super::tests_common::*;
-use crate::pointio::{inspect, FormatError, Location, TranscodeError};
+use crate::io::{inspect, FormatError, Location, TranscodeError};
 use std::fs;
 
 /// Checks the error's location and that its message shows it.

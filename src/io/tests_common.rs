@@ -1,7 +1,7 @@
 //! Helpers shared by the integration tests: file builders and checks.
 #![allow(dead_code)]
 
-use crate::pointio::{transcode, FileInfo, FormatError, TranscodeError};
+use crate::io::{transcode, FileInfo, FormatError, TranscodeError};
 use std::convert::Infallible;
 use std::fs;
 use std::path::{Path, PathBuf};

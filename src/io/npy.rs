@@ -1,9 +1,9 @@
 //! NPY: strict header parsing (versions 1.0, 2.0, 3.0) of C-ordered `(N, 3)`
 //! float32/float64 arrays, in either byte order, and version 1.0 writing.
 
-use crate::pointio::error::show_bytes;
-use crate::pointio::raw::RawSource;
-use crate::pointio::{FileInfo, Format, FormatError, Input, Location, Precision};
+use crate::io::error::show_bytes;
+use crate::io::raw::RawSource;
+use crate::io::{FileInfo, Format, FormatError, Input, Location, Precision};
 
 const MAGIC: &[u8; 6] = b"\x93NUMPY";
 /// Largest header dictionary accepted.

@@ -1,8 +1,8 @@
 //! Streaming of raw f32 or f64 triples after a header kept byte for byte: the
 //! point data of NPY and xyz32 files.
 
-use crate::pointio::{decode_triples, encode_triples, triple_range_error, FileInfo, FormatError, Input};
-use crate::pointio::{Location, Output, PointSource};
+use crate::io::{decode_triples, encode_triples, triple_range_error, FileInfo, FormatError, Input};
+use crate::io::{Location, Output, PointSource};
 
 /// Streams the points of a file that is a header followed by raw triples in the
 /// precision of its [`FileInfo`].

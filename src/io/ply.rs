@@ -1,10 +1,10 @@
 //! PLY: header parsing, streaming of the vertex element and verbatim copying
 //! of everything else, in ASCII, binary little-endian and binary big-endian.
 
-use crate::pointio::error::show_bytes;
-use crate::pointio::{decode_value, encode_value, f64_to_f32, range_error};
-use crate::pointio::{FileInfo, Format, FormatError, Input, Line, Location};
-use crate::pointio::{Output, PointSource, Precision};
+use crate::io::error::show_bytes;
+use crate::io::{decode_value, encode_value, f64_to_f32, range_error};
+use crate::io::{FileInfo, Format, FormatError, Input, Line, Location};
+use crate::io::{Output, PointSource, Precision};
 use std::path::Path;
 
 /// Most bytes a PLY header may have.
@@ -1169,11 +1169,11 @@ mod tests {
     use std::io::Write as _;
 
     fn header_of(text: &str) -> Result<PlyHeader, FormatError> {
-        let dir = tempfile::tempdir().map_err(|e| crate::pointio::error::io_error(Path::new("."), "", e))?;
+        let dir = tempfile::tempdir().map_err(|e| crate::io::error::io_error(Path::new("."), "", e))?;
         let p = dir.path().join("h.ply");
-        let mut f = std::fs::File::create(&p).map_err(|e| crate::pointio::error::io_error(&p, "", e))?;
+        let mut f = std::fs::File::create(&p).map_err(|e| crate::io::error::io_error(&p, "", e))?;
         f.write_all(text.as_bytes())
-            .map_err(|e| crate::pointio::error::io_error(&p, "", e))?;
+            .map_err(|e| crate::io::error::io_error(&p, "", e))?;
         drop(f);
         read_header(&mut Input::open(&p)?)
     }
