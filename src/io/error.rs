@@ -1,6 +1,6 @@
 //! Error types: [`FormatError`] for anything wrong with a file or the file
 //! system, [`TranscodeError`] for [`crate::io::transcode`], which can also fail in
-//! the caller's transform.
+//! the caller's transform or be cancelled.
 
 use std::error::Error;
 use std::fmt;
@@ -152,10 +152,24 @@ pub enum FormatError {
         /// The output path.
         output: PathBuf,
     },
+    /// The output path names something that must not be replaced (a directory, FIFO,
+    /// device, or a read-only file without `force`).
+    OutputRefused {
+        /// The output path.
+        path: PathBuf,
+        /// Why, and what would be accepted.
+        reason: String,
+    },
+    /// The input cannot be read the way its format needs (e.g. column-ordered data from a
+    /// pipe, or xyz32 from a stream, whose point count comes from the file size).
+    NeedsSeekable {
+        /// The input.
+        path: PathBuf,
+        /// What needs a file.
+        what: String,
+    },
 }
 
-// Accessors of the module's public API; the binary and its tests call only some of them.
-#[allow(dead_code)]
 impl FormatError {
     /// The file the error is about (the input for [`FormatError::SameFile`]).
     pub fn path(&self) -> &Path {
@@ -170,7 +184,9 @@ impl FormatError {
             | FormatError::Truncated { path, .. }
             | FormatError::InvalidValue { path, .. }
             | FormatError::TokenCount { path, .. }
-            | FormatError::TrailingData { path, .. } => path,
+            | FormatError::TrailingData { path, .. }
+            | FormatError::OutputRefused { path, .. }
+            | FormatError::NeedsSeekable { path, .. } => path,
             FormatError::SameFile { input, .. } => input,
         }
     }
@@ -187,9 +203,11 @@ impl FormatError {
             | FormatError::InvalidValue { at, .. }
             | FormatError::TokenCount { at, .. }
             | FormatError::TrailingData { at, .. } => Some(*at),
-            FormatError::Io { .. } | FormatError::UnknownExtension { .. } | FormatError::SameFile { .. } => {
-                None
-            }
+            FormatError::Io { .. }
+            | FormatError::UnknownExtension { .. }
+            | FormatError::SameFile { .. }
+            | FormatError::OutputRefused { .. }
+            | FormatError::NeedsSeekable { .. } => None,
         }
     }
 }
@@ -294,6 +312,14 @@ impl fmt::Display for FormatError {
                 input.display(),
                 output.display()
             ),
+            FormatError::OutputRefused { path, reason } => {
+                write!(f, "{}: refusing to replace the output: {reason}", path.display())
+            }
+            FormatError::NeedsSeekable { path, what } => write!(
+                f,
+                "{}: {what} needs a seekable file: expected a regular file, found a stream",
+                path.display()
+            ),
         }
     }
 }
@@ -307,14 +333,16 @@ impl Error for FormatError {
     }
 }
 
-/// Error of [`crate::io::transcode`]: either a file problem or an error returned
-/// by the caller's transform.
+/// Error of [`crate::io::transcode`]: a file problem, an error returned by the caller's
+/// transform, or a cancellation.
 #[derive(Debug)]
 pub enum TranscodeError<E> {
     /// The input could not be read or the output could not be written.
     Format(FormatError),
     /// The transform returned this error; the output was not written.
     Transform(E),
+    /// [`crate::io::ReadOptions::cancel`] was set; the output was not written.
+    Cancelled,
 }
 
 impl<E> From<FormatError> for TranscodeError<E> {
@@ -328,6 +356,7 @@ impl<E: fmt::Display> fmt::Display for TranscodeError<E> {
         match self {
             TranscodeError::Format(e) => e.fmt(f),
             TranscodeError::Transform(e) => write!(f, "transform failed: {e}"),
+            TranscodeError::Cancelled => write!(f, "cancelled; the output was not written"),
         }
     }
 }
@@ -337,6 +366,7 @@ impl<E: Error + 'static> Error for TranscodeError<E> {
         match self {
             TranscodeError::Format(e) => Some(e),
             TranscodeError::Transform(e) => Some(e),
+            TranscodeError::Cancelled => None,
         }
     }
 }

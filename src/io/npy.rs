@@ -1,9 +1,11 @@
-//! NPY: strict header parsing (versions 1.0, 2.0, 3.0) of C-ordered `(N, 3)`
-//! float32/float64 arrays, in either byte order, and version 1.0 writing.
+//! NPY: strict header parsing (versions 1.0, 2.0, 3.0) of `(N, 3)` float32/float64 arrays
+//! in either byte order and memory order (C: row by row; Fortran: column by column), and
+//! version 1.0 writing.
 
 use crate::io::error::show_bytes;
-use crate::io::raw::RawSource;
-use crate::io::{FileInfo, Format, FormatError, Input, Location, Precision};
+use crate::io::raw::{Layout, RawSource};
+use crate::io::reader::FormatReader;
+use crate::io::{Arithmetic, FileInfo, Format, FormatError, Input, Location, Precision};
 
 const MAGIC: &[u8; 6] = b"\x93NUMPY";
 /// Largest header dictionary accepted.
@@ -18,6 +20,8 @@ pub struct NpyInfo {
     pub descr: String,
     /// Whether the data is stored big-endian.
     pub big_endian: bool,
+    /// Whether the array is in Fortran (column) order: all x, then all y, then all z.
+    pub fortran_order: bool,
 }
 
 /// A parsed NPY header.
@@ -305,8 +309,8 @@ pub(crate) fn read_header(inp: &mut Input) -> Result<NpyHeader, FormatError> {
         });
     }
     let start = inp.pos;
-    let mut dict = vec![0u8; header_len as usize];
-    inp.read_exact(&mut dict, &|| "the NPY header dictionary".to_string())?;
+    let mut dict = Vec::new();
+    inp.read_exact_append(&mut dict, header_len, &|| "the NPY header dictionary".to_string())?;
     raw.extend_from_slice(&dict);
     let bad = |i: usize, expected: String, found: String| FormatError::BadHeader {
         path: path.clone(),
@@ -380,15 +384,8 @@ pub(crate) fn read_header(inp: &mut Input) -> Result<NpyHeader, FormatError> {
     };
     let (big_endian, precision) =
         parse_descr(&descr).map_err(|found| unsupported(descr_at, "NPY dtype", found))?;
-    match fortran {
-        Value::Bool(false) => {}
-        Value::Bool(true) => {
-            return Err(unsupported(
-                start + fortran_at as u64,
-                "NPY memory order",
-                "fortran_order True (expected C order, fortran_order False)".to_string(),
-            ))
-        }
+    let fortran_order = match fortran {
+        Value::Bool(f) => f,
         other => {
             return Err(bad(
                 fortran_at,
@@ -396,7 +393,7 @@ pub(crate) fn read_header(inp: &mut Input) -> Result<NpyHeader, FormatError> {
                 format!("{other:?}"),
             ))
         }
-    }
+    };
     let points = match shape {
         Value::Tuple(dims) if dims.len() == 2 && dims[1] == 3 => dims[0],
         other => {
@@ -422,6 +419,7 @@ pub(crate) fn read_header(inp: &mut Input) -> Result<NpyHeader, FormatError> {
             version: (major, minor),
             descr,
             big_endian,
+            fortran_order,
         },
         raw,
         points,
@@ -434,11 +432,14 @@ impl NpyHeader {
         3 * self.precision.size() as u64
     }
 
-    /// Checks the file size against the header.
+    /// Checks the file size against the header (where the input has a size).
     pub(crate) fn check_size(&self, inp: &Input) -> Result<(), FormatError> {
+        let Some(len) = inp.len else {
+            return Ok(());
+        };
         let data_start = self.raw.len() as u64;
         let rec = self.record_size();
-        let avail = inp.len.saturating_sub(data_start);
+        let avail = len.saturating_sub(data_start);
         let needed = self.points.checked_mul(rec);
         if needed.is_none_or(|n| avail < n) {
             let idx = avail / rec;
@@ -453,11 +454,11 @@ impl NpyHeader {
             });
         }
         let end = data_start + needed.unwrap_or(0);
-        if inp.len > end {
+        if len > end {
             return Err(FormatError::TrailingData {
                 path: inp.path.clone(),
                 at: Location::Offset(end),
-                found: format!("{} extra bytes after the {} points", inp.len - end, self.points),
+                found: format!("{} extra bytes after the {} points", len - end, self.points),
             });
         }
         Ok(())
@@ -473,14 +474,16 @@ impl NpyHeader {
             data_offset: self.raw.len() as u64,
             ply: None,
             npy: Some(self.info.clone()),
+            warnings: Vec::new(),
         }
     }
 }
 
-/// A version 1.0 (or 2.0 if needed) header for `points` rows of `descr`,
-/// padded to a multiple of 64 bytes.
-pub(crate) fn header_bytes(descr: &str, points: u64) -> Vec<u8> {
-    let dict = format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': ({points}, 3), }}");
+/// A version 1.0 (or 2.0 if needed) header for `points` rows of `descr` in C or Fortran
+/// order, padded to a multiple of 64 bytes, as numpy writes it.
+pub(crate) fn header_bytes(descr: &str, points: u64, fortran: bool) -> Vec<u8> {
+    let order = if fortran { "True" } else { "False" };
+    let dict = format!("{{'descr': '{descr}', 'fortran_order': {order}, 'shape': ({points}, 3), }}");
     let mut pre = 10;
     if dict.len() + 1 > usize::from(u16::MAX) - 64 {
         pre = 12;
@@ -510,26 +513,40 @@ pub(crate) fn written_info(points: u64, precision: Precision) -> FileInfo {
         points,
         precision,
         has_normals: false,
-        data_offset: header_bytes(descr, points).len() as u64,
+        data_offset: header_bytes(descr, points, false).len() as u64,
         ply: None,
         npy: Some(NpyInfo {
             version: (1, 0),
             descr: descr.to_string(),
             big_endian: false,
+            fortran_order: false,
         }),
+        warnings: Vec::new(),
     }
 }
 
-/// Streams the rows of an NPY file, keeping its header.
-pub(crate) fn source(hdr: NpyHeader) -> RawSource {
+/// Reads the header of an NPY input and checks its size; returns the reader of its points,
+/// which keeps the header. Fortran order needs a seekable input (three column streams).
+pub(crate) fn source(inp: &mut Input, arithmetic: Arithmetic) -> Result<Box<dyn FormatReader>, FormatError> {
+    let hdr = read_header(inp)?;
+    if hdr.info.fortran_order && inp.len.is_none() {
+        return Err(FormatError::NeedsSeekable {
+            path: inp.path.clone(),
+            what: "a Fortran-order NPY array (read as three column streams)".to_string(),
+        });
+    }
+    hdr.check_size(inp)?;
     let info = hdr.file_info();
-    RawSource::new(
-        info,
-        hdr.raw,
-        hdr.info.big_endian,
-        true,
-        "extra bytes after the last point",
-    )
+    let layout = if hdr.info.fortran_order {
+        Layout::Columns
+    } else {
+        Layout::Rows
+    };
+    let trailing = (true, "extra bytes after the last point");
+    let be = hdr.info.big_endian;
+    Ok(Box::new(RawSource::new(
+        info, hdr.raw, layout, be, arithmetic, trailing,
+    )))
 }
 
 #[cfg(test)]
@@ -593,7 +610,7 @@ mod tests {
     #[test]
     fn written_header_is_aligned_and_parses() {
         for n in [0u64, 7, u64::MAX] {
-            let h = header_bytes("<f8", n);
+            let h = header_bytes("<f8", n, false);
             assert_eq!(h.len() % 64, 0);
             assert_eq!(h[h.len() - 1], b'\n');
             assert_eq!(&h[..8], b"\x93NUMPY\x01\x00");

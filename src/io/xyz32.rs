@@ -1,7 +1,7 @@
 //! xyz32: raw little-endian f32 x, y, z triples without a header.
 
-use crate::io::raw::RawSource;
-use crate::io::{FileInfo, Format, FormatError, Input, Location, Precision};
+use crate::io::raw::{Layout, RawSource};
+use crate::io::{Arithmetic, FileInfo, Format, FormatError, Input, Location, Precision};
 
 /// Bytes per point.
 const RECORD: u64 = 12;
@@ -16,30 +16,45 @@ pub(crate) fn info_for(points: u64) -> FileInfo {
         data_offset: 0,
         ply: None,
         npy: None,
+        warnings: Vec::new(),
     }
 }
 
 /// Point count from the file size, which must be a multiple of 12.
-pub(crate) fn file_info(inp: &Input) -> Result<FileInfo, FormatError> {
-    let rest = inp.len % RECORD;
+fn file_info(inp: &Input) -> Result<FileInfo, FormatError> {
+    let Some(len) = inp.len else {
+        return Err(FormatError::NeedsSeekable {
+            path: inp.path.clone(),
+            what: "an xyz32 input (its point count is its size)".to_string(),
+        });
+    };
+    let rest = len % RECORD;
     if rest != 0 {
-        let idx = inp.len / RECORD;
+        let idx = len / RECORD;
         return Err(FormatError::Truncated {
             path: inp.path.clone(),
-            at: Location::Offset(inp.len - rest),
+            at: Location::Offset(len - rest),
             expected: format!(
                 "{RECORD} bytes for point {idx} (the file size must be a multiple of {RECORD})"
             ),
-            found: format!("{rest} bytes before end of file (file size {})", inp.len),
+            found: format!("{rest} bytes before end of file (file size {len})"),
         });
     }
-    Ok(info_for(inp.len / RECORD))
+    Ok(info_for(len / RECORD))
 }
 
-/// Streams the points of an xyz32 file of the given size information.
-pub(crate) fn source(info: FileInfo) -> RawSource {
-    let trailing = "bytes beyond the size the file had when opened";
-    RawSource::new(info_for(info.points), Vec::new(), false, false, trailing)
+/// Streams the points of an xyz32 input, whose size gives the point count.
+pub(crate) fn source(inp: &Input, arithmetic: Arithmetic) -> Result<RawSource, FormatError> {
+    let info = file_info(inp)?;
+    let trailing = (false, "bytes beyond the size the file had when opened");
+    Ok(RawSource::new(
+        info,
+        Vec::new(),
+        Layout::Rows,
+        false,
+        arithmetic,
+        trailing,
+    ))
 }
 
 #[cfg(test)]

@@ -1,20 +1,22 @@
 //! `vkxform apply`: transform every point of a PLY, NPY or xyz32 file on the GPU.
 //!
 //! The transform options are composed, in command-line order, into one affine glam `Mat4`
-//! (column-vector convention, p' = M p: applying A then B is `B * A`). The file is streamed
-//! through [`pointio::transcode`] in chunks, each chunk's positions (and PLY normals) are
-//! transformed on the device, and the output is written to a temporary file that replaces OUT
-//! only on success.
+//! (column-vector convention, p' = M p: applying A then B is `B * A`). IN is opened once and
+//! streamed through [`io::transcode`] in chunks; each chunk's positions (and PLY normals) are
+//! transformed on the device, a PLY camera pose on the CPU, and the output is written to a
+//! temporary file that replaces OUT only on success.
 
-use vkxform::io::{self as pointio, Format, PlyEncoding, Precision, TranscodeError};
+use crate::signals::Stop;
 use crate::CliResult;
 use clap::{ArgMatches, Args};
 use glam::{Mat4, Quat, Vec3, Vec4};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressState, ProgressStyle};
 use std::error::Error;
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
+use vkxform::io::{self, Arithmetic, Chunk, ChunkKind, Coords, Format, PlyEncoding, Precision};
+use vkxform::io::{ReadOptions, Reader, TranscodeError, WriteOptions, Writer};
 use vkxform::Gpu;
 
 /// Shown after the options by `vkxform apply --help`.
@@ -38,9 +40,16 @@ applying A then B is M = B * A.
 The matrix must be affine (its bottom row 0, 0, 0, 1 within 1e-6) and finite.
 
 Formats, chosen by extension: .ply (ASCII, binary little- or big-endian), .npy ((N, 3)
-float arrays) and .xyz32 (raw little-endian f32 x, y, z). When IN and OUT have the same
-format everything else in the file is kept (PLY: header, extra properties such as
-colours, faces; NPY: header); otherwise only the positions are converted.
+float arrays, C or Fortran order) and .xyz32 (raw little-endian f32 x, y, z). When IN and
+OUT have the same format everything else in the file is kept (PLY: header, extra
+properties such as colours, faces; NPY: header and memory order); otherwise only the
+positions are converted. A PLY `camera` element (a scanner's pose: view_px..view_pz,
+x_axis*, y_axis*, z_axis*) moves with the points: the viewpoint as a point, the axes by the
+rotation part; one whose pose fields are not all there is left unchanged, with a warning.
+
+IN or OUT may be `-`: standard input or output, in the format --format names (default:
+the other side's). Streams work for PLY and C-order NPY; xyz32 input and Fortran-order NPY
+need a file. IN may be a FIFO; it is read once.
 The arithmetic is f32: double-precision files (PLY double, NPY f8) are read into f32,
 transformed and written back as double, so they keep about 7 significant digits, and
 values beyond the f32 range (magnitude above about 3.4e38) are rejected.
@@ -48,23 +57,36 @@ PLY normals (nx, ny, nz) are unit vectors: they are transformed by the inverse t
 of the matrix's upper 3x3 and then renormalised to unit length (zero normals stay zero),
 so with normals the transform must be invertible.
 
-OUT is written to a temporary file next to it and renamed only on success: on any error
-an existing OUT is left untouched. IN is never modified.
+OUT is written to a temporary file (.OUT.PID-N.pointio-tmp) next to it and renamed only
+on success: on any error an existing OUT is left untouched. IN is never modified. An
+existing OUT keeps its mode and (where permitted) its owner; a read-only OUT is refused
+unless --force; an OUT that is a symbolic link is written through: the file it points to
+is replaced, the link stays. An OUT that is a directory, FIFO or device is refused.
+SIGINT or SIGTERM stops the run: the temporary file is removed and the exit status is 130
+or 143. Temporary files that killed runs left in OUT's folder are removed by the next run
+(reported on stderr).
 
 Exit status: 0 on success, 1 for bad input, file or transform errors, 2 for usage errors
-and when no Vulkan device is usable. The environment variables of `vkxform info`
+and when no Vulkan device is usable, 130 or 143 after SIGINT or SIGTERM. The environment variables of `vkxform info`
 (VKXFORM_DEVICE, VKXFORM_VALIDATION, VKXFORM_MEMORY_BUDGET, VKXFORM_TIMEOUT_MS) apply.";
 
 /// Arguments of `vkxform apply`.
 #[derive(Args)]
 #[command(after_long_help = AFTER_HELP)]
 pub struct ApplyArgs {
-    /// Input file: .ply, .npy or .xyz32.
+    /// Input file: .ply, .npy or .xyz32, or `-` for standard input.
     #[arg(value_name = "IN")]
     input: PathBuf,
-    /// Output file: .ply, .npy or .xyz32 (may differ from IN's format).
+    /// Output file: .ply, .npy or .xyz32 (may differ from IN's format), or `-` for
+    /// standard output.
     #[arg(value_name = "OUT")]
     output: PathBuf,
+    /// Format of IN or OUT given as `-`: ply, npy or xyz32 (default: the other side's).
+    #[arg(long, value_name = "FMT")]
+    format: Option<String>,
+    /// Replace OUT even if it is read-only.
+    #[arg(long)]
+    force: bool,
     /// Apply a 4x4 affine matrix: 16 comma-separated numbers, glam's column-major array
     /// (see --row-major and the notes below).
     #[arg(
@@ -356,7 +378,7 @@ fn compose(ops: &[(Kind, String)], row_major: bool) -> Result<Mat4, String> {
 }
 
 /// How the output line names a format.
-fn format_name(info: &pointio::FileInfo) -> &'static str {
+fn format_name(info: &io::FileInfo) -> &'static str {
     match (info.format, info.ply.as_ref().map(|p| p.encoding)) {
         (Format::Ply, Some(PlyEncoding::Ascii)) => "PLY ascii",
         (Format::Ply, Some(PlyEncoding::BinaryBigEndian)) => "PLY binary big-endian",
@@ -393,12 +415,72 @@ fn progress_bar(total: u64, quiet: bool) -> ProgressBar {
     bar
 }
 
+/// Whether `p` is `-`: standard input or output.
+fn is_dash(p: &Path) -> bool {
+    p.as_os_str() == "-"
+}
+
+/// The format of IN or OUT: by extension, or `--format` (else the other side's) for `-`.
+fn format_of(p: &Path, flag: Option<&str>, other: &Path) -> CliResult<Format> {
+    if !is_dash(p) {
+        return Ok(Format::from_path(p)?);
+    }
+    match flag {
+        Some(f) => Ok(Format::from_path(Path::new(&format!("-.{f}")))
+            .map_err(|_| format!("--format `{f}`: expected ply, npy or xyz32"))?),
+        None if !is_dash(other) => Ok(Format::from_path(other)?),
+        None => Err("IN and OUT are both `-`: name their format with --format ply|npy|xyz32".into()),
+    }
+}
+
+/// Opens the output: standard output, or OUT after removing what killed runs left beside it.
+fn open_writer(args: &ApplyArgs, format: Format) -> CliResult<Writer> {
+    if is_dash(&args.output) {
+        return Ok(Writer::stdout(format));
+    }
+    let folder = io::output_folder(&args.output);
+    // A folder that cannot be listed fails below, when the temporary file is created.
+    for stale in io::remove_stale_temps(&folder).unwrap_or_default() {
+        eprintln!(
+            "vkxform: removed {}, left by a run that no longer exists",
+            stale.display()
+        );
+    }
+    Ok(Writer::create(&args.output, WriteOptions { force: args.force })?)
+}
+
+/// Moves camera poses: the viewpoint as a point, the axes by the rotation part of `m`.
+fn move_cameras(m: &Mat4, positions: &mut [[f32; 3]], axes: &mut [[f32; 3]]) {
+    let (_, rotation, _) = m.to_scale_rotation_translation();
+    for p in positions {
+        *p = m.transform_point3(Vec3::from_array(*p)).to_array();
+    }
+    for a in axes {
+        *a = (rotation * Vec3::from_array(*a)).to_array();
+    }
+}
+
 /// Runs `vkxform apply`; `matches` are the subcommand's, for the order of the options.
 pub fn run(args: &ApplyArgs, matches: &ArgMatches) -> CliResult {
     let m = compose(&ordered_ops(matches), args.row_major)?;
-    // Header errors are reported before Vulkan starts; transcode validates everything.
-    let header = pointio::inspect(&args.input)?;
-    let out_format = Format::from_path(&args.output)?;
+    let in_format = format_of(&args.input, args.format.as_deref(), &args.output)?;
+    let out_format = format_of(&args.output, args.format.as_deref(), &args.input)?;
+    let stop = Stop::install()?;
+    let read = ReadOptions {
+        chunk_points: usize::try_from(args.chunk).unwrap_or(usize::MAX),
+        arithmetic: Arithmetic::F32,
+        cancel: Some(stop.flag.clone()),
+    };
+    // IN is opened once (a FIFO could not be opened twice); header errors come before Vulkan.
+    let reader = if is_dash(&args.input) {
+        Reader::stdin(in_format, read)?
+    } else {
+        Reader::open(&args.input, read)?
+    };
+    let header = reader.info().clone();
+    for w in &header.warnings {
+        eprintln!("vkxform: warning: {w}");
+    }
     if header.has_normals && header.format == out_format {
         vkxform::affine::normal_matrix(&m).map_err(|e| {
             format!(
@@ -407,17 +489,25 @@ pub fn run(args: &ApplyArgs, matches: &ArgMatches) -> CliResult {
             )
         })?;
     }
-    let chunk = usize::try_from(args.chunk).unwrap_or(usize::MAX);
+    let mut writer = open_writer(args, out_format)?;
 
     let gpu = Gpu::with_options(crate::gpu_options(args.device.as_deref()))?;
 
     let bar = progress_bar(header.points, args.quiet);
     let start = Instant::now();
-    let transform = |pos: &mut [[f32; 3]],
-                     normals: Option<&mut [[f32; 3]]>|
-     -> Result<(), Box<dyn Error + Send + Sync>> {
+    let transform = |chunk: Chunk<'_>| -> Result<(), Box<dyn Error + Send + Sync>> {
+        // F32 arithmetic: every chunk is f32.
+        let Coords::F32(pos) = chunk.positions else {
+            return Err("internal error: an f64 chunk in f32 arithmetic".into());
+        };
+        if chunk.kind == ChunkKind::Camera {
+            if let Some(Coords::F32(axes)) = chunk.axes {
+                move_cameras(&m, pos, axes);
+            }
+            return Ok(());
+        }
         gpu.transform_points_in_place(&m, bytemuck::cast_slice_mut::<[f32; 3], Vec3>(pos))?;
-        if let Some(n) = normals {
+        if let Some(Coords::F32(n)) = chunk.normals {
             gpu.transform_normals_in_place(&m, bytemuck::cast_slice_mut::<[f32; 3], Vec3>(n))?;
             renormalise(n);
         }
@@ -433,7 +523,7 @@ pub fn run(args: &ApplyArgs, matches: &ArgMatches) -> CliResult {
         }
         Ok(())
     };
-    let result = pointio::transcode(&args.input, &args.output, chunk, transform, |done, total| {
+    let result = io::transcode(reader, &mut writer, transform, |done, total| {
         bar.set_length(total);
         bar.set_position(done);
     });
@@ -444,19 +534,26 @@ pub fn run(args: &ApplyArgs, matches: &ArgMatches) -> CliResult {
             // The transform's own error, unwrapped so that main can still find a
             // `vkxform::Error` (and exit with 2 for `NoDevice`).
             TranscodeError::Transform(e) => e,
+            TranscodeError::Cancelled => Box::new(stop.interrupted()),
         }
     })?;
     let precision = match written.precision {
         Precision::F32 => "f32",
         Precision::F64 => "f64",
     };
-    println!(
+    let line = format!(
         "wrote {}: {} points ({}, {precision}) in {:.3} s",
         args.output.display(),
         written.points,
         format_name(&written),
         start.elapsed().as_secs_f64()
     );
+    // Standard output carries the data when OUT is `-`.
+    if is_dash(&args.output) {
+        eprintln!("{line}");
+    } else {
+        println!("{line}");
+    }
     Ok(())
 }
 

@@ -32,10 +32,11 @@ pub struct BenchArgs {
     /// Device selector (index or name substring); default: VKXFORM_DEVICE or the preferred one.
     #[arg(long)]
     device: Option<String>,
-    /// Timed runs per path, after one warm-up.
-    #[arg(long, default_value_t = 5)]
-    runs: usize,
-    /// Also write the results as JSON to this file.
+    /// Timed runs per path, after one warm-up (at least 1).
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..))]
+    runs: u64,
+    /// Also write the results as JSON to this file (created before the run, so that a bad
+    /// path fails at once).
     #[arg(long)]
     json: Option<std::path::PathBuf>,
 }
@@ -117,8 +118,68 @@ fn summary(mut t: Vec<f64>) -> (f64, f64, f64) {
     (t[t.len() / 2], t[0], t[t.len() - 1])
 }
 
+/// Host memory one item of each operation needs at the peak of its run, in bytes: inputs,
+/// the device result, the two glam outputs, the memcpy ceiling's buffers and the device
+/// buffers (host memory too on a CPU device such as lavapipe).
+fn bytes_per_item(op: &str) -> u64 {
+    match op {
+        "rigid" => 180,
+        "slerp" => 188,
+        "sample" | "sample_uneven" => 112,
+        _ => 96,
+    }
+}
+
+/// Memory the sampling benchmark's tracks need whatever `n` is (1,000 x 1,000 keys).
+const SAMPLE_TRACKS_BYTES: u64 = 64_000_000;
+
+/// The memory available to this process (`MemAvailable` of `/proc/meminfo`), where known.
+fn available_memory() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    kib.checked_mul(1024)
+}
+
+/// Refuses a run whose largest operation and size would not fit the available memory.
+fn check_memory(ops: &[&str], sizes: &[usize]) -> CliResult {
+    let Some(avail) = available_memory() else {
+        return Ok(());
+    };
+    let max_n = sizes.iter().copied().max().unwrap_or(0) as u64;
+    for op in ops {
+        let mut need = bytes_per_item(op).saturating_mul(max_n);
+        if op.starts_with("sample") {
+            need = need.saturating_add(SAMPLE_TRACKS_BYTES);
+        }
+        if need > avail {
+            return Err(format!(
+                "--n {max_n}: `{op}` needs about {:.1} GB of memory, but {:.1} GB is available \
+                 (MemAvailable in /proc/meminfo); choose a smaller --n",
+                need as f64 / 1e9,
+                avail as f64 / 1e9
+            )
+            .into());
+        }
+    }
+    Ok(())
+}
+
+/// A host vector of `n` copies of `v`, or an error instead of an abort when memory is short.
+fn host_vec<T: Clone>(n: usize, v: T) -> CliResult<Vec<T>> {
+    let mut out = Vec::new();
+    out.try_reserve_exact(n).map_err(|e| {
+        format!(
+            "out of host memory for {n} items of {} bytes: {e}",
+            std::mem::size_of::<T>()
+        )
+    })?;
+    out.resize(n, v);
+    Ok(out)
+}
+
 /// Deterministic pseudo-random points in [-scale, scale)^3 (xorshift; no dependency).
-pub fn points(n: usize, seed: u64, scale: f32) -> Vec<Vec3> {
+pub fn points(n: usize, seed: u64, scale: f32) -> CliResult<Vec<Vec3>> {
     let mut s = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
     let mut next = move || {
         s ^= s << 13;
@@ -126,9 +187,11 @@ pub fn points(n: usize, seed: u64, scale: f32) -> Vec<Vec3> {
         s ^= s << 17;
         ((s >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
     };
-    (0..n)
-        .map(|_| Vec3::new(next(), next(), next()) * scale)
-        .collect()
+    let mut out = Vec::new();
+    out.try_reserve_exact(n)
+        .map_err(|e| format!("out of host memory for {n} points: {e}"))?;
+    out.extend((0..n).map(|_| Vec3::new(next(), next(), next()) * scale));
+    Ok(out)
 }
 
 /// Items the error checks of the element-wise operations sample (about; every item below it).
@@ -188,8 +251,8 @@ impl<'a> Measured<'a> {
     /// median, min and max.
     fn finish(mut self) -> CliResult {
         let len = (self.bytes / 2) as usize;
-        let src = vec![1u8; len];
-        let mut dst = vec![0u8; len];
+        let src = host_vec(len, 1u8)?;
+        let mut dst = host_vec(len, 0u8)?;
         self.add("memcpy", None, move || {
             dst.copy_from_slice(&src);
             std::hint::black_box(&mut dst);
@@ -234,12 +297,12 @@ fn bench_affine(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliRes
         Quat::from_rotation_y(0.7),
         Vec3::new(10.0, -5.0, 2.5),
     );
-    let p = points(n, 1, 100.0);
+    let p = points(n, 1, 100.0)?;
     let got = gpu.transform_points(&m, &p)?;
     let err = affine_rel_err(&m, &p, &got);
     drop(got);
-    let mut out = vec![Vec3::ZERO; n];
-    let mut out_par = vec![Vec3::ZERO; n];
+    let mut out = host_vec(n, Vec3::ZERO)?;
+    let mut out_par = host_vec(n, Vec3::ZERO)?;
     let src = gpu.buffer_from(&p)?;
     let mut dst = gpu.buffer::<Vec3>(n)?;
     let mut ms = Measured::new(rows, "affine", n, 24 * n as u64, runs);
@@ -288,12 +351,12 @@ fn rotate_rel_err(q: &[Quat], t: Option<&[Vec3]>, p: &[Vec3], got: &[Vec3]) -> f
 
 fn bench_rotate(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResult {
     let q = Quat::from_axis_angle(Vec3::new(1.0, 2.0, 3.0).normalize(), 0.9);
-    let p = points(n, 2, 100.0);
+    let p = points(n, 2, 100.0)?;
     let got = gpu.rotate_vectors(q, &p)?;
     let err = rotate_rel_err(&[q], None, &p, &got);
     drop(got);
-    let mut out = vec![Vec3::ZERO; n];
-    let mut out_par = vec![Vec3::ZERO; n];
+    let mut out = host_vec(n, Vec3::ZERO)?;
+    let mut out_par = host_vec(n, Vec3::ZERO)?;
     let src = gpu.buffer_from(&p)?;
     let mut dst = gpu.buffer::<Vec3>(n)?;
     let mut ms = Measured::new(rows, "rotate", n, 24 * n as u64, runs);
@@ -327,17 +390,17 @@ fn bench_rotate(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliRes
 }
 
 fn bench_rigid(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResult {
-    let p = points(n, 3, 100.0);
-    let t = points(n, 4, 10.0);
-    let q: Vec<Quat> = points(n, 5, 1.0)
+    let p = points(n, 3, 100.0)?;
+    let t = points(n, 4, 10.0)?;
+    let q: Vec<Quat> = points(n, 5, 1.0)?
         .iter()
         .map(|v| Quat::from_axis_angle((*v + Vec3::new(0.0, 0.0, 1.5)).normalize(), v.x * 3.0))
         .collect();
     let got = gpu.transform_points_rigid_each(&q, &t, &p)?;
     let err = rotate_rel_err(&q, Some(&t), &p, &got);
     drop(got);
-    let mut out = vec![Vec3::ZERO; n];
-    let mut out_par = vec![Vec3::ZERO; n];
+    let mut out = host_vec(n, Vec3::ZERO)?;
+    let mut out_par = host_vec(n, Vec3::ZERO)?;
     let (qb, tb, pb) = (gpu.buffer_from(&q)?, gpu.buffer_from(&t)?, gpu.buffer_from(&p)?);
     let mut dst = gpu.buffer::<Vec3>(n)?;
     let mut ms = Measured::new(rows, "rigid", n, (12 + 16 + 12 + 12) * n as u64, runs);
@@ -381,26 +444,27 @@ fn quat_err(got: &[Quat], want: impl Fn(usize) -> glam::DQuat) -> f64 {
     max_sampled(got.len(), ERR_SAMPLES, |i| quat_dist(got[i], want(i)))
 }
 
-fn unit_quats(n: usize, seed: u64) -> Vec<Quat> {
-    let axes = points(n, seed, 1.0);
-    let angles = points(n, seed + 1, 3.0);
-    axes.iter()
+fn unit_quats(n: usize, seed: u64) -> CliResult<Vec<Quat>> {
+    let axes = points(n, seed, 1.0)?;
+    let angles = points(n, seed + 1, 3.0)?;
+    Ok(axes
+        .iter()
         .zip(&angles)
         .map(|(a, g)| Quat::from_axis_angle((*a + Vec3::new(0.0, 0.0, 1.01)).normalize(), g.x))
-        .collect()
+        .collect())
 }
 
 fn bench_slerp(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResult {
-    let a = unit_quats(n, 6);
-    let b = unit_quats(n, 8);
-    let t: Vec<f32> = points(n, 10, 0.5).iter().map(|v| v.x + 0.5).collect();
+    let a = unit_quats(n, 6)?;
+    let b = unit_quats(n, 8)?;
+    let t: Vec<f32> = points(n, 10, 0.5)?.iter().map(|v| v.x + 0.5).collect();
     let got = gpu.slerp_each(&a, &b, &t)?;
     let err = quat_err(&got, |i| {
         cpu::slerp::slerp_f64(a[i].as_dquat(), b[i].as_dquat(), f64::from(t[i]))
     });
     drop(got);
-    let mut out = vec![Quat::IDENTITY; n];
-    let mut out_par = vec![Quat::IDENTITY; n];
+    let mut out = host_vec(n, Quat::IDENTITY)?;
+    let mut out_par = host_vec(n, Quat::IDENTITY)?;
     let (ab, bb, tb) = (gpu.buffer_from(&a)?, gpu.buffer_from(&b)?, gpu.buffer_from(&t)?);
     let mut dst = gpu.buffer::<Quat>(n)?;
     let mut ms = Measured::new(rows, "slerp", n, (16 + 16 + 4 + 16) * n as u64, runs);
@@ -439,8 +503,8 @@ fn bench_sample(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>, uneven: b
     if n < ntracks {
         return Err(format!("--n: {op} needs at least {ntracks} samples (one time for every track)").into());
     }
-    let keys = unit_quats(ntracks * nkeys, 12);
-    let jitter = points(ntracks * nkeys, 13, 0.015);
+    let keys = unit_quats(ntracks * nkeys, 12)?;
+    let jitter = points(ntracks * nkeys, 13, 0.015)?;
     let times: Vec<Vec<f32>> = (0..ntracks)
         .map(|i| {
             (0..nkeys)
@@ -489,15 +553,15 @@ fn bench_sample(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>, uneven: b
 /// The device's copy bandwidth: n points from one resident buffer into another
 /// (`gpu_resident`), against a one-thread and an all-core copy of the same slice on the CPU.
 fn bench_copy(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResult {
-    let p = points(n, 11, 100.0);
+    let p = points(n, 11, 100.0)?;
     let src = gpu.buffer_from(&p)?;
     let mut dst = gpu.buffer::<Vec3>(n)?;
     dst.copy_from(&src)?;
     if dst.read()? != p {
         return Err("copy: the device copy differs from its source".into());
     }
-    let mut out = vec![Vec3::ZERO; n];
-    let mut out_par = vec![Vec3::ZERO; n];
+    let mut out = host_vec(n, Vec3::ZERO)?;
+    let mut out_par = host_vec(n, Vec3::ZERO)?;
     let mut ms = Measured::new(rows, "copy", n, 24 * n as u64, runs);
     ms.add("gpu_resident", Some(0.0), || Ok(dst.copy_from(&src)?));
     ms.add("glam_1t", None, || {
@@ -582,6 +646,15 @@ pub fn run(args: &BenchArgs) -> CliResult {
         }
         ops
     };
+    check_memory(&ops, &sizes)?;
+    let json = match &args.json {
+        Some(path) => Some((
+            path,
+            std::fs::File::create(path).map_err(|e| format!("--json {}: {e}", path.display()))?,
+        )),
+        None => None,
+    };
+    let runs = usize::try_from(args.runs).unwrap_or(usize::MAX);
     let gpu = Gpu::with_options(crate::gpu_options(args.device.as_deref()))?;
     let info = gpu.device_info();
     let bar = ProgressBar::new((ops.len() * sizes.len()) as u64);
@@ -594,13 +667,13 @@ pub fn run(args: &BenchArgs) -> CliResult {
         for &n in &sizes {
             bar.set_message(format!("{op} n={n}"));
             match *op {
-                "affine" => bench_affine(&gpu, n, args.runs, &mut rows)?,
-                "rotate" => bench_rotate(&gpu, n, args.runs, &mut rows)?,
-                "rigid" => bench_rigid(&gpu, n, args.runs, &mut rows)?,
-                "slerp" => bench_slerp(&gpu, n, args.runs, &mut rows)?,
-                "sample" => bench_sample(&gpu, n, args.runs, &mut rows, false)?,
-                "sample_uneven" => bench_sample(&gpu, n, args.runs, &mut rows, true)?,
-                "copy" => bench_copy(&gpu, n, args.runs, &mut rows)?,
+                "affine" => bench_affine(&gpu, n, runs, &mut rows)?,
+                "rotate" => bench_rotate(&gpu, n, runs, &mut rows)?,
+                "rigid" => bench_rigid(&gpu, n, runs, &mut rows)?,
+                "slerp" => bench_slerp(&gpu, n, runs, &mut rows)?,
+                "sample" => bench_sample(&gpu, n, runs, &mut rows, false)?,
+                "sample_uneven" => bench_sample(&gpu, n, runs, &mut rows, true)?,
+                "copy" => bench_copy(&gpu, n, runs, &mut rows)?,
                 _ => unreachable!("checked above"),
             }
             bar.inc(1);
@@ -629,8 +702,9 @@ pub fn run(args: &BenchArgs) -> CliResult {
         results: rows,
     };
     print_table(&report);
-    if let Some(path) = &args.json {
-        std::fs::write(path, serde_json::to_string_pretty(&report)?)
+    if let Some((path, mut file)) = json {
+        use std::io::Write as _;
+        file.write_all(serde_json::to_string_pretty(&report)?.as_bytes())
             .map_err(|e| format!("{}: {e}", path.display()))?;
         eprintln!("wrote {}", path.display());
     }

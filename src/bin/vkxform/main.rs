@@ -3,6 +3,7 @@
 mod apply;
 mod bench;
 mod info;
+mod signals;
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use std::process::ExitCode;
@@ -44,6 +45,9 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("vkxform: {e}");
+            if let Some(i) = e.downcast_ref::<signals::Interrupted>() {
+                return ExitCode::from(i.exit_code());
+            }
             match e.downcast_ref::<vkxform::Error>() {
                 Some(vkxform::Error::NoDevice { .. }) => ExitCode::from(EXIT_NO_DEVICE),
                 _ => ExitCode::FAILURE,

@@ -2,7 +2,7 @@
 //! leaves no output, no temporary file, an existing output untouched and the
 //! input unchanged (checked by `expect_failure`).
 
-use super::tests_common::*;
+use super::common::*;
 use crate::io::{inspect, FormatError, Location, TranscodeError};
 use std::fs;
 
@@ -461,13 +461,12 @@ fn npy_malformed_dicts() {
 }
 
 #[test]
-fn npy_unsupported_dtypes_and_order() {
+fn npy_unsupported_dtypes() {
     for (from, to, parts) in [
         ("'<f4'", "'<i4'", &["'<i4'", "dtype"][..]),
         ("'<f4'", "'|f4'", &["'|f4'"]),
         ("'<f4'", "'<f2'", &["'<f2'"]),
         ("'<f4'", "[('x', '<f4'), ('y', '<f4')]", &["structured"]),
-        ("False", "True", &["fortran_order True"]),
     ] {
         let (b, pos) = npy_with(from, to);
         let e = expect_failure("u.npy", &b, "o.npy");
@@ -558,7 +557,9 @@ fn unknown_extensions() {
     let good = write(d.path(), "a.xyz32", &xyz_bytes(&positions(2)));
     let bad_in = write(d.path(), "a.txt", b"1 2 3\n");
     let e = run(&bad_in, &d.path().join("o.ply"), 2, identity).expect_err("bad in");
-    let TranscodeError::Format(e) = e;
+    let TranscodeError::Format(e) = e else {
+        panic!("not a format error: {e}");
+    };
     assert!(matches!(e, FormatError::UnknownExtension { .. }), "{e}");
     contains(&e, &["a.txt", "`.txt`", ".ply, .npy or .xyz32"]);
     for name in ["o.las", "noext"] {
@@ -581,7 +582,9 @@ fn io_errors_name_the_path() {
     let d = tmp();
     let missing = d.path().join("missing.ply");
     let e = run(&missing, &d.path().join("o.ply"), 2, identity).expect_err("missing");
-    let TranscodeError::Format(e) = e;
+    let TranscodeError::Format(e) = e else {
+        panic!("not a format error: {e}");
+    };
     assert!(matches!(e, FormatError::Io { .. }), "{e}");
     assert!(std::error::Error::source(&e).is_some());
     contains(&e, &["missing.ply"]);
@@ -604,9 +607,10 @@ fn io_errors_name_the_path() {
     fs::create_dir(&sub).expect("mkdir");
     let e = run(&good, &sub, 2, identity).expect_err("dir as output");
     assert!(
-        matches!(&e, TranscodeError::Format(FormatError::Io { .. })),
+        matches!(&e, TranscodeError::Format(FormatError::OutputRefused { .. })),
         "{e}"
     );
+    assert!(e.to_string().contains("directory"), "{e}");
     assert_eq!(listing(d.path()), vec!["a.xyz32", "sub.ply"]);
 }
 

@@ -1,7 +1,8 @@
 //! Helpers shared by the integration tests: file builders and checks.
 #![allow(dead_code)]
 
-use crate::io::{transcode, FileInfo, FormatError, TranscodeError};
+use crate::io::{transcode_files, Arithmetic, ChunkKind, Coords, FileInfo, FormatError, ReadOptions};
+use crate::io::{TranscodeError, WriteOptions};
 use std::convert::Infallible;
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -41,6 +42,33 @@ pub fn shift(p: Pts, _: Option<Pts>) -> Result<(), Infallible> {
         q[0] += 1.0;
     }
     Ok(())
+}
+
+/// Transcodes in f32 arithmetic in chunks of `chunk` points, handing `f` the positions and
+/// normals of each chunk of points (camera poses pass unchanged).
+pub fn transcode<E>(
+    input: &Path,
+    output: &Path,
+    chunk: usize,
+    mut f: impl FnMut(Pts, Option<Pts>) -> Result<(), E>,
+    progress: impl FnMut(u64, u64),
+) -> Result<FileInfo, TranscodeError<E>> {
+    let read = ReadOptions {
+        chunk_points: chunk,
+        arithmetic: Arithmetic::F32,
+        cancel: None,
+    };
+    let g = |c: crate::io::Chunk<'_>| {
+        let (Coords::F32(p), ChunkKind::Points) = (c.positions, c.kind) else {
+            return Ok(());
+        };
+        let n = match c.normals {
+            Some(Coords::F32(n)) => Some(n),
+            _ => None,
+        };
+        f(p, n)
+    };
+    transcode_files(input, output, read, WriteOptions::default(), g, progress)
 }
 
 /// Transcodes with no progress callback.
@@ -350,6 +378,7 @@ pub fn expect_failure(in_name: &str, bytes: &[u8], out_name: &str) -> FormatErro
     let first = match run(&input, &output, 4, identity) {
         Err(TranscodeError::Format(e)) => e,
         Err(TranscodeError::Transform(e)) => match e {},
+        Err(TranscodeError::Cancelled) => panic!("cancelled"),
         Ok(info) => panic!("{in_name} -> {out_name} succeeded: {info:?}"),
     };
     assert_eq!(listing(d.path()), vec![in_name.to_string()], "{first}");

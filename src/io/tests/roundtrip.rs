@@ -1,8 +1,8 @@
 //! Round trips, same-format and cross-format conversions, chunking, empty
 //! files and transform errors.
 
-use super::tests_common::*;
-use crate::io::{inspect, transcode, Format, PlyEncoding, Precision, PropertyKind, ScalarType};
+use super::common::*;
+use crate::io::{inspect, Format, PlyEncoding, Precision, PropertyKind, ScalarType};
 use crate::io::{FormatError, TranscodeError};
 use std::convert::Infallible;
 use std::fs;
