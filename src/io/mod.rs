@@ -56,7 +56,7 @@ pub use error::{FormatError, Location, TranscodeError};
 pub use npy::NpyInfo;
 pub use output::{output_folder, remove_stale_temps, WriteOptions, Writer};
 pub use ply::{ElementInfo, PlyEncoding, PlyInfo, PropertyInfo, PropertyKind, ScalarType};
-pub use reader::{transcode, ReadOptions, Reader, DEFAULT_CHUNK_POINTS};
+pub use reader::{check_distinct, transcode, ReadOptions, Reader, DEFAULT_CHUNK_POINTS};
 
 pub(crate) use input::Input;
 pub(crate) use output::Writer as Output;

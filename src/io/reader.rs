@@ -174,13 +174,7 @@ pub fn transcode<E>(
     mut f: impl FnMut(Chunk<'_>) -> Result<(), E>,
     mut progress: impl FnMut(u64, u64),
 ) -> Result<FileInfo, TranscodeError<E>> {
-    if reader.inp.id.is_some() && reader.inp.id == writer.id {
-        return Err(FormatError::SameFile {
-            input: reader.inp.path.clone(),
-            output: writer.path().to_path_buf(),
-        }
-        .into());
-    }
+    check_distinct(&reader, writer)?;
     let info = reader.info().clone();
     let total = info.points;
     let target = (info.format != writer.format()).then_some(writer.format());
@@ -244,6 +238,17 @@ pub fn transcode<E>(
         None => info,
         Some(fmt) => target_info(fmt, total, precision),
     })
+}
+
+/// Refuses to write over the input (also through links); [`transcode`] checks it too.
+pub fn check_distinct(reader: &Reader, writer: &Writer) -> Result<(), FormatError> {
+    if reader.inp.id.is_some() && reader.inp.id == writer.id {
+        return Err(FormatError::SameFile {
+            input: reader.inp.path.clone(),
+            output: writer.path().to_path_buf(),
+        });
+    }
+    Ok(())
 }
 
 /// Header of a cross-format output file.

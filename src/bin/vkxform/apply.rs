@@ -490,6 +490,7 @@ pub fn run(args: &ApplyArgs, matches: &ArgMatches) -> CliResult {
         })?;
     }
     let mut writer = open_writer(args, out_format)?;
+    io::check_distinct(&reader, &writer)?;
 
     let gpu = Gpu::with_options(crate::gpu_options(args.device.as_deref()))?;
 
