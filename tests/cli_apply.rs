@@ -1,6 +1,9 @@
 //! `vkxform apply`: the real binary on files written by hand, every result checked against glam
 //! on the CPU, every failure checked to leave no output and the input untouched.
 
+mod files;
+
+use files::{listing, npy_header, text};
 use glam::{Mat3, Mat4, Vec3};
 use std::fs;
 use std::path::Path;
@@ -25,20 +28,6 @@ fn apply(input: &Path, output: &Path, args: &[&str], env: &[(&str, &str)]) -> Ou
         cmd.env(k, v);
     }
     cmd.output().expect("run vkxform apply")
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
-
-/// Sorted file names in `dir`.
-fn listing(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = fs::read_dir(dir)
-        .expect("read_dir")
-        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
 }
 
 /// Writes `bytes` as `dir/in_name`, applies `args` into `dir/out_name`, checks success, the
@@ -345,13 +334,9 @@ fn npy(pts: &[[f32; 3]], f8: bool) -> Vec<u8> {
 
 /// An NPY v1.0 file of `pts` with the given shape and dtype in its header.
 fn npy_with(pts: &[[f32; 3]], f8: bool, shape: &str, descr: &str) -> Vec<u8> {
-    let dict = format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': {shape}, }}");
-    let total = (10 + dict.len() + 1).div_ceil(64) * 64;
-    let mut b = b"\x93NUMPY\x01\x00".to_vec();
-    b.extend_from_slice(&((total - 10) as u16).to_le_bytes());
-    b.extend_from_slice(dict.as_bytes());
-    b.resize(total - 1, b' ');
-    b.push(b'\n');
+    let mut b = npy_header(&format!(
+        "{{'descr': '{descr}', 'fortran_order': False, 'shape': {shape}, }}"
+    ));
     for v in pts.iter().flatten() {
         if f8 {
             b.extend_from_slice(&f64::from(*v).to_le_bytes());

@@ -2,6 +2,9 @@
 //! unwritable filesystems, signals mid-run, concurrent runs, FIFOs and standard streams.
 //! Every failure must leave OUT as it was, IN unchanged and no temporary file behind.
 
+mod files;
+
+use files::{listing, text};
 use std::fs;
 use std::io::Write;
 use std::os::unix::fs::PermissionsExt;
@@ -26,20 +29,6 @@ fn apply(input: &Path, output: &Path, extra: &[&str]) -> Output {
         .args(extra)
         .output()
         .expect("run vkxform")
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
-
-/// Sorted file names in `dir`.
-fn listing(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = fs::read_dir(dir)
-        .expect("read_dir")
-        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
 }
 
 /// xyz32 bytes of `n` points (i, 2i, 3i).

@@ -13,6 +13,8 @@
 //! --release --test fuzz_io -- --nocapture`, or `cargo test --release --test fuzz_io --
 //! --ignored --nocapture` for 500,000.
 
+mod files;
+
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -155,13 +157,10 @@ fn ply_seed(name: &'static str, enc: &str, n: usize) -> Seed {
 /// An NPY of `n` points with `descr`, in C or Fortran order.
 fn npy_seed(name: &'static str, descr: &str, fortran: bool, n: usize) -> Seed {
     let order = if fortran { "True" } else { "False" };
-    let dict = format!("{{'descr': '{descr}', 'fortran_order': {order}, 'shape': ({n}, 3), }}");
-    let total = (10 + dict.len() + 1).div_ceil(64) * 64;
-    let mut b = b"\x93NUMPY\x01\x00".to_vec();
-    b.extend_from_slice(&((total - 10) as u16).to_le_bytes());
-    b.extend_from_slice(dict.as_bytes());
-    b.resize(total - 1, b' ');
-    b.push(b'\n');
+    let mut b = files::npy_header(&format!(
+        "{{'descr': '{descr}', 'fortran_order': {order}, 'shape': ({n}, 3), }}"
+    ));
+    let total = b.len();
     let mut boundaries = vec![6, 8, 10, total];
     let v = values(n, 3);
     let be = descr.starts_with('>');

@@ -145,9 +145,13 @@ impl Input {
         Ok(got)
     }
 
-    /// Appends up to `n` bytes to `buf`, growing it only as data arrives (so a header that
-    /// claims more than the input has costs no memory); returns the bytes appended.
-    pub(crate) fn read_append(&mut self, buf: &mut Vec<u8>, n: u64) -> Result<u64, FormatError> {
+    /// Hands up to `n` bytes to `sink`, as they come through the buffer; returns how many
+    /// there were (fewer than `n` only at end of file).
+    fn pump(
+        &mut self,
+        n: u64,
+        mut sink: impl FnMut(&[u8]) -> Result<(), FormatError>,
+    ) -> Result<u64, FormatError> {
         let mut left = n;
         while left > 0 {
             let avail = self.fill()?;
@@ -155,11 +159,20 @@ impl Input {
                 break;
             }
             let take = left.min(avail.len() as u64) as usize;
-            buf.extend_from_slice(&avail[..take]);
+            sink(&avail[..take])?;
             self.consume(take);
             left -= take as u64;
         }
         Ok(n - left)
+    }
+
+    /// Appends up to `n` bytes to `buf`, growing it only as data arrives (so a header that
+    /// claims more than the input has costs no memory); returns the bytes appended.
+    pub(crate) fn read_append(&mut self, buf: &mut Vec<u8>, n: u64) -> Result<u64, FormatError> {
+        self.pump(n, |b| {
+            buf.extend_from_slice(b);
+            Ok(())
+        })
     }
 
     /// The error for finding only `got` of the `want` bytes for `what` that start
@@ -233,20 +246,10 @@ impl Input {
     /// Copies up to `n` bytes to `out` (or skips them); returns how many
     /// there were (fewer than `n` only at end of file).
     pub(crate) fn copy(&mut self, n: u64, mut out: Option<&mut Output>) -> Result<u64, FormatError> {
-        let mut left = n;
-        while left > 0 {
-            let avail = self.fill()?;
-            if avail.is_empty() {
-                break;
-            }
-            let take = left.min(avail.len() as u64) as usize;
-            if let Some(o) = out.as_deref_mut() {
-                o.write_all(&avail[..take])?;
-            }
-            self.consume(take);
-            left -= take as u64;
-        }
-        Ok(n - left)
+        self.pump(n, |b| match out.as_deref_mut() {
+            Some(o) => o.write_all(b),
+            None => Ok(()),
+        })
     }
 
     /// Appends the next line (including its `\n`) to `buf`, reading at most

@@ -63,8 +63,10 @@ pub(crate) use output::Writer as Output;
 
 use std::path::Path;
 
-/// A point file format, chosen by file extension.
+/// A point file format, chosen by file extension. More formats may come: match it with a
+/// wildcard arm.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
 pub enum Format {
     /// Polygon File Format, `.ply`.
     Ply,

@@ -385,6 +385,7 @@ fn format_name(info: &io::FileInfo) -> &'static str {
         (Format::Ply, _) => "PLY binary little-endian",
         (Format::Npy, _) => "NPY",
         (Format::Xyz32, _) => "xyz32",
+        _ => "point file",
     }
 }
 
