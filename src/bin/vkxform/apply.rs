@@ -31,8 +31,8 @@ applying A then B is M = B * A.
   * without --row-major they are glam's column-major array (`Mat4::from_cols_array`) of
     the column-vector matrix M: the columns x_axis, y_axis, z_axis, w_axis. The
     translation is numbers 13, 14, 15; numbers 4, 8, 12, 16 must be 0, 0, 0, 1.
-    A row-vector matrix (p' = p M, translation in the bottom row, as DirectXMath and
-    many lectures write it) typed row by row is exactly this array: it needs no flag.
+    A row-vector matrix (p' = p M, translation in the bottom row, as DirectXMath
+    writes it) typed row by row is exactly this array: it needs no flag.
   * with --row-major they are the column-vector matrix M typed row by row, as in
     mathematical notation (M.row(0), M.row(1), M.row(2), M.row(3)); it is transposed
     into glam's form. The translation is numbers 4, 8, 12; numbers 13 to 16 must be
