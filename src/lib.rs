@@ -50,6 +50,8 @@ mod context;
 pub mod cpu;
 mod error;
 mod exec;
+#[cfg(feature = "io")]
+pub mod io;
 mod mem;
 mod ops;
 mod resident;

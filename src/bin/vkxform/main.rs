@@ -3,7 +3,7 @@
 mod apply;
 mod bench;
 mod info;
-mod pointio;
+mod signals;
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use std::process::ExitCode;
@@ -45,6 +45,9 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("vkxform: {e}");
+            if let Some(i) = e.downcast_ref::<signals::Interrupted>() {
+                return ExitCode::from(i.exit_code());
+            }
             if e.downcast_ref::<UsageError>().is_some() {
                 return ExitCode::from(EXIT_NO_DEVICE);
             }

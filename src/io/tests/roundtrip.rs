@@ -1,9 +1,9 @@
 //! Round trips, same-format and cross-format conversions, chunking, empty
 //! files and transform errors.
 
-use super::tests_common::*;
-use crate::pointio::{inspect, transcode, Format, PlyEncoding, Precision, PropertyKind, ScalarType};
-use crate::pointio::{FormatError, TranscodeError};
+use super::common::*;
+use crate::io::{inspect, Format, PlyEncoding, Precision, PropertyKind, ScalarType};
+use crate::io::{FormatError, TranscodeError};
 use std::convert::Infallible;
 use std::fs;
 
