@@ -4,7 +4,7 @@
 //! virtual GPU > CPU implementation (lavapipe) > anything else. A device is usable when it
 //! speaks Vulkan 1.1 or later and has a compute queue.
 
-use crate::context::options::DeviceSelector;
+use crate::context::options::{DeviceSelector, PciAddress};
 use crate::error::{Error, Result, INSTALL_HINT};
 use ash::vk;
 use serde::Serialize;
@@ -53,6 +53,11 @@ pub struct DeviceInfo {
     pub max_storage_buffers_per_stage: u32,
     /// Whether vkxform can use it (Vulkan >= 1.1, a compute queue, 8 storage buffers per stage).
     pub usable: bool,
+    /// `VkPhysicalDeviceIDProperties::deviceUUID` as 32 lowercase hex digits (Vulkan 1.1), what
+    /// `uuid:` selects. On NVIDIA it equals the UUID of `nvidia-smi -L` and CUDA.
+    pub uuid: Option<String>,
+    /// The PCI address (`VK_EXT_pci_bus_info`, where the driver offers it), what `pci:` selects.
+    pub pci: Option<PciAddress>,
 }
 
 impl DeviceInfo {
@@ -95,16 +100,28 @@ pub(crate) fn describe(instance: &ash::Instance, pd: vk::PhysicalDevice, index: 
     let mut subgroup = vk::PhysicalDeviceSubgroupProperties::default();
     let mut maint3 = vk::PhysicalDeviceMaintenance3Properties::default();
     let mut driver = vk::PhysicalDeviceDriverProperties::default();
+    let mut ids = vk::PhysicalDeviceIDProperties::default();
+    let mut pci = vk::PhysicalDevicePCIBusInfoPropertiesEXT::default();
     let v11 = api >= vk::API_VERSION_1_1;
     let v12 = api >= vk::API_VERSION_1_2;
+    // SAFETY: `pd` came from this instance's enumeration.
+    let exts = unsafe { instance.enumerate_device_extension_properties(pd) }
+        .map_err(|r| Error::vk("vkEnumerateDeviceExtensionProperties", "describing a device", r))?;
+    let has_ext = |name: &std::ffi::CStr| exts.iter().any(|e| e.extension_name_as_c_str().ok() == Some(name));
+    let external_memory_host = has_ext(ash::ext::external_memory_host::NAME);
+    let pci_bus_info = has_ext(ash::ext::pci_bus_info::NAME);
     if v11 {
         let mut props2 = vk::PhysicalDeviceProperties2::default()
             .push_next(&mut subgroup)
-            .push_next(&mut maint3);
+            .push_next(&mut maint3)
+            .push_next(&mut ids);
         if v12 {
             props2 = props2.push_next(&mut driver);
         }
-        // SAFETY: the chain holds structs valid for this API version.
+        if pci_bus_info {
+            props2 = props2.push_next(&mut pci);
+        }
+        // SAFETY: the chain holds structs valid for this API version and the device's extensions.
         unsafe { instance.get_physical_device_properties2(pd, &mut props2) };
     }
     let mem = unsafe { instance.get_physical_device_memory_properties(pd) };
@@ -120,11 +137,6 @@ pub(crate) fn describe(instance: &ash::Instance, pd: vk::PhysicalDevice, index: 
     let has_compute_queue = queues
         .iter()
         .any(|q| q.queue_flags.contains(vk::QueueFlags::COMPUTE));
-    let exts = unsafe { instance.enumerate_device_extension_properties(pd) }
-        .map_err(|r| Error::vk("vkEnumerateDeviceExtensionProperties", "describing a device", r))?;
-    let external_memory_host = exts
-        .iter()
-        .any(|e| e.extension_name_as_c_str().ok() == Some(ash::ext::external_memory_host::NAME));
     let cstr = |s: Result<&std::ffi::CStr, _>| s.ok().map(|c| c.to_string_lossy().into_owned());
     Ok(DeviceInfo {
         index,
@@ -151,6 +163,13 @@ pub(crate) fn describe(instance: &ash::Instance, pd: vk::PhysicalDevice, index: 
         has_compute_queue,
         max_storage_buffers_per_stage: base.limits.max_per_stage_descriptor_storage_buffers,
         usable: v11 && has_compute_queue && base.limits.max_per_stage_descriptor_storage_buffers >= 8,
+        uuid: v11.then(|| ids.device_uuid.iter().map(|b| format!("{b:02x}")).collect()),
+        pci: (v11 && pci_bus_info).then_some(PciAddress {
+            domain: pci.pci_domain,
+            bus: pci.pci_bus,
+            device: pci.pci_device,
+            function: pci.pci_function,
+        }),
     })
 }
 
@@ -188,6 +207,8 @@ pub fn choose(devices: &[DeviceInfo], selector: Option<&DeviceSelector>) -> Resu
         None => true,
         Some(DeviceSelector::Index(i)) => d.index == *i,
         Some(DeviceSelector::Name(n)) => d.name.to_lowercase().contains(&n.to_lowercase()),
+        Some(DeviceSelector::Uuid(u)) => d.uuid.as_deref() == Some(u.as_str()),
+        Some(DeviceSelector::Pci(p)) => d.pci == Some(*p),
     };
     let chosen = devices
         .iter()
@@ -197,7 +218,16 @@ pub fn choose(devices: &[DeviceInfo], selector: Option<&DeviceSelector>) -> Resu
     let Some(chosen) = chosen else {
         let names: Vec<String> = devices
             .iter()
-            .map(|d| format!("{}: {}", d.index, d.name))
+            .map(|d| {
+                let mut s = format!("{}: {}", d.index, d.name);
+                if matches!(selector, Some(DeviceSelector::Uuid(_))) {
+                    s += &format!(" (uuid {})", d.uuid.as_deref().unwrap_or("unknown"));
+                }
+                if matches!(selector, Some(DeviceSelector::Pci(_))) {
+                    s += &format!(" (pci {})", d.pci.map_or("unknown".into(), |p| p.to_string()));
+                }
+                s
+            })
             .collect();
         let reason = match selector {
             Some(s) => format!("no usable device matches {s:?}; devices: {}", names.join(", ")),
@@ -205,7 +235,8 @@ pub fn choose(devices: &[DeviceInfo], selector: Option<&DeviceSelector>) -> Resu
         };
         return Err(Error::NoDevice {
             reason,
-            hint: "choose another device with VKXFORM_DEVICE (index or name substring), or \
+            hint: "choose another device with VKXFORM_DEVICE (index, name substring, uuid:HEX or \
+                   pci:DOMAIN:BUS:DEVICE.FUNCTION; `vkxform info` lists them), or \
                    install a driver: `apt-get install mesa-vulkan-drivers`"
                 .into(),
         });
@@ -258,6 +289,13 @@ mod tests {
             has_compute_queue: true,
             max_storage_buffers_per_stage: 8,
             usable,
+            uuid: Some(format!("{index:032x}")),
+            pci: Some(PciAddress {
+                domain: 0,
+                bus: index as u32,
+                device: 0,
+                function: 0,
+            }),
         }
     }
 
@@ -310,5 +348,28 @@ mod tests {
             .to_string();
         assert!(err.contains("0: llvmpipe") && err.contains("1: NVIDIA"), "{err}");
         assert!(matches!(choose(&[], None), Err(Error::NoDevice { .. })));
+    }
+
+    #[test]
+    fn uuid_and_pci_selectors() {
+        let mut all = vec![
+            dev(0, "llvmpipe", "cpu", true),
+            dev(1, "NVIDIA", "discrete", true),
+            dev(2, "NVIDIA", "discrete", true),
+        ];
+        let sel = |s: &str| DeviceSelector::try_parse(s).unwrap();
+        let uuid2 = format!("uuid:GPU-{}", "0".repeat(31) + "2");
+        assert_eq!(choose(&all, Some(&sel(&uuid2))).unwrap().chosen, 2);
+        assert_eq!(choose(&all, Some(&sel("pci:0000:01:00.0"))).unwrap().chosen, 1);
+        assert_eq!(choose(&all, Some(&sel("pci:00:00.0"))).unwrap().chosen, 0);
+        let err = choose(&all, Some(&sel("pci:0000:09:00.0"))).unwrap_err().to_string();
+        assert!(err.contains("(pci 0000:02:00.0)"), "{err}");
+        all[1].pci = None;
+        let err = choose(&all, Some(&sel("pci:0000:01:00.0"))).unwrap_err().to_string();
+        assert!(err.contains("1: NVIDIA (pci unknown)"), "{err}");
+        let err = choose(&all, Some(&sel(&format!("uuid:{}", "f".repeat(32)))))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains(&format!("(uuid {})", "0".repeat(32))), "{err}");
     }
 }

@@ -16,15 +16,108 @@ pub enum DeviceSelector {
     Index(usize),
     /// Case-insensitive substring of the device name.
     Name(String),
+    /// The device UUID (`VkPhysicalDeviceIDProperties::deviceUUID`): 32 lowercase hex digits.
+    /// On NVIDIA it is the UUID that `nvidia-smi -L` and CUDA report (`GPU-...`).
+    Uuid(String),
+    /// The PCI address (`VK_EXT_pci_bus_info`), as `nvidia-smi` and `lspci -D` print it.
+    Pci(PciAddress),
+}
+
+/// A PCI address: domain, bus, device and function (`0000:3b:00.0`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
+pub struct PciAddress {
+    /// PCI domain (segment).
+    pub domain: u32,
+    /// Bus number.
+    pub bus: u32,
+    /// Device number.
+    pub device: u32,
+    /// Function number.
+    pub function: u32,
+}
+
+impl std::fmt::Display for PciAddress {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{:04x}:{:02x}:{:02x}.{:x}",
+            self.domain, self.bus, self.device, self.function
+        )
+    }
+}
+
+impl PciAddress {
+    /// Parses `DOMAIN:BUS:DEVICE.FUNCTION` or `BUS:DEVICE.FUNCTION` (hex; domain 0 when left
+    /// out), e.g. `0000:3b:00.0`, or `00000000:3B:00.0` as `nvidia-smi` prints it.
+    pub fn parse(s: &str) -> Option<Self> {
+        let s = s.trim();
+        let (rest, function) = s.rsplit_once('.')?;
+        let parts: Vec<&str> = rest.split(':').collect();
+        let (domain, bus, device) = match parts.as_slice() {
+            [d, b, v] => (*d, *b, *v),
+            [b, v] => ("0", *b, *v),
+            _ => return None,
+        };
+        let hex = |x: &str, max: u32| {
+            u32::from_str_radix(x, 16)
+                .ok()
+                .filter(|v| !x.is_empty() && *v <= max)
+        };
+        Some(PciAddress {
+            domain: hex(domain, u32::MAX)?,
+            bus: hex(bus, 0xff)?,
+            device: hex(device, 0x1f)?,
+            function: hex(function, 0x7)?,
+        })
+    }
+}
+
+/// `uuid` as 32 lowercase hex digits: dashes, a `GPU-` prefix and case are ignored.
+pub(crate) fn normalize_uuid(uuid: &str) -> Option<String> {
+    let t = uuid.trim();
+    let t = t
+        .strip_prefix("GPU-")
+        .or_else(|| t.strip_prefix("gpu-"))
+        .unwrap_or(t);
+    let hex: String = t.chars().filter(|c| *c != '-').collect();
+    (hex.len() == 32 && hex.chars().all(|c| c.is_ascii_hexdigit())).then(|| hex.to_ascii_lowercase())
 }
 
 impl DeviceSelector {
-    /// Parses `"1"` as an index and anything else as a name substring.
-    pub fn parse(s: &str) -> Self {
-        match s.trim().parse::<usize>() {
-            Ok(i) => DeviceSelector::Index(i),
-            Err(_) => DeviceSelector::Name(s.trim().to_string()),
+    /// Parses `"1"` as an index, `"uuid:..."` as a device UUID, `"pci:0000:3b:00.0"` as a PCI
+    /// address, and anything else as a name substring. A malformed `uuid:` or `pci:` value is
+    /// [`crate::Error::InvalidInput`] naming `device`.
+    pub fn try_parse(s: &str) -> crate::Result<Self> {
+        let t = s.trim();
+        let lower = t.to_ascii_lowercase();
+        if let Some(u) = lower.strip_prefix("uuid:") {
+            return normalize_uuid(u).map(DeviceSelector::Uuid).ok_or_else(|| {
+                crate::Error::invalid(
+                    "device",
+                    None,
+                    format!("`{t}`: a device UUID is 32 hex digits, dashes allowed (as `vkxform info` prints it)"),
+                )
+            });
         }
+        if let Some(p) = lower.strip_prefix("pci:") {
+            return PciAddress::parse(p).map(DeviceSelector::Pci).ok_or_else(|| {
+                crate::Error::invalid(
+                    "device",
+                    None,
+                    format!("`{t}`: a PCI address is DOMAIN:BUS:DEVICE.FUNCTION in hex, e.g. pci:0000:3b:00.0"),
+                )
+            });
+        }
+        Ok(match t.parse::<usize>() {
+            Ok(i) => DeviceSelector::Index(i),
+            Err(_) => DeviceSelector::Name(t.to_string()),
+        })
+    }
+
+    /// As [`DeviceSelector::try_parse`], but a malformed `uuid:` or `pci:` value becomes a name
+    /// substring (which then matches no device, and says so).
+    pub fn parse(s: &str) -> Self {
+        Self::try_parse(s).unwrap_or_else(|_| DeviceSelector::Name(s.trim().to_string()))
     }
 }
 
@@ -105,14 +198,20 @@ impl Default for GpuOptions {
 }
 
 impl GpuOptions {
-    /// Defaults, then the environment: `VKXFORM_DEVICE` (selector), `VKXFORM_VALIDATION`
+    /// Defaults, then the environment: `VKXFORM_DEVICE` (selector: index, name, `uuid:` or `pci:`), `VKXFORM_VALIDATION`
     /// (`1`/`0`), `VKXFORM_MEMORY_BUDGET` (bytes, or with a K/M/G suffix), `VKXFORM_TIMEOUT_MS`
     /// and `VKXFORM_ZERO_COPY` (`0` always copies). A variable that is set but malformed is
     /// [`crate::Error::InvalidInput`] naming the variable and its value, never ignored.
     pub fn from_env() -> crate::Result<Self> {
         let mut o = GpuOptions::default();
         if let Some(s) = env("VKXFORM_DEVICE") {
-            o.device = Some(DeviceSelector::parse(&s));
+            o.device = Some(DeviceSelector::try_parse(&s).map_err(|_| {
+                bad_env(
+                    "VKXFORM_DEVICE",
+                    &s,
+                    "expected an index, a name substring, uuid:HEX or pci:DOMAIN:BUS:DEVICE.FUNCTION",
+                )
+            })?);
         }
         if let Some(s) = env("VKXFORM_VALIDATION") {
             o.validation = parse_switch("VKXFORM_VALIDATION", &s)?;
@@ -177,4 +276,40 @@ pub fn parse_size(s: &str) -> Option<u64> {
         _ => (s, 1),
     };
     num.trim().parse::<u64>().ok()?.checked_mul(mul)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn selectors_parse() {
+        assert_eq!(DeviceSelector::parse("2"), DeviceSelector::Index(2));
+        assert_eq!(DeviceSelector::parse(" llvm "), DeviceSelector::Name("llvm".into()));
+        let u = "uuid:GPU-6f1c2d3e-4a5b-6c7d-8e9f-0a1b2c3d4e5f";
+        assert_eq!(
+            DeviceSelector::try_parse(u).unwrap(),
+            DeviceSelector::Uuid("6f1c2d3e4a5b6c7d8e9f0a1b2c3d4e5f".into())
+        );
+        assert_eq!(
+            DeviceSelector::try_parse("UUID:6F1C2D3E4A5B6C7D8E9F0A1B2C3D4E5F").unwrap(),
+            DeviceSelector::Uuid("6f1c2d3e4a5b6c7d8e9f0a1b2c3d4e5f".into())
+        );
+        let pci = |d, b, v, f| {
+            DeviceSelector::Pci(PciAddress {
+                domain: d,
+                bus: b,
+                device: v,
+                function: f,
+            })
+        };
+        assert_eq!(DeviceSelector::try_parse("pci:0000:3b:00.0").unwrap(), pci(0, 0x3b, 0, 0));
+        assert_eq!(DeviceSelector::try_parse("pci:00000000:3B:1f.7").unwrap(), pci(0, 0x3b, 0x1f, 7));
+        assert_eq!(DeviceSelector::try_parse("PCI:1:02.1").unwrap(), pci(0, 1, 2, 1));
+        for bad in ["uuid:1234", "uuid:zz1c2d3e4a5b6c7d8e9f0a1b2c3d4e5f", "pci:3b:00", "pci:0:100:00.0", "pci:0:3b:20.0", "pci:0:3b:00.8", "pci:"] {
+            let e = DeviceSelector::try_parse(bad).unwrap_err().to_string();
+            assert!(e.contains("`device`"), "{bad}: {e}");
+        }
+        assert_eq!(PciAddress::parse("0000:3b:00.0").unwrap().to_string(), "0000:3b:00.0");
+    }
 }

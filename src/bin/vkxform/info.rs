@@ -10,7 +10,8 @@ pub struct InfoArgs {
     /// Print JSON instead of text.
     #[arg(long)]
     json: bool,
-    /// Device selector (index or name substring) to evaluate instead of VKXFORM_DEVICE.
+    /// Device selector (index, name substring, uuid:HEX or pci:DOMAIN:BUS:DEVICE.FUNCTION) to
+    /// evaluate instead of VKXFORM_DEVICE.
     #[arg(long)]
     device: Option<String>,
 }
@@ -51,6 +52,13 @@ fn print_device(d: &DeviceInfo, reason: &str) {
         d.subgroup_size,
         if d.external_memory_host { "yes" } else { "no" }
     );
+    if d.uuid.is_some() || d.pci.is_some() {
+        println!(
+            "    uuid {}, pci {}",
+            d.uuid.as_deref().unwrap_or("unknown"),
+            d.pci.map_or("unknown".to_string(), |p| p.to_string())
+        );
+    }
     println!("    {reason}");
 }
 

@@ -60,12 +60,12 @@ fn main() -> ExitCode {
 }
 
 /// The device options of every subcommand: the environment's (`GpuOptions::from_env`), with
-/// `device` (a `--device` selector: index or name substring), when given, replacing its device.
+/// `device` (a `--device` selector: index, name substring, `uuid:` or `pci:`), when given, replacing its device.
 /// A malformed `VKXFORM_*` variable is a [`UsageError`] (exit 2).
 pub fn gpu_options(device: Option<&str>) -> CliResult<vkxform::GpuOptions> {
     let mut options = vkxform::GpuOptions::from_env().map_err(|e| UsageError(e.to_string()))?;
     if let Some(s) = device {
-        options.device = Some(vkxform::DeviceSelector::parse(s));
+        options.device = Some(vkxform::DeviceSelector::try_parse(s).map_err(|e| UsageError(e.to_string()))?);
     }
     Ok(options)
 }
