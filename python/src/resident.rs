@@ -149,8 +149,8 @@ fn read_back<'py, T: Elem>(py: Python<'py>, a: &GpuArray) -> PyResult<Bound<'py,
 impl GpuArray {
     /// The array's shape, as numpy would give it.
     #[getter]
-    fn shape(&self) -> Vec<usize> {
-        self.full_shape()
+    fn shape<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+        pyo3::types::PyTuple::new(py, self.full_shape())
     }
 
     /// Always `numpy.float32` (`numpy.uint32` for track indices).
