@@ -60,8 +60,8 @@ pub mod tracks;
 
 pub use context::{
     choose_device, enumerate_devices, parse_size, Choice, DeviceInfo, DeviceSelector, Gpu, GpuOptions,
-    HeapInfo, MemoryStats, MemoryStrategy, PciAddress, Severity, ShaderVariant, ValidationMessage, DEFAULT_LOCAL_SIZE,
-    DEFAULT_MEMORY_BUDGET, DEFAULT_TIMEOUT, DEFAULT_ZERO_COPY_MIN_BYTES,
+    HeapInfo, MemoryStats, MemoryStrategy, PciAddress, Severity, ShaderVariant, ValidationMessage,
+    DEFAULT_LOCAL_SIZE, DEFAULT_MEMORY_BUDGET, DEFAULT_TIMEOUT, DEFAULT_ZERO_COPY_MIN_BYTES,
 };
 pub use error::{Error, Result, INSTALL_HINT};
 pub use ops::affine::AFFINE_TOLERANCE;

@@ -147,7 +147,8 @@ pub struct HostArg<'py> {
 impl HostArg<'_> {
     /// The memory range, for overlap checks (borrowed arguments only).
     pub fn range(&self) -> Option<(usize, usize)> {
-        self.borrowed.then(|| (self.ptr, self.ptr + self.n * self.kind.item_bytes()))
+        self.borrowed
+            .then(|| (self.ptr, self.ptr + self.n * self.kind.item_bytes()))
     }
 
     /// The raw view, which outlives the GIL.
@@ -218,13 +219,19 @@ pub fn np(py: Python<'_>) -> PyResult<Bound<'_, PyModule>> {
 fn shape_str(shape: &[usize]) -> String {
     match shape {
         [one] => format!("({one},)"),
-        s => format!("({})", s.iter().map(|d| d.to_string()).collect::<Vec<_>>().join(", ")),
+        s => format!(
+            "({})",
+            s.iter().map(|d| d.to_string()).collect::<Vec<_>>().join(", ")
+        ),
     }
 }
 
 /// The array's dtype as numpy spells it.
 fn dtype_str(a: &Bound<'_, PyUntypedArray>) -> String {
-    a.dtype().str().map(|s| s.to_string()).unwrap_or_else(|_| "?".into())
+    a.dtype()
+        .str()
+        .map(|s| s.to_string())
+        .unwrap_or_else(|_| "?".into())
 }
 
 /// Whether `a` (of `kind`, with byte strides) lies in vkxform's layout: C order over the
@@ -274,7 +281,10 @@ fn as_array<'py>(
             py,
             name,
             None,
-            format!("expected an array of shape {}, got something numpy cannot read ({e})", kind.shape_text()),
+            format!(
+                "expected an array of shape {}, got something numpy cannot read ({e})",
+                kind.shape_text()
+            ),
         )
     })?;
     Ok((a.cast_into::<PyUntypedArray>()?, false))
@@ -282,14 +292,23 @@ fn as_array<'py>(
 
 /// Checks that `a` holds real numbers (integers for track indices) and ends in the element's
 /// shape; returns the leading dimensions.
-fn check_array(py: Python<'_>, a: &Bound<'_, PyUntypedArray>, name: &str, kind: Kind) -> PyResult<Vec<usize>> {
+fn check_array(
+    py: Python<'_>,
+    a: &Bound<'_, PyUntypedArray>,
+    name: &str,
+    kind: Kind,
+) -> PyResult<Vec<usize>> {
     let char_kind = a.dtype().kind();
     let ok = match kind {
         Kind::U32 => matches!(char_kind, b'i' | b'u'),
         _ => matches!(char_kind, b'f' | b'i' | b'u'),
     };
     if !ok {
-        let want = if kind == Kind::U32 { "integers" } else { "real numbers (float32 is read in place)" };
+        let want = if kind == Kind::U32 {
+            "integers"
+        } else {
+            "real numbers (float32 is read in place)"
+        };
         return Err(invalid(
             py,
             name,
@@ -391,7 +410,12 @@ fn convert<'py>(
         let ro = wide.readonly();
         let src = ro.as_slice()?;
         if let Some(i) = src.iter().position(|v| *v < 0 || *v > i64::from(u32::MAX)) {
-            return Err(invalid(py, name, Some(i), format!("track index {} is out of range", src[i])));
+            return Err(invalid(
+                py,
+                name,
+                Some(i),
+                format!("track index {} is out of range", src[i]),
+            ));
         }
         let mut v = vec![vkxform::glam::Vec4::ZERO; n.div_ceil(4)];
         let dst: &mut [u32] = &mut bytemuck::cast_slice_mut(&mut v)[..n];
@@ -563,11 +587,19 @@ pub fn out_array<'py>(
             py,
             "out",
             None,
-            format!("expected a float32 numpy array or a GpuArray, got {}", out.get_type().name()?),
+            format!(
+                "expected a float32 numpy array or a GpuArray, got {}",
+                out.get_type().name()?
+            ),
         ));
     };
     let Ok(f) = a.cast::<PyArrayDyn<f32>>() else {
-        return Err(invalid(py, "out", None, format!("expected float32, got dtype {}", dtype_str(a))));
+        return Err(invalid(
+            py,
+            "out",
+            None,
+            format!("expected float32, got dtype {}", dtype_str(a)),
+        ));
     };
     // SAFETY: reading the flags of a live array.
     if unsafe { (*f.as_array_ptr()).fields.flags } & numpy::npyffi::NPY_ARRAY_WRITEABLE == 0 {
@@ -579,7 +611,11 @@ pub fn out_array<'py>(
             py,
             "out",
             None,
-            format!("expected shape {} for this result, got {}", shape_str(&shape), shape_str(a.shape())),
+            format!(
+                "expected shape {} for this result, got {}",
+                shape_str(&shape),
+                shape_str(a.shape())
+            ),
         ));
     }
     let n: usize = lead.iter().product();

@@ -1,17 +1,19 @@
 //! `vkxform.Gpu`: every operation of the library, numpy-shaped, with the GIL released while the
 //! device works.
 
-use crate::arrays::{self, assign, full, host_arg, is_scalar, out_array, wrap_vec, Counters, HostArg, Kind, OutArray, RawSlice};
+use crate::arrays::{
+    self, assign, full, host_arg, is_scalar, out_array, wrap_vec, Counters, HostArg, Kind, OutArray, RawSlice,
+};
 use crate::errors::{invalid, IntoPy};
 use crate::resident::{Buf, Elem, GpuArray, GpuTracks};
 use crate::tracks::{sample_options, PyRotationTracks, PyTransformTracks};
-use vkxform::glam::{Mat3, Mat4, Quat, Vec3};
 use numpy::{PyArrayDescrMethods, PyUntypedArray, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use std::sync::atomic::Ordering;
 use std::sync::Arc;
 use std::time::Duration;
+use vkxform::glam::{Mat3, Mat4, Quat, Vec3};
 use vkxform::{Gpu, GpuBuffer, GpuOptions};
 
 /// A Vulkan device ready to transform numpy arrays (see the module docs for the conventions).
@@ -83,7 +85,10 @@ enum Guard<'a> {
 fn shape_text(s: &[usize]) -> String {
     match s {
         [one] => format!("({one},)"),
-        s => format!("({})", s.iter().map(|d| d.to_string()).collect::<Vec<_>>().join(", ")),
+        s => format!(
+            "({})",
+            s.iter().map(|d| d.to_string()).collect::<Vec<_>>().join(", ")
+        ),
     }
 }
 
@@ -101,20 +106,18 @@ fn mat4_arg(py: Python<'_>, obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Mat4
         .map_err(|e| invalid(py, name, None, format!("expected a (4, 4) matrix ({e})")))?;
     let shape: Vec<usize> = a.getattr("shape")?.extract()?;
     let rows: Vec<Vec<f64>> = match shape.as_slice() {
-        [4, 4] | [3, 4] | [3, 3] | [1, 4, 4] | [1, 3, 3] => {
-            a.call_method1("reshape", ((shape[shape.len() - 2], shape[shape.len() - 1]),))?.extract()?
-        }
-        _ => {
-            return Err(invalid(
-                py,
-                name,
-                None,
-                format!(
-                    "expected one (4, 4) matrix used as `M @ p` (or (3, 4), (3, 3), a Rotation), got shape {}",
-                    shape_text(&shape)
-                ),
-            ))
-        }
+        [4, 4] | [3, 4] | [3, 3] | [1, 4, 4] | [1, 3, 3] => a
+            .call_method1("reshape", ((shape[shape.len() - 2], shape[shape.len() - 1]),))?
+            .extract()?,
+        _ => return Err(invalid(
+            py,
+            name,
+            None,
+            format!(
+                "expected one (4, 4) matrix used as `M @ p` (or (3, 4), (3, 3), a Rotation), got shape {}",
+                shape_text(&shape)
+            ),
+        )),
     };
     let mut m = [[0.0f32; 4]; 4];
     m[3][3] = 1.0;
@@ -137,7 +140,14 @@ fn quat_arg(py: Python<'_>, obj: &Bound<'_, PyAny>, name: &str, each: &str) -> P
     let np = arrays::np(py)?;
     let a = np
         .call_method1("asarray", (obj, np.getattr("float64")?))
-        .map_err(|e| invalid(py, name, None, format!("expected one quaternion (x, y, z, w) ({e})")))?;
+        .map_err(|e| {
+            invalid(
+                py,
+                name,
+                None,
+                format!("expected one quaternion (x, y, z, w) ({e})"),
+            )
+        })?;
     let shape: Vec<usize> = a.getattr("shape")?.extract()?;
     if !matches!(shape.as_slice(), [4] | [1, 4]) {
         return Err(invalid(
@@ -148,7 +158,12 @@ fn quat_arg(py: Python<'_>, obj: &Bound<'_, PyAny>, name: &str, each: &str) -> P
         ));
     }
     let v: Vec<f64> = a.call_method1("reshape", (4,))?.extract()?;
-    Ok(Quat::from_xyzw(v[0] as f32, v[1] as f32, v[2] as f32, v[3] as f32))
+    Ok(Quat::from_xyzw(
+        v[0] as f32,
+        v[1] as f32,
+        v[2] as f32,
+        v[3] as f32,
+    ))
 }
 
 /// Uploads a host stream into a temporary device buffer.
@@ -171,8 +186,15 @@ unsafe fn upload_raw(gpu: &Gpu, s: RawSlice) -> vkxform::Result<Buf> {
 
 /// Runs `f` with the buffers of `arrays` locked (reads) and `out` locked (write), in address
 /// order so that calls in several threads never wait on each other in a cycle.
-fn with_locks<R>(arrays: &[&GpuArray], out: Option<&GpuArray>, f: impl FnOnce(Vec<&Buf>, Option<&mut Buf>) -> R) -> R {
-    let mut order: Vec<(usize, &GpuArray, bool)> = arrays.iter().map(|a| (*a as *const GpuArray as usize, *a, false)).collect();
+fn with_locks<R>(
+    arrays: &[&GpuArray],
+    out: Option<&GpuArray>,
+    f: impl FnOnce(Vec<&Buf>, Option<&mut Buf>) -> R,
+) -> R {
+    let mut order: Vec<(usize, &GpuArray, bool)> = arrays
+        .iter()
+        .map(|a| (*a as *const GpuArray as usize, *a, false))
+        .collect();
     if let Some(o) = out {
         order.push((o as *const GpuArray as usize, o, true));
     }
@@ -180,7 +202,16 @@ fn with_locks<R>(arrays: &[&GpuArray], out: Option<&GpuArray>, f: impl FnOnce(Ve
     order.dedup_by_key(|(addr, _, _)| *addr);
     let mut guards: Vec<(usize, Guard<'_>)> = order
         .iter()
-        .map(|(addr, a, write)| (*addr, if *write { Guard::Write(a.write()) } else { Guard::Read(a.read()) }))
+        .map(|(addr, a, write)| {
+            (
+                *addr,
+                if *write {
+                    Guard::Write(a.write())
+                } else {
+                    Guard::Read(a.read())
+                },
+            )
+        })
         .collect();
     let out_addr = out.map(|o| o as *const GpuArray as usize);
     let mut out_buf: Option<&mut Buf> = None;
@@ -196,7 +227,11 @@ fn with_locks<R>(arrays: &[&GpuArray], out: Option<&GpuArray>, f: impl FnOnce(Ve
         .iter()
         .map(|a| {
             let addr = *a as *const GpuArray as usize;
-            reads.iter().find(|(r, _)| *r == addr).expect("every input is locked").1
+            reads
+                .iter()
+                .find(|(r, _)| *r == addr)
+                .expect("every input is locked")
+                .1
         })
         .collect();
     f(ins, out_buf)
@@ -208,7 +243,13 @@ impl PyGpu {
     }
 
     /// A device array argument, checked to be of `kind` and of this `Gpu`.
-    fn dev_arg(&self, py: Python<'_>, obj: &Bound<'_, PyAny>, name: &str, kind: Kind) -> PyResult<Option<Py<GpuArray>>> {
+    fn dev_arg(
+        &self,
+        py: Python<'_>,
+        obj: &Bound<'_, PyAny>,
+        name: &str,
+        kind: Kind,
+    ) -> PyResult<Option<Py<GpuArray>>> {
         let Ok(a) = obj.cast::<GpuArray>() else {
             return Ok(None);
         };
@@ -233,7 +274,12 @@ impl PyGpu {
     }
 
     /// Reads every stream argument; returns them and the leading shape of the result.
-    fn read_args<'py>(&self, py: Python<'py>, ins: &[In<'_, 'py>], strict: bool) -> PyResult<(Vec<Arg<'py>>, Vec<usize>)> {
+    fn read_args<'py>(
+        &self,
+        py: Python<'py>,
+        ins: &[In<'_, 'py>],
+        strict: bool,
+    ) -> PyResult<(Vec<Arg<'py>>, Vec<usize>)> {
         let mut args: Vec<Option<Arg<'py>>> = Vec::with_capacity(ins.len());
         let mut lead: Option<(Vec<usize>, &str)> = None;
         let mut scalars = Vec::new();
@@ -277,9 +323,21 @@ impl PyGpu {
         for k in scalars {
             let i = &ins[k];
             let filled = full(py, &lead, i.obj)?;
-            args[k] = Some(Arg::Host(host_arg(py, &filled, i.name, i.kind, false, &Counters::default())?));
+            args[k] = Some(Arg::Host(host_arg(
+                py,
+                &filled,
+                i.name,
+                i.kind,
+                false,
+                &Counters::default(),
+            )?));
         }
-        Ok((args.into_iter().map(|a| a.expect("every argument is read")).collect(), lead))
+        Ok((
+            args.into_iter()
+                .map(|a| a.expect("every argument is read"))
+                .collect(),
+            lead,
+        ))
     }
 
     /// Runs one operation: host forms for host arrays, the `_buf` form when any stream (or
@@ -354,7 +412,11 @@ impl PyGpu {
                     py,
                     "out",
                     None,
-                    format!("expected shape {} for this result, got {}", shape_text(&want), shape_text(&got)),
+                    format!(
+                        "expected shape {} for this result, got {}",
+                        shape_text(&want),
+                        shape_text(&got)
+                    ),
                 ));
             }
         }
@@ -402,7 +464,9 @@ impl PyGpu {
                 buf(gpu, &bufs, dst(dst_buf))
             };
             match out_ref {
-                Some(o) if !aliased => with_locks(&devs, Some(o), |ins, d| call(ins, d.expect("out is locked")))?.into(),
+                Some(o) if !aliased => {
+                    with_locks(&devs, Some(o), |ins, d| call(ins, d.expect("out is locked")))?.into()
+                }
                 Some(o) => {
                     // In place on a device array: into a temporary, then a device copy.
                     // SAFETY: `self.gpu` outlives the temporary.
@@ -458,7 +522,11 @@ impl PyGpu {
                         py,
                         "out",
                         None,
-                        format!("expected shape {} for this result, got {}", shape_text(&want), shape_text(&a.full_shape())),
+                        format!(
+                            "expected shape {} for this result, got {}",
+                            shape_text(&want),
+                            shape_text(&a.full_shape())
+                        ),
                     ));
                 }
                 py.detach(|| buf(gpu, dst(&mut a.write()))).py(py)?;
@@ -483,12 +551,24 @@ impl PyGpu {
     }
 
     /// Sample times: host floats (a device array is read back: times are constant data).
-    fn times_arg<'py>(&self, py: Python<'py>, times: &Bound<'py, PyAny>, strict: Option<bool>) -> PyResult<HostArg<'py>> {
+    fn times_arg<'py>(
+        &self,
+        py: Python<'py>,
+        times: &Bound<'py, PyAny>,
+        strict: Option<bool>,
+    ) -> PyResult<HostArg<'py>> {
         let times = match self.dev_arg(py, times, "times", Kind::F32)? {
             Some(d) => GpuArray::numpy(d.bind(py))?,
             None => times.clone(),
         };
-        host_arg(py, &times, "times", Kind::F32, self.strict(strict), &self.counters)
+        host_arg(
+            py,
+            &times,
+            "times",
+            Kind::F32,
+            self.strict(strict),
+            &self.counters,
+        )
     }
 }
 
@@ -508,7 +588,12 @@ pub fn options(
         } else if let Ok(s) = d.extract::<String>() {
             s
         } else {
-            return Err(invalid(py, "device", None, "expected an index, a name substring, 'uuid:...' or 'pci:...'"));
+            return Err(invalid(
+                py,
+                "device",
+                None,
+                "expected an index, a name substring, 'uuid:...' or 'pci:...'",
+            ));
         };
         o.device = Some(vkxform::DeviceSelector::try_parse(&s).py(py)?);
     }
@@ -519,9 +604,21 @@ pub fn options(
         o.memory_budget = if let Ok(n) = b.extract::<u64>() {
             n
         } else if let Ok(s) = b.extract::<String>() {
-            vkxform::parse_size(&s).ok_or_else(|| invalid(py, "memory_budget", None, format!("`{s}` is not a size such as 268435456 or '256M'")))?
+            vkxform::parse_size(&s).ok_or_else(|| {
+                invalid(
+                    py,
+                    "memory_budget",
+                    None,
+                    format!("`{s}` is not a size such as 268435456 or '256M'"),
+                )
+            })?
         } else {
-            return Err(invalid(py, "memory_budget", None, "expected bytes (int) or a size such as '256M'"));
+            return Err(invalid(
+                py,
+                "memory_budget",
+                None,
+                "expected bytes (int) or a size such as '256M'",
+            ));
         };
         if o.memory_budget == 0 {
             return Err(invalid(py, "memory_budget", None, "must be positive"));
@@ -529,7 +626,12 @@ pub fn options(
     }
     if let Some(t) = timeout {
         if !(t.is_finite() && t > 0.0) {
-            return Err(invalid(py, "timeout", None, format!("expected a positive number of seconds, got {t}")));
+            return Err(invalid(
+                py,
+                "timeout",
+                None,
+                format!("expected a positive number of seconds, got {t}"),
+            ));
         }
         o.timeout = Duration::from_secs_f64(t);
     }
@@ -541,7 +643,8 @@ pub fn options(
 
 /// A device description as a dict (the fields of `vkxform info --json`).
 pub fn device_dict<'py>(py: Python<'py>, d: &vkxform::DeviceInfo) -> PyResult<Bound<'py, PyAny>> {
-    let json = serde_json::to_string(d).map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))?;
+    let json =
+        serde_json::to_string(d).map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))?;
     let mut v = py.import("json")?.call_method1("loads", (json,))?;
     if let Some(p) = d.pci {
         v.set_item("pci", p.to_string())?;
@@ -628,14 +731,23 @@ impl PyGpu {
 
     /// Validation errors collected so far (empty without validation), as strings.
     fn validation_errors(&self) -> Vec<String> {
-        self.gpu.validation_errors().iter().map(|m| format!("{m:?}")).collect()
+        self.gpu
+            .validation_errors()
+            .iter()
+            .map(|m| format!("{m:?}"))
+            .collect()
     }
 
     /// A device array holding a copy of ``a``. ``kind`` is inferred from the shape unless
     /// given: ``(..., 3)`` "vec3", ``(..., 4)`` "quat", 1-D "f32" (integers: "u32"); matrices
     /// need ``kind="mat4"`` or ``"mat3"`` (``(N, 4, 4)`` could be quaternions).
     #[pyo3(signature = (a, kind=None))]
-    fn array<'py>(&self, py: Python<'py>, a: &Bound<'py, PyAny>, kind: Option<&str>) -> PyResult<Bound<'py, GpuArray>> {
+    fn array<'py>(
+        &self,
+        py: Python<'py>,
+        a: &Bound<'py, PyAny>,
+        kind: Option<&str>,
+    ) -> PyResult<Bound<'py, GpuArray>> {
         let kind = match kind {
             Some(k) => parse_kind(py, k)?,
             None => infer_kind(py, a)?,
@@ -660,7 +772,12 @@ impl PyGpu {
     /// A zero-filled device array of ``count`` elements of ``kind`` (``count`` may be a shape of
     /// leading dimensions), e.g. for ``out=``.
     #[pyo3(signature = (count, kind="vec3"))]
-    fn zeros<'py>(&self, py: Python<'py>, count: &Bound<'py, PyAny>, kind: &str) -> PyResult<Bound<'py, GpuArray>> {
+    fn zeros<'py>(
+        &self,
+        py: Python<'py>,
+        count: &Bound<'py, PyAny>,
+        kind: &str,
+    ) -> PyResult<Bound<'py, GpuArray>> {
         let kind = parse_kind(py, kind)?;
         let lead: Vec<usize> = match count.extract::<usize>() {
             Ok(n) => vec![n],
@@ -695,7 +812,11 @@ impl PyGpu {
     /// Uploads ``RotationTracks`` or ``TransformTracks`` once; the ``GpuTracks`` returned is
     /// sampled by ``sample_tracks`` (and, for transform tracks, ``sample_poses``) without
     /// copying the keys again.
-    fn upload_tracks<'py>(&self, py: Python<'py>, tracks: &Bound<'py, PyAny>) -> PyResult<Bound<'py, GpuTracks>> {
+    fn upload_tracks<'py>(
+        &self,
+        py: Python<'py>,
+        tracks: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, GpuTracks>> {
         let gpu = &*self.gpu;
         let t = if let Ok(r) = tracks.cast::<PyRotationTracks>() {
             let r = r.get().inner.clone();
@@ -704,11 +825,22 @@ impl PyGpu {
             let t = t.get().inner.clone();
             py.detach(|| gpu.upload_transform_tracks(&t)).py(py)?
         } else {
-            return Err(invalid(py, "tracks", None, "expected RotationTracks or TransformTracks"));
+            return Err(invalid(
+                py,
+                "tracks",
+                None,
+                "expected RotationTracks or TransformTracks",
+            ));
         };
         // SAFETY: the `GpuTracks` holds an `Arc` of the `Gpu`, dropped after the tracks.
         let t = unsafe { std::mem::transmute::<vkxform::GpuTracks<'_>, vkxform::GpuTracks<'static>>(t) };
-        Bound::new(py, GpuTracks { tracks: t, gpu: self.gpu.clone() })
+        Bound::new(
+            py,
+            GpuTracks {
+                tracks: t,
+                gpu: self.gpu.clone(),
+            },
+        )
     }
 
     // ----- the affine family -----
@@ -868,7 +1000,11 @@ impl PyGpu {
     ) -> PyResult<Bound<'py, PyAny>> {
         self.run::<Vec3>(
             py,
-            &[arg("rot", rot, Kind::Quat), arg("trans", trans, Kind::Vec3), arg("p", p, Kind::Vec3)],
+            &[
+                arg("rot", rot, Kind::Quat),
+                arg("trans", trans, Kind::Vec3),
+                arg("p", p, Kind::Vec3),
+            ],
             out,
             strict,
             |g, s| g.transform_points_rigid_each(s.get(0), s.get(1), s.get(2)),
@@ -1089,7 +1225,12 @@ impl PyGpu {
         if let Ok(up) = tracks.cast::<GpuTracks>() {
             let up = up.get();
             if !Arc::ptr_eq(&up.gpu, &self.gpu) {
-                return Err(invalid(py, "tracks", None, "these tracks were uploaded to another Gpu"));
+                return Err(invalid(
+                    py,
+                    "tracks",
+                    None,
+                    "these tracks were uploaded to another Gpu",
+                ));
             }
             lead.push(up.tracks.len());
             let t = &up.tracks;
@@ -1137,7 +1278,12 @@ impl PyGpu {
         if let Ok(up) = tracks.cast::<GpuTracks>() {
             let up = up.get();
             if !Arc::ptr_eq(&up.gpu, &self.gpu) {
-                return Err(invalid(py, "tracks", None, "these tracks were uploaded to another Gpu"));
+                return Err(invalid(
+                    py,
+                    "tracks",
+                    None,
+                    "these tracks were uploaded to another Gpu",
+                ));
             }
             lead.push(up.tracks.len());
             let t = &up.tracks;
@@ -1152,7 +1298,12 @@ impl PyGpu {
             );
         }
         let Ok(tt) = tracks.cast::<PyTransformTracks>() else {
-            return Err(invalid(py, "tracks", None, "expected TransformTracks or uploaded GpuTracks of them"));
+            return Err(invalid(
+                py,
+                "tracks",
+                None,
+                "expected TransformTracks or uploaded GpuTracks of them",
+            ));
         };
         let tt = tt.get().inner.clone();
         lead.push(tt.len());
@@ -1183,7 +1334,12 @@ impl PyGpu {
     ) -> PyResult<Bound<'py, PyAny>> {
         let opts = sample_options(py, interpolation, extrapolation)?;
         if tracks.cast::<GpuTracks>().is_ok() {
-            return Err(invalid(py, "tracks", None, "sample_tracks_at takes RotationTracks (uploaded tracks are sampled with sample_tracks)"));
+            return Err(invalid(
+                py,
+                "tracks",
+                None,
+                "sample_tracks_at takes RotationTracks (uploaded tracks are sampled with sample_tracks)",
+            ));
         }
         let rot = rotation_tracks(py, tracks)?;
         let r = &*rot;
@@ -1213,7 +1369,15 @@ fn rotation_tracks(py: Python<'_>, tracks: &Bound<'_, PyAny>) -> PyResult<Arc<vk
     if let Ok(t) = tracks.cast::<PyTransformTracks>() {
         return Ok(t.get().rotations.clone());
     }
-    Err(invalid(py, "tracks", None, format!("expected RotationTracks, TransformTracks or GpuTracks, got {}", tracks.get_type().name()?)))
+    Err(invalid(
+        py,
+        "tracks",
+        None,
+        format!(
+            "expected RotationTracks, TransformTracks or GpuTracks, got {}",
+            tracks.get_type().name()?
+        ),
+    ))
 }
 
 fn parse_kind(py: Python<'_>, k: &str) -> PyResult<Kind> {
@@ -1224,7 +1388,14 @@ fn parse_kind(py: Python<'_>, k: &str) -> PyResult<Kind> {
         "u32" => Kind::U32,
         "mat4" => Kind::Mat4,
         "mat3" => Kind::Mat3,
-        _ => return Err(invalid(py, "kind", None, format!("expected vec3, quat, f32, u32, mat4 or mat3, got {k:?}"))),
+        _ => {
+            return Err(invalid(
+                py,
+                "kind",
+                None,
+                format!("expected vec3, quat, f32, u32, mat4 or mat3, got {k:?}"),
+            ))
+        }
     })
 }
 
@@ -1255,7 +1426,10 @@ fn infer_kind(py: Python<'_>, a: &Bound<'_, PyAny>) -> PyResult<Kind> {
                 py,
                 "a",
                 None,
-                format!("cannot tell the kind of shape {}: pass kind= (vec3, quat, f32, u32, mat4, mat3)", shape_text(shape)),
+                format!(
+                    "cannot tell the kind of shape {}: pass kind= (vec3, quat, f32, u32, mat4, mat3)",
+                    shape_text(shape)
+                ),
             ))
         }
     })
@@ -1281,4 +1455,3 @@ pub fn devices<'py>(py: Python<'py>, device: Option<&Bound<'py, PyAny>>) -> PyRe
     }
     Ok(list)
 }
-

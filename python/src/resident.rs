@@ -7,9 +7,9 @@
 
 use crate::arrays::{wrap_vec, Kind};
 use crate::errors::{invalid, IntoPy};
-use vkxform::glam::{Mat3, Mat4, Quat, Vec3};
 use pyo3::prelude::*;
 use std::sync::{Arc, RwLock, RwLockReadGuard, RwLockWriteGuard};
+use vkxform::glam::{Mat3, Mat4, Quat, Vec3};
 use vkxform::{Gpu, GpuBuffer};
 
 /// A device buffer of one of the kinds.
@@ -157,8 +157,11 @@ impl GpuArray {
     #[getter]
     fn dtype<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let np = crate::arrays::np(py)?;
-        np.getattr("dtype")?
-            .call1((if self.kind == Kind::U32 { "uint32" } else { "float32" },))
+        np.getattr("dtype")?.call1((if self.kind == Kind::U32 {
+            "uint32"
+        } else {
+            "float32"
+        },))
     }
 
     /// What one element is: `"vec3"`, `"quat"`, `"f32"`, `"u32"`, `"mat4"` or `"mat3"`.
@@ -190,7 +193,12 @@ impl GpuArray {
     }
 
     fn __repr__(&self) -> String {
-        format!("GpuArray(shape={:?}, kind={:?}, device={:?})", self.full_shape(), self.kind.name(), self.gpu.device_info().name)
+        format!(
+            "GpuArray(shape={:?}, kind={:?}, device={:?})",
+            self.full_shape(),
+            self.kind.name(),
+            self.gpu.device_info().name
+        )
     }
 
     /// Copies the array back into a new numpy float32 array (matrices in vkxform's
@@ -209,7 +217,9 @@ impl GpuArray {
                         u32::buf(&b).expect("kind").read()
                     })
                     .py(py)?;
-                Ok(numpy::PyArray1::from_vec(py, v).into_any().call_method1("reshape", (a.lead.clone(),))?)
+                Ok(numpy::PyArray1::from_vec(py, v)
+                    .into_any()
+                    .call_method1("reshape", (a.lead.clone(),))?)
             }
             Kind::Mat4 => read_back::<Mat4>(py, a),
             Kind::Mat3 => read_back::<Mat3>(py, a),
@@ -225,7 +235,12 @@ impl GpuArray {
     ) -> PyResult<Bound<'py, PyAny>> {
         let py = slf.py();
         if copy == Some(false) {
-            return Err(invalid(py, "copy", None, "a GpuArray cannot be viewed without a copy: it lives on the device"));
+            return Err(invalid(
+                py,
+                "copy",
+                None,
+                "a GpuArray cannot be viewed without a copy: it lives on the device",
+            ));
         }
         let a = Self::numpy(slf)?;
         match dtype {
@@ -259,6 +274,10 @@ impl GpuTracks {
     }
 
     fn __repr__(&self) -> String {
-        format!("GpuTracks(tracks={}, poses={})", self.tracks.len(), self.tracks.has_poses())
+        format!(
+            "GpuTracks(tracks={}, poses={})",
+            self.tracks.len(),
+            self.tracks.has_poses()
+        )
     }
 }

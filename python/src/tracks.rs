@@ -2,10 +2,10 @@
 
 use crate::arrays::{host_arg, Counters, Kind};
 use crate::errors::{invalid, IntoPy};
-use vkxform::glam::{Quat, Vec3};
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use std::sync::Arc;
+use vkxform::glam::{Quat, Vec3};
 use vkxform::{Extrapolation, Interpolation, RotationTracks, SampleOptions, TransformTracks, Vec3Tracks};
 
 /// Parses the interpolation and extrapolation names.
@@ -42,7 +42,12 @@ pub fn sample_options(py: Python<'_>, interpolation: &str, extrapolation: &str) 
 }
 
 /// The elements of an array-like as a `Vec` of `T` (of `kind`), converted as needed.
-fn read_vec<T: bytemuck::Pod>(py: Python<'_>, obj: &Bound<'_, PyAny>, name: &str, kind: Kind) -> PyResult<(Vec<usize>, Vec<T>)> {
+fn read_vec<T: bytemuck::Pod>(
+    py: Python<'_>,
+    obj: &Bound<'_, PyAny>,
+    name: &str,
+    kind: Kind,
+) -> PyResult<(Vec<usize>, Vec<T>)> {
     let h = host_arg(py, obj, name, kind, false, &Counters::default())?;
     // SAFETY: `T` is the type of `kind` (the callers pair them); `h` is alive here.
     let v = unsafe { h.raw().get::<T>() }.to_vec();
@@ -50,20 +55,34 @@ fn read_vec<T: bytemuck::Pod>(py: Python<'_>, obj: &Bound<'_, PyAny>, name: &str
 }
 
 /// `(times, keys)` pairs from a sequence, converted.
-fn read_pairs<T: bytemuck::Pod>(py: Python<'_>, tracks: &Bound<'_, PyAny>, kind: Kind) -> PyResult<Vec<(Vec<f32>, Vec<T>)>> {
+fn read_pairs<T: bytemuck::Pod>(
+    py: Python<'_>,
+    tracks: &Bound<'_, PyAny>,
+    kind: Kind,
+) -> PyResult<Vec<(Vec<f32>, Vec<T>)>> {
     let mut pairs = Vec::new();
     for (i, item) in tracks.try_iter()?.enumerate() {
         let item = item?;
-        let (times, keys): (Bound<'_, PyAny>, Bound<'_, PyAny>) = item.extract().map_err(|_| {
-            invalid(py, &format!("tracks[{i}]"), None, "expected a (times, keys) pair")
-        })?;
+        let (times, keys): (Bound<'_, PyAny>, Bound<'_, PyAny>) = item
+            .extract()
+            .map_err(|_| invalid(py, &format!("tracks[{i}]"), None, "expected a (times, keys) pair"))?;
         let (tl, t) = read_vec::<f32>(py, &times, &format!("tracks[{i}].times"), Kind::F32)?;
         if tl.len() != 1 {
-            return Err(invalid(py, &format!("tracks[{i}].times"), None, "expected a 1-D array of key times"));
+            return Err(invalid(
+                py,
+                &format!("tracks[{i}].times"),
+                None,
+                "expected a 1-D array of key times",
+            ));
         }
         let (kl, k) = read_vec::<T>(py, &keys, &format!("tracks[{i}].keys"), kind)?;
         if kl.len() != 1 {
-            return Err(invalid(py, &format!("tracks[{i}].keys"), None, format!("expected {} keys", kind.shape_text())));
+            return Err(invalid(
+                py,
+                &format!("tracks[{i}].keys"),
+                None,
+                format!("expected {} keys", kind.shape_text()),
+            ));
         }
         pairs.push((t, k));
     }
@@ -79,7 +98,15 @@ fn read_arrays<T: bytemuck::Pod>(
 ) -> PyResult<Vec<(Vec<f32>, Vec<T>)>> {
     let (kl, k) = read_vec::<T>(py, keys, "keys", kind)?;
     let [ntracks, nkeys] = kl[..] else {
-        return Err(invalid(py, "keys", None, format!("expected (tracks, keys{}) ", if kind == Kind::Quat { ", 4" } else { ", 3" })));
+        return Err(invalid(
+            py,
+            "keys",
+            None,
+            format!(
+                "expected (tracks, keys{}) ",
+                if kind == Kind::Quat { ", 4" } else { ", 3" }
+            ),
+        ));
     };
     let (tl, t) = read_vec::<f32>(py, times, "times", Kind::F32)?;
     let shared = match tl[..] {
@@ -96,7 +123,11 @@ fn read_arrays<T: bytemuck::Pod>(
     };
     Ok((0..ntracks)
         .map(|i| {
-            let ts = if shared { t.clone() } else { t[i * nkeys..(i + 1) * nkeys].to_vec() };
+            let ts = if shared {
+                t.clone()
+            } else {
+                t[i * nkeys..(i + 1) * nkeys].to_vec()
+            };
             (ts, k[i * nkeys..(i + 1) * nkeys].to_vec())
         })
         .collect())
@@ -155,11 +186,18 @@ impl PyRotationTracks {
             .track(i)
             .ok_or_else(|| invalid(py, "i", Some(i), format!("there are {} tracks", self.inner.len())))?;
         let flat: &[f32] = bytemuck::cast_slice(k);
-        Ok((f32_array(py, t), f32_array(py, flat).call_method1("reshape", ((k.len(), 4),))?))
+        Ok((
+            f32_array(py, t),
+            f32_array(py, flat).call_method1("reshape", ((k.len(), 4),))?,
+        ))
     }
 
     fn __repr__(&self) -> String {
-        format!("RotationTracks(tracks={}, keys={})", self.inner.len(), self.inner.key_count())
+        format!(
+            "RotationTracks(tracks={}, keys={})",
+            self.inner.len(),
+            self.inner.key_count()
+        )
     }
 }
 
@@ -208,11 +246,18 @@ impl PyVec3Tracks {
             .track(i)
             .ok_or_else(|| invalid(py, "i", Some(i), format!("there are {} tracks", self.inner.len())))?;
         let flat: &[f32] = bytemuck::cast_slice(k);
-        Ok((f32_array(py, t), f32_array(py, flat).call_method1("reshape", ((k.len(), 3),))?))
+        Ok((
+            f32_array(py, t),
+            f32_array(py, flat).call_method1("reshape", ((k.len(), 3),))?,
+        ))
     }
 
     fn __repr__(&self) -> String {
-        format!("Vec3Tracks(tracks={}, keys={})", self.inner.len(), self.inner.key_count())
+        format!(
+            "Vec3Tracks(tracks={}, keys={})",
+            self.inner.len(),
+            self.inner.key_count()
+        )
     }
 }
 
@@ -262,4 +307,3 @@ impl PyTransformTracks {
         format!("TransformTracks(tracks={})", self.inner.len())
     }
 }
-

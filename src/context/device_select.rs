@@ -107,7 +107,10 @@ pub(crate) fn describe(instance: &ash::Instance, pd: vk::PhysicalDevice, index: 
     // SAFETY: `pd` came from this instance's enumeration.
     let exts = unsafe { instance.enumerate_device_extension_properties(pd) }
         .map_err(|r| Error::vk("vkEnumerateDeviceExtensionProperties", "describing a device", r))?;
-    let has_ext = |name: &std::ffi::CStr| exts.iter().any(|e| e.extension_name_as_c_str().ok() == Some(name));
+    let has_ext = |name: &std::ffi::CStr| {
+        exts.iter()
+            .any(|e| e.extension_name_as_c_str().ok() == Some(name))
+    };
     let external_memory_host = has_ext(ash::ext::external_memory_host::NAME);
     let pci_bus_info = has_ext(ash::ext::pci_bus_info::NAME);
     if v11 {
@@ -362,10 +365,14 @@ mod tests {
         assert_eq!(choose(&all, Some(&sel(&uuid2))).unwrap().chosen, 2);
         assert_eq!(choose(&all, Some(&sel("pci:0000:01:00.0"))).unwrap().chosen, 1);
         assert_eq!(choose(&all, Some(&sel("pci:00:00.0"))).unwrap().chosen, 0);
-        let err = choose(&all, Some(&sel("pci:0000:09:00.0"))).unwrap_err().to_string();
+        let err = choose(&all, Some(&sel("pci:0000:09:00.0")))
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("(pci 0000:02:00.0)"), "{err}");
         all[1].pci = None;
-        let err = choose(&all, Some(&sel("pci:0000:01:00.0"))).unwrap_err().to_string();
+        let err = choose(&all, Some(&sel("pci:0000:01:00.0")))
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("1: NVIDIA (pci unknown)"), "{err}");
         let err = choose(&all, Some(&sel(&format!("uuid:{}", "f".repeat(32)))))
             .unwrap_err()

@@ -10,7 +10,7 @@ pub use device_select::{choose as choose_device, Choice, DeviceInfo, HeapInfo};
 pub use gpu::{Gpu, MemoryStats};
 pub use instance::enumerate_devices;
 pub use options::{
-    parse_size, DeviceSelector, GpuOptions, PciAddress, MemoryStrategy, ShaderVariant, DEFAULT_LOCAL_SIZE,
+    parse_size, DeviceSelector, GpuOptions, MemoryStrategy, PciAddress, ShaderVariant, DEFAULT_LOCAL_SIZE,
     DEFAULT_MEMORY_BUDGET, DEFAULT_TIMEOUT, DEFAULT_ZERO_COPY_MIN_BYTES,
 };
 pub use validation::{Severity, ValidationMessage};

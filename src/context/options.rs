@@ -95,7 +95,9 @@ impl DeviceSelector {
                 crate::Error::invalid(
                     "device",
                     None,
-                    format!("`{t}`: a device UUID is 32 hex digits, dashes allowed (as `vkxform info` prints it)"),
+                    format!(
+                        "`{t}`: a device UUID is 32 hex digits, dashes allowed (as `vkxform info` prints it)"
+                    ),
                 )
             });
         }
@@ -104,7 +106,9 @@ impl DeviceSelector {
                 crate::Error::invalid(
                     "device",
                     None,
-                    format!("`{t}`: a PCI address is DOMAIN:BUS:DEVICE.FUNCTION in hex, e.g. pci:0000:3b:00.0"),
+                    format!(
+                        "`{t}`: a PCI address is DOMAIN:BUS:DEVICE.FUNCTION in hex, e.g. pci:0000:3b:00.0"
+                    ),
                 )
             });
         }
@@ -285,7 +289,10 @@ mod tests {
     #[test]
     fn selectors_parse() {
         assert_eq!(DeviceSelector::parse("2"), DeviceSelector::Index(2));
-        assert_eq!(DeviceSelector::parse(" llvm "), DeviceSelector::Name("llvm".into()));
+        assert_eq!(
+            DeviceSelector::parse(" llvm "),
+            DeviceSelector::Name("llvm".into())
+        );
         let u = "uuid:GPU-6f1c2d3e-4a5b-6c7d-8e9f-0a1b2c3d4e5f";
         assert_eq!(
             DeviceSelector::try_parse(u).unwrap(),
@@ -303,13 +310,30 @@ mod tests {
                 function: f,
             })
         };
-        assert_eq!(DeviceSelector::try_parse("pci:0000:3b:00.0").unwrap(), pci(0, 0x3b, 0, 0));
-        assert_eq!(DeviceSelector::try_parse("pci:00000000:3B:1f.7").unwrap(), pci(0, 0x3b, 0x1f, 7));
+        assert_eq!(
+            DeviceSelector::try_parse("pci:0000:3b:00.0").unwrap(),
+            pci(0, 0x3b, 0, 0)
+        );
+        assert_eq!(
+            DeviceSelector::try_parse("pci:00000000:3B:1f.7").unwrap(),
+            pci(0, 0x3b, 0x1f, 7)
+        );
         assert_eq!(DeviceSelector::try_parse("PCI:1:02.1").unwrap(), pci(0, 1, 2, 1));
-        for bad in ["uuid:1234", "uuid:zz1c2d3e4a5b6c7d8e9f0a1b2c3d4e5f", "pci:3b:00", "pci:0:100:00.0", "pci:0:3b:20.0", "pci:0:3b:00.8", "pci:"] {
+        for bad in [
+            "uuid:1234",
+            "uuid:zz1c2d3e4a5b6c7d8e9f0a1b2c3d4e5f",
+            "pci:3b:00",
+            "pci:0:100:00.0",
+            "pci:0:3b:20.0",
+            "pci:0:3b:00.8",
+            "pci:",
+        ] {
             let e = DeviceSelector::try_parse(bad).unwrap_err().to_string();
             assert!(e.contains("`device`"), "{bad}: {e}");
         }
-        assert_eq!(PciAddress::parse("0000:3b:00.0").unwrap().to_string(), "0000:3b:00.0");
+        assert_eq!(
+            PciAddress::parse("0000:3b:00.0").unwrap().to_string(),
+            "0000:3b:00.0"
+        );
     }
 }
