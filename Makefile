@@ -3,7 +3,7 @@
 
 CARGO ?= cargo
 
-.PHONY: setup build test bench check clean
+.PHONY: setup build test test-python bench check clean
 
 setup:
 	@./scripts/setup.sh
@@ -11,18 +11,27 @@ setup:
 build: setup
 	$(CARGO) build --release
 
-# All tests, in release mode, with the Khronos validation layers on (any validation error fails).
+# All tests, in release mode, with the Khronos validation layers on (any validation error fails),
+# then the Python package's: a virtual environment (cached outside the tree), the wheel built
+# with maturin, and its pytest suite (Ray and Dask included).
 test: setup
 	VKXFORM_VALIDATION=1 $(CARGO) test --release
+	VKXFORM_VALIDATION=1 ./scripts/python.sh test
 
 # The benchmark on the default device: GPU against glam (1 thread, all cores) and memcpy.
 bench: setup
 	$(CARGO) run --release -- bench
+	./scripts/python.sh bench
+
+# The Python suite alone (the Rust library built as the wheel needs it).
+test-python: setup
+	VKXFORM_VALIDATION=1 ./scripts/python.sh test
 
 # Formatting and lints, as CI runs them.
 check:
 	$(CARGO) fmt --all -- --check
 	$(CARGO) clippy --release --all-targets -- -D warnings
+	$(CARGO) clippy --release -p vkxform-python -- -D warnings
 
 clean:
 	$(CARGO) clean

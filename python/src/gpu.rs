@@ -109,15 +109,17 @@ fn mat4_arg(py: Python<'_>, obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Mat4
         [4, 4] | [3, 4] | [3, 3] | [1, 4, 4] | [1, 3, 3] => a
             .call_method1("reshape", ((shape[shape.len() - 2], shape[shape.len() - 1]),))?
             .extract()?,
-        _ => return Err(invalid(
-            py,
-            name,
-            None,
-            format!(
+        _ => {
+            return Err(invalid(
+                py,
+                name,
+                None,
+                format!(
                 "expected one (4, 4) matrix used as `M @ p` (or (3, 4), (3, 3), a Rotation), got shape {}",
                 shape_text(&shape)
             ),
-        )),
+            ))
+        }
     };
     let mut m = [[0.0f32; 4]; 4];
     m[3][3] = 1.0;
@@ -465,7 +467,7 @@ impl PyGpu {
             };
             match out_ref {
                 Some(o) if !aliased => {
-                    with_locks(&devs, Some(o), |ins, d| call(ins, d.expect("out is locked")))?.into()
+                    with_locks(&devs, Some(o), |ins, d| call(ins, d.expect("out is locked")))?
                 }
                 Some(o) => {
                     // In place on a device array: into a temporary, then a device copy.
