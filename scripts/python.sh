@@ -23,7 +23,7 @@ env_dir="${VKXFORM_PYENV:-${XDG_CACHE_HOME:-$HOME/.cache}/vkxform/pyenv-$pyver}"
 
 requirements=("maturin>=1.7,<2" "numpy" "scipy" "pytest")
 if [ "${VKXFORM_PY_EXTRAS:-1}" != "0" ]; then
-  requirements+=("ray[data]>=2.9" "dask[array]")
+  requirements+=("ray[data]>=2.9" "dask[array]" "psutil")
 fi
 stamp="${requirements[*]}"
 
@@ -64,7 +64,9 @@ case "$what" in
     "$env_dir/bin/python" -m pytest python/tests -p no:cacheprovider -q -ra "$@"
     ;;
   bench)
-    "$env_dir/bin/python" -m vkxform.bench "$@"
+    # OpenBLAS kernel overrides, where this machine sets them, slow a current numpy: the
+    # benchmark runs without them (tests keep them).
+    env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE "$env_dir/bin/python" -m vkxform.bench "$@"
     ;;
   *)
     echo "usage: scripts/python.sh env|test|bench [args]" >&2

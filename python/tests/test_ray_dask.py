@@ -89,6 +89,7 @@ def ray_children():
 def ray_cluster():
     ray = pytest.importorskip("ray")
     pytest.importorskip("ray.data")
+    pytest.importorskip("psutil")
     before = {c.pid for c in ray_children()}
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, configure_logging=False)
     started = [c for c in ray_children() if c.pid not in before]

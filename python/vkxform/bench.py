@@ -196,6 +196,7 @@ def run(
         "cpu": platform.processor() or platform.machine(),
         "cores": os.cpu_count(),
         "numpy": np.__version__,
+        "blas": _blas(),
         "python": platform.python_version(),
         "runs": runs,
         "load_before": load[0],
@@ -210,12 +211,21 @@ def run(
     return report
 
 
+def _blas() -> str:
+    try:
+        info = np.show_config(mode="dicts")["Build Dependencies"]["blas"]
+        return f"{info.get('name')} {info.get('version', '')}".strip()
+    except Exception:  # noqa: BLE001 (older numpy)
+        return "unknown"
+
+
 def _print(report, out) -> None:
     import scipy
 
     print(f"device: {report['device']} ({report['driver']})", file=out)
     print(
-        f"cpu:    {report['cpu']} ({report['cores']} threads); numpy {report['numpy']}, scipy {scipy.__version__}, "
+        f"cpu:    {report['cpu']} ({report['cores']} threads); numpy {report['numpy']} ({report['blas']}), "
+        f"scipy {scipy.__version__}, "
         f"python {report['python']}; {report['runs']} interleaved runs, medians; load average "
         f"{report['load_before']:.1f} at the start",
         file=out,
