@@ -30,8 +30,7 @@ test-python: setup
 # Formatting and lints, as CI runs them.
 check:
 	$(CARGO) fmt --all -- --check
-	$(CARGO) clippy --release --all-targets -- -D warnings
-	$(CARGO) clippy --release -p vkxform-python -- -D warnings
+	$(CARGO) clippy --release --workspace --all-targets -- -D warnings
 
 clean:
 	$(CARGO) clean
