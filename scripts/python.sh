@@ -21,7 +21,8 @@ fi
 pyver=$("$python" -c 'import sys; print("%d.%d" % sys.version_info[:2])')
 env_dir="${VKXFORM_PYENV:-${XDG_CACHE_HOME:-$HOME/.cache}/vkxform/pyenv-$pyver}"
 
-requirements=("maturin>=1.7,<2" "numpy" "scipy" "pytest")
+# threadpoolctl: the benchmark also times numpy on one BLAS thread.
+requirements=("maturin>=1.7,<2" "numpy" "scipy" "pytest" "threadpoolctl")
 if [ "${VKXFORM_PY_EXTRAS:-1}" != "0" ]; then
   requirements+=("ray[data]>=2.9" "dask[array]" "psutil")
 fi

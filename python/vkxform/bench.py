@@ -54,6 +54,16 @@ def _cases(gpu: vkxform.Gpu, n: int, pairs_scipy: int, ntracks: int, nkeys: int,
     r32, t32 = m[:3, :3].astype(np.float32), m[:3, 3].astype(np.float32)
     r64, t64 = m[:3, :3], m[:3, 3]
     out = np.empty_like(p32)
+    one_thread = _blas_one_thread()
+
+    def numpy_f32_1t():
+        with one_thread():
+            return p32 @ r32.T + t32
+
+    def numpy_f64_1t():
+        with one_thread():
+            return p64 @ r64.T + t64
+
     cases.append(
         (
             "affine",
@@ -63,7 +73,9 @@ def _cases(gpu: vkxform.Gpu, n: int, pairs_scipy: int, ntracks: int, nkeys: int,
                 "vkxform_out": (lambda: gpu.transform_points(m, p32, out=out), n),
                 "vkxform_f64_in": (lambda: gpu.transform_points(m, p64), n),
                 "numpy_f32": (lambda: p32 @ r32.T + t32, n),
+                "numpy_f32_blas1t": (numpy_f32_1t, n),
                 "numpy_f64": (lambda: p64 @ r64.T + t64, n),
+                "numpy_f64_blas1t": (numpy_f64_1t, n),
             },
             "numpy_f32",
         )
@@ -204,11 +216,29 @@ def run(
         "targets": {},
     }
     for name, (ref, target) in TARGETS.items():
-        rows = results[name]["rows"]
-        ratio = next(r for r in rows if r["contender"] == "vkxform")["speedup_vs_" + ref]
-        report["targets"][name] = {"vs": ref, "target": target, "ratio": ratio, "met": ratio >= target}
+        rows = {r["contender"]: r for r in results[name]["rows"]}
+        # Against the fastest variant of the reference (numpy on 1 or all BLAS threads).
+        refs = [k for k in rows if k == ref or k.startswith(ref + "_blas")]
+        best = min(refs, key=lambda k: rows[k]["median_ms"] / rows[k]["items"])
+        ratio = rows["vkxform"]["speedup_vs_" + ref] / rows[best]["speedup_vs_" + ref]
+        report["targets"][name] = {"vs": best, "target": target, "ratio": ratio, "met": ratio >= target}
     _print(report, out)
     return report
+
+
+def _blas_one_thread():
+    """A context that runs BLAS on one thread (threadpoolctl), or does nothing without it.
+
+    On a loaded 2-core machine OpenBLAS's threads spin against each other: ``p @ R.T`` of 4M
+    points took 1.4 s on two BLAS threads against 86 ms on one. Both are measured, and the
+    targets are judged against the faster."""
+    import contextlib
+
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:
+        return contextlib.nullcontext
+    return lambda: threadpool_limits(limits=1, user_api="blas")
 
 
 def _blas() -> str:
