@@ -233,7 +233,7 @@ pub fn choose(devices: &[DeviceInfo], selector: Option<&DeviceSelector>) -> Resu
             })
             .collect();
         let reason = match selector {
-            Some(s) => format!("no usable device matches {s:?}; devices: {}", names.join(", ")),
+            Some(s) => format!("no usable device matches {s}; devices: {}", names.join(", ")),
             None => format!("no device is usable; devices: {}", names.join(", ")),
         };
         return Err(Error::NoDevice {
@@ -250,7 +250,7 @@ pub fn choose(devices: &[DeviceInfo], selector: Option<&DeviceSelector>) -> Resu
         .map(|d| {
             if d.index == chosen {
                 match selector {
-                    Some(s) => format!("chosen: matches the selector {s:?}"),
+                    Some(s) => format!("chosen: matches the selector {s}"),
                     None => format!("chosen: the most preferred usable type ({})", d.device_type),
                 }
             } else if !d.usable {

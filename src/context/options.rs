@@ -23,6 +23,18 @@ pub enum DeviceSelector {
     Pci(PciAddress),
 }
 
+impl std::fmt::Display for DeviceSelector {
+    /// As `VKXFORM_DEVICE` spells it: `1`, `"llvm"`, `uuid:...`, `pci:0000:3b:00.0`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            DeviceSelector::Index(i) => write!(f, "index {i}"),
+            DeviceSelector::Name(n) => write!(f, "name {n:?}"),
+            DeviceSelector::Uuid(u) => write!(f, "uuid:{u}"),
+            DeviceSelector::Pci(p) => write!(f, "pci:{p}"),
+        }
+    }
+}
+
 /// A PCI address: domain, bus, device and function (`0000:3b:00.0`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
 pub struct PciAddress {
