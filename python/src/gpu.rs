@@ -513,7 +513,6 @@ impl PyGpu {
         buf: impl Fn(&Gpu, &mut GpuBuffer<'static, O>) -> vkxform::Result<()> + Sync,
     ) -> PyResult<Bound<'py, PyAny>> {
         let gpu = &*self.gpu;
-        let n: usize = lead.iter().product();
         if let Some(o) = out {
             if let Some(d) = self.dev_arg(py, o, "out", O::KIND)? {
                 let a = d.get();
@@ -547,7 +546,6 @@ impl PyGpu {
                 }
             };
         }
-        let _ = n;
         let v = py.detach(|| host(gpu)).py(py)?;
         wrap_vec(py, v, &lead, O::KIND)
     }
