@@ -107,6 +107,7 @@ pub(crate) fn describe(instance: &ash::Instance, pd: vk::PhysicalDevice, index: 
         // SAFETY: the chain holds structs valid for this API version.
         unsafe { instance.get_physical_device_properties2(pd, &mut props2) };
     }
+    // SAFETY (this and the two queries below): plain queries of a device of this instance.
     let mem = unsafe { instance.get_physical_device_memory_properties(pd) };
     let heaps = mem
         .memory_heaps_as_slice()
@@ -116,10 +117,12 @@ pub(crate) fn describe(instance: &ash::Instance, pd: vk::PhysicalDevice, index: 
             device_local: h.flags.contains(vk::MemoryHeapFlags::DEVICE_LOCAL),
         })
         .collect();
+    // SAFETY: as above.
     let queues = unsafe { instance.get_physical_device_queue_family_properties(pd) };
     let has_compute_queue = queues
         .iter()
         .any(|q| q.queue_flags.contains(vk::QueueFlags::COMPUTE));
+    // SAFETY: as above.
     let exts = unsafe { instance.enumerate_device_extension_properties(pd) }
         .map_err(|r| Error::vk("vkEnumerateDeviceExtensionProperties", "describing a device", r))?;
     let external_memory_host = exts

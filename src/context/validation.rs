@@ -91,7 +91,12 @@ impl Messenger {
     }
 
     /// Destroys the messenger; the log stays readable.
+    ///
+    /// # Safety
+    /// Once only, before the instance is destroyed; the layer must not be reporting through
+    /// the messenger concurrently.
     pub(crate) unsafe fn destroy(&self) {
+        // SAFETY: as the caller vouched.
         unsafe { self.loader.destroy_debug_utils_messenger(self.handle, None) };
     }
 }

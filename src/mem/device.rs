@@ -95,6 +95,7 @@ impl Memory {
         force_flush: bool,
         non_coherent_atom: u64,
     ) -> Result<Self> {
+        // SAFETY: a plain query of a device of this instance.
         let props = unsafe { instance.get_physical_device_memory_properties(physical) };
         let want = vk::MemoryPropertyFlags::DEVICE_LOCAL
             | vk::MemoryPropertyFlags::HOST_VISIBLE
@@ -307,6 +308,7 @@ impl Memory {
     /// Makes host writes to `b` visible to the device (no-op on coherent memory).
     pub(crate) fn flush(&self, device: &ash::Device, b: &DeviceBuffer) -> Result<()> {
         match b.range() {
+            // SAFETY: the range lies inside the buffer's mapped memory, in whole atoms.
             Some(range) => unsafe { device.flush_mapped_memory_ranges(&[range]) }
                 .ctx("vkFlushMappedMemoryRanges", "flushing mapped memory"),
             None => Ok(()),
@@ -316,6 +318,7 @@ impl Memory {
     /// Makes device writes to `b` visible to the host (no-op on coherent memory).
     pub(crate) fn invalidate(&self, device: &ash::Device, b: &DeviceBuffer) -> Result<()> {
         match b.range() {
+            // SAFETY: as in `flush`.
             Some(range) => unsafe { device.invalidate_mapped_memory_ranges(&[range]) }
                 .ctx("vkInvalidateMappedMemoryRanges", "invalidating mapped memory"),
             None => Ok(()),
