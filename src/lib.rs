@@ -59,9 +59,10 @@ pub mod row_vector;
 pub mod tracks;
 
 pub use context::{
-    choose_device, enumerate_devices, parse_size, Choice, DeviceInfo, DeviceSelector, Gpu, GpuOptions,
-    HeapInfo, MemoryStats, MemoryStrategy, Severity, ShaderVariant, ValidationMessage, DEFAULT_LOCAL_SIZE,
-    DEFAULT_MEMORY_BUDGET, DEFAULT_TIMEOUT, DEFAULT_ZERO_COPY_MIN_BYTES,
+    access_rule, choose_device, enumerate_devices, parse_size, AccessPath, Choice, DeviceInfo,
+    DeviceSelector, Gpu, GpuOptions, HeapInfo, MemoryStats, MemoryStrategy, Severity, ShaderVariant,
+    ValidationMessage, DEFAULT_LOCAL_SIZE, DEFAULT_MEMORY_BUDGET, DEFAULT_TIMEOUT,
+    DEFAULT_ZERO_COPY_MIN_BYTES,
 };
 pub use error::{Error, Result, INSTALL_HINT};
 pub use ops::affine::AFFINE_TOLERANCE;

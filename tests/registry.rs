@@ -9,7 +9,7 @@ use rand::Rng;
 use std::collections::BTreeSet;
 use vkxform::cpu::{quat as cq, sample as cs, slerp as csl};
 use vkxform::{
-    cpu, Error, Gpu, GpuOptions, MemoryStrategy, RotationTracks, SampleOptions, ShaderVariant,
+    cpu, AccessPath, Error, Gpu, GpuOptions, MemoryStrategy, RotationTracks, SampleOptions, ShaderVariant,
     TransformTracks, Vec3Tracks, OPERATIONS,
 };
 
@@ -346,12 +346,26 @@ fn every_operation_in_every_form_on_every_path() {
         return;
     }
     let mut seen = Seen::new();
-    for memory in [MemoryStrategy::Auto, MemoryStrategy::Staging] {
+    let device = gpu().unwrap().device_info().clone();
+    let mut accesses = vec![AccessPath::Descriptors];
+    if device.buffer_device_address {
+        accesses.push(AccessPath::DeviceAddress);
+    } else {
+        eprintln!(
+            "{}: no bufferDeviceAddress; only descriptors are tested",
+            device.name
+        );
+    }
+    for (memory, access) in [MemoryStrategy::Auto, MemoryStrategy::Staging]
+        .into_iter()
+        .flat_map(|m| accesses.iter().map(move |a| (m, *a)))
+    {
         for variant in [ShaderVariant::Wide, ShaderVariant::Lane] {
             for zero_copy in [true, false] {
                 let gpu = gpu_with(GpuOptions {
                     memory,
                     variant,
+                    access,
                     zero_copy,
                     zero_copy_min_bytes: 0,
                     // Small enough that the larger cases run in several chunks.
@@ -359,7 +373,8 @@ fn every_operation_in_every_form_on_every_path() {
                     ..test_options()
                 })
                 .unwrap();
-                let what = format!("{memory:?} {variant:?} zero_copy={zero_copy}");
+                let what = format!("{memory:?} {variant:?} {access:?} zero_copy={zero_copy}");
+                assert_eq!(gpu.access_path(), access);
                 eprintln!("{what}");
                 all_operations(&gpu, &mut seen);
                 bad_elements(&gpu);

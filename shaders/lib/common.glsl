@@ -7,18 +7,30 @@
 //
 // Every push-constant block starts with PUSH_HEADER: `base` is the first unit (invocation) of this
 // dispatch inside the chunk (a chunk may need several dispatches when it has more workgroups than
-// maxComputeWorkGroupCount allows), `count` the number of items in the chunk.
+// maxComputeWorkGroupCount allows), `count` the number of items in the chunk. With buffer device
+// addresses (ACCESS_BDA) the address of every binding follows, `addr[binding]`, then the kernel's
+// parameters.
+//
+// Storage buffers are declared with `#pragma vkxform buffer BINDING [QUALIFIERS] TYPE NAME`, which
+// build.rs expands into a descriptor binding or a buffer reference; either way the shader reads
+// and writes `NAME[i]`.
 
+#ifdef ACCESS_BDA
+#extension GL_EXT_buffer_reference : require
+#extension GL_EXT_buffer_reference_uvec2 : require
+#endif
 
 // Specialization constant 0 is the local size; 1 to 4 are a kernel's modes (declared by the
 // kernel, zero by default), so that a driver compiles only the chosen mode's code.
 layout(local_size_x_id = 0) in;
 
+#ifdef ACCESS_BDA
+#define PUSH_HEADER uint base; uint count; uint pad0; uint pad1; uvec2 addr[VKX_ADDRESSES]
+#else
 #define PUSH_HEADER uint base; uint count; uint pad0; uint pad1
+#endif
 
-layout(std430, set = 0, binding = 0) buffer Status {
-    uint first_bad[4];
-} status;
+#pragma vkxform buffer 0 uint first_bad
 
 // Invocation index of this lane inside the chunk.
 uint unit_index(uint base) {
@@ -26,10 +38,9 @@ uint unit_index(uint base) {
 }
 
 // Records item `i` of the chunk as failing check `check` (its position in the kernel's check
-// list); the host reports the lowest item, and for one item the first check.
-void report_bad(uint check, uint i) {
-    atomicMin(status.first_bad[check], i);
-}
+// list); the host reports the lowest item, and for one item the first check. A macro, so that
+// it expands where the push constants are declared.
+#define report_bad(check, i) atomicMin(first_bad[(check)], (i))
 
 // True when `x` is NaN or infinite. Integer test, so it survives fast-math compilers.
 bool non_finite(float x) {

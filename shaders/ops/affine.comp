@@ -16,8 +16,8 @@ vec3 apply(vec3 p) {
 #ifdef VARIANT_WIDE
 // Four items per invocation through three vec4 accesses; surplus invocations clamp to the last
 // unit and rewrite it with the same values, so no branch sits around the accesses.
-layout(std430, set = 0, binding = 1) readonly buffer Src { vec4 src[]; };
-layout(std430, set = 0, binding = 2) writeonly buffer Dst { vec4 dst[]; };
+#pragma vkxform buffer 1 readonly vec4 src
+#pragma vkxform buffer 2 writeonly vec4 dst
 
 void main() {
     uint last = (pc.count + 3u) / 4u - 1u;
@@ -32,8 +32,8 @@ void main() {
 }
 #else
 // One item per invocation, consecutive lanes on consecutive items.
-layout(std430, set = 0, binding = 1) readonly buffer Src { float src[]; };
-layout(std430, set = 0, binding = 2) writeonly buffer Dst { float dst[]; };
+#pragma vkxform buffer 1 readonly float src
+#pragma vkxform buffer 2 writeonly float dst
 
 void main() {
     uint i = unit_index(pc.base);

@@ -9,7 +9,7 @@ layout(push_constant) uniform Push {
     PUSH_HEADER;
 } pc;
 
-layout(std430, set = 0, binding = 2) readonly buffer Mats { mat4 mats[]; };
+#pragma vkxform buffer 2 readonly mat4 mats
 
 vec3 apply_checked(uint i, vec3 p) {
     mat4 m = mats[i];
@@ -24,8 +24,8 @@ vec3 apply_checked(uint i, vec3 p) {
 }
 
 #ifdef VARIANT_WIDE
-layout(std430, set = 0, binding = 1) readonly buffer Src { vec4 src[]; };
-layout(std430, set = 0, binding = 3) writeonly buffer Dst { vec4 dst[]; };
+#pragma vkxform buffer 1 readonly vec4 src
+#pragma vkxform buffer 3 writeonly vec4 dst
 
 void main() {
     uint last = (pc.count + 3u) / 4u - 1u;
@@ -41,8 +41,8 @@ void main() {
     dst[3u * u + 2u] = c;
 }
 #else
-layout(std430, set = 0, binding = 1) readonly buffer Src { float src[]; };
-layout(std430, set = 0, binding = 3) writeonly buffer Dst { float dst[]; };
+#pragma vkxform buffer 1 readonly float src
+#pragma vkxform buffer 3 writeonly float dst
 
 void main() {
     uint i = unit_index(pc.base);

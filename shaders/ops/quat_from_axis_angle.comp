@@ -9,9 +9,9 @@ layout(push_constant) uniform Push {
     PUSH_HEADER;
 } pc;
 
-layout(std430, set = 0, binding = 1) readonly buffer Axes { float axes[]; };
-layout(std430, set = 0, binding = 2) readonly buffer Angles { float angles[]; };
-layout(std430, set = 0, binding = 3) writeonly buffer Dst { vec4 dst[]; };
+#pragma vkxform buffer 1 readonly float axes
+#pragma vkxform buffer 2 readonly float angles
+#pragma vkxform buffer 3 writeonly vec4 dst
 
 void main() {
     uint i = unit_index(pc.base);

@@ -13,8 +13,8 @@ layout(push_constant) uniform Push {
 
 layout(constant_id = 1) const uint MAT3_OUT = 0u;
 
-layout(std430, set = 0, binding = 1) readonly buffer Src { vec4 src[]; };
-layout(std430, set = 0, binding = 2) writeonly buffer Dst { float dst[]; };
+#pragma vkxform buffer 1 readonly vec4 src
+#pragma vkxform buffer 2 writeonly float dst
 
 void main() {
     uint i = unit_index(pc.base);

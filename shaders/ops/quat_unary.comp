@@ -12,9 +12,9 @@ layout(push_constant) uniform Push {
 
 layout(constant_id = 1) const uint OP = 0u;
 
-layout(std430, set = 0, binding = 1) readonly buffer A { vec4 qa[]; };
-layout(std430, set = 0, binding = 2) readonly buffer B { vec4 qb[]; };
-layout(std430, set = 0, binding = 3) writeonly buffer Dst { vec4 dst[]; };
+#pragma vkxform buffer 1 readonly vec4 qa
+#pragma vkxform buffer 2 readonly vec4 qb
+#pragma vkxform buffer 3 writeonly vec4 dst
 
 void main() {
     uint i = unit_index(pc.base);

@@ -10,8 +10,8 @@ layout(push_constant) uniform Push {
 } pc;
 
 #ifdef VARIANT_WIDE
-layout(std430, set = 0, binding = 1) readonly buffer Src { vec4 src[]; };
-layout(std430, set = 0, binding = 2) writeonly buffer Dst { vec4 dst[]; };
+#pragma vkxform buffer 1 readonly vec4 src
+#pragma vkxform buffer 2 writeonly vec4 dst
 
 void main() {
     uint last = (pc.count + 3u) / 4u - 1u;
@@ -26,8 +26,8 @@ void main() {
     dst[3u * u + 2u] = c;
 }
 #else
-layout(std430, set = 0, binding = 1) readonly buffer Src { float src[]; };
-layout(std430, set = 0, binding = 2) writeonly buffer Dst { float dst[]; };
+#pragma vkxform buffer 1 readonly float src
+#pragma vkxform buffer 2 writeonly float dst
 
 void main() {
     uint i = unit_index(pc.base);

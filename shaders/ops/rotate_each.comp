@@ -11,7 +11,7 @@ layout(push_constant) uniform Push {
 
 layout(constant_id = 1) const uint RIGID = 0u;
 
-layout(std430, set = 0, binding = 2) readonly buffer Rot { vec4 rot[]; };
+#pragma vkxform buffer 2 readonly vec4 rot
 
 vec3 apply_checked(uint i, vec3 v, vec3 t) {
     vec4 q = rot[i];
@@ -22,9 +22,9 @@ vec3 apply_checked(uint i, vec3 v, vec3 t) {
 }
 
 #ifdef VARIANT_WIDE
-layout(std430, set = 0, binding = 1) readonly buffer Src { vec4 src[]; };
-layout(std430, set = 0, binding = 4) readonly buffer Trans { vec4 trans[]; };
-layout(std430, set = 0, binding = 3) writeonly buffer Dst { vec4 dst[]; };
+#pragma vkxform buffer 1 readonly vec4 src
+#pragma vkxform buffer 4 readonly vec4 trans
+#pragma vkxform buffer 3 writeonly vec4 dst
 
 void main() {
     uint last = (pc.count + 3u) / 4u - 1u;
@@ -44,9 +44,9 @@ void main() {
     dst[3u * u + 2u] = c;
 }
 #else
-layout(std430, set = 0, binding = 1) readonly buffer Src { float src[]; };
-layout(std430, set = 0, binding = 4) readonly buffer Trans { float trans[]; };
-layout(std430, set = 0, binding = 3) writeonly buffer Dst { float dst[]; };
+#pragma vkxform buffer 1 readonly float src
+#pragma vkxform buffer 4 readonly float trans
+#pragma vkxform buffer 3 writeonly float dst
 
 void main() {
     uint i = unit_index(pc.base);

@@ -25,13 +25,13 @@ layout(constant_id = 2) const uint EXTRAPOLATION = 0u; // 0 clamp, 1 loop
 layout(constant_id = 3) const uint POSES = 0u;         // 0: quaternion out, 1: T * R * S matrix out
 layout(constant_id = 4) const uint AT_MODE = 0u;
 
-layout(std430, set = 0, binding = 1) readonly buffer Offsets { uint offsets[]; };
-layout(std430, set = 0, binding = 2) readonly buffer Times { float times[]; };
-layout(std430, set = 0, binding = 3) readonly buffer Keys { vec4 keys[]; };
-layout(std430, set = 0, binding = 4) readonly buffer SampleTimes { float sample_times[]; };
-layout(std430, set = 0, binding = 5) readonly buffer Track { uint track[]; };
-layout(std430, set = 0, binding = 6) readonly buffer Time { float time[]; };
-layout(std430, set = 0, binding = 7) writeonly buffer Dst { vec4 dst[]; };
+#pragma vkxform buffer 1 readonly uint offsets
+#pragma vkxform buffer 2 readonly float times
+#pragma vkxform buffer 3 readonly vec4 keys
+#pragma vkxform buffer 4 readonly float sample_times
+#pragma vkxform buffer 5 readonly uint track
+#pragma vkxform buffer 6 readonly float time
+#pragma vkxform buffer 7 writeonly vec4 dst
 
 // Largest float below 1.
 const float ONE_BELOW = 1.0 - 5.96046448e-8;

@@ -12,10 +12,10 @@ layout(push_constant) uniform Push {
 
 layout(constant_id = 1) const uint OP = 0u;
 
-layout(std430, set = 0, binding = 1) readonly buffer A { vec4 qa[]; };
-layout(std430, set = 0, binding = 2) readonly buffer B { vec4 qb[]; };
-layout(std430, set = 0, binding = 3) readonly buffer T { float ts[]; };
-layout(std430, set = 0, binding = 4) writeonly buffer Dst { vec4 dst[]; };
+#pragma vkxform buffer 1 readonly vec4 qa
+#pragma vkxform buffer 2 readonly vec4 qb
+#pragma vkxform buffer 3 readonly float ts
+#pragma vkxform buffer 4 writeonly vec4 dst
 
 void main() {
     uint i = unit_index(pc.base);

@@ -51,6 +51,8 @@ pub struct DeviceInfo {
     pub has_compute_queue: bool,
     /// `maxPerStageDescriptorStorageBuffers` (vkxform binds 8).
     pub max_storage_buffers_per_stage: u32,
+    /// Whether the device has buffer device addresses (Vulkan 1.2 `bufferDeviceAddress`).
+    pub buffer_device_address: bool,
     /// Whether vkxform can use it (Vulkan >= 1.1, a compute queue, 8 storage buffers per stage).
     pub usable: bool,
 }
@@ -153,8 +155,40 @@ pub(crate) fn describe(instance: &ash::Instance, pd: vk::PhysicalDevice, index: 
         external_memory_host,
         has_compute_queue,
         max_storage_buffers_per_stage: base.limits.max_per_stage_descriptor_storage_buffers,
+        buffer_device_address: v12 && {
+            let mut f12 = vk::PhysicalDeviceVulkan12Features::default();
+            let mut f2 = vk::PhysicalDeviceFeatures2::default().push_next(&mut f12);
+            // SAFETY: a plain query of a Vulkan 1.2 device of this instance.
+            unsafe { instance.get_physical_device_features2(pd, &mut f2) };
+            f12.buffer_device_address == vk::TRUE
+        },
         usable: v11 && has_compute_queue && base.limits.max_per_stage_descriptor_storage_buffers >= 8,
     })
+}
+
+impl DeviceInfo {
+    /// The Mesa release of a Mesa driver (`driver_info` "Mesa 25.0.7 ..."): `(major, minor)`.
+    pub fn mesa_version(&self) -> Option<(u32, u32)> {
+        let info = self.driver_info.as_deref()?;
+        let rest = &info[info.find("Mesa ")? + 5..];
+        let mut parts = rest.split(|c: char| !c.is_ascii_digit());
+        let major = parts.next()?.parse().ok()?;
+        let minor = parts.next().and_then(|m| m.parse().ok()).unwrap_or(0);
+        Some((major, minor))
+    }
+}
+
+/// The access path [`crate::AccessPath::Auto`] picks for a device, by measurement on the
+/// devices at hand: buffer device addresses on lavapipe from Mesa 25 on (there they were 1.0-1.5x
+/// the descriptor kernels with the same layout; on Mesa 22.3 3-5x slower), descriptors on
+/// every other device.
+pub fn access_rule(info: &DeviceInfo) -> crate::context::options::AccessPath {
+    use crate::context::options::AccessPath;
+    let lavapipe = info.driver_name.as_deref() == Some("llvmpipe") || info.name.starts_with("llvmpipe");
+    match (lavapipe, info.mesa_version(), info.buffer_device_address) {
+        (true, Some((major, _)), true) if major >= 25 => AccessPath::DeviceAddress,
+        _ => AccessPath::Descriptors,
+    }
 }
 
 /// The outcome of a device choice: the index chosen and, for every device, why it was or was
@@ -260,6 +294,7 @@ mod tests {
             external_memory_host: true,
             has_compute_queue: true,
             max_storage_buffers_per_stage: 8,
+            buffer_device_address: false,
             usable,
         }
     }

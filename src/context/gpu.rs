@@ -3,7 +3,7 @@
 
 use crate::context::device_select::{self, Choice, DeviceInfo};
 use crate::context::instance::{create_instance, load_entry, physical_devices};
-use crate::context::options::{GpuOptions, MemoryStrategy, ShaderVariant};
+use crate::context::options::{AccessPath, GpuOptions, MemoryStrategy, ShaderVariant};
 use crate::context::validation::{Messenger, ValidationLog, ValidationMessage};
 use crate::error::{Error, Result, VkContext};
 use crate::exec::pipelines::Pipelines;
@@ -81,6 +81,7 @@ impl std::fmt::Debug for Gpu {
         f.debug_struct("Gpu")
             .field("device", &self.info.name)
             .field("variant", &self.pipelines.variant())
+            .field("access", &self.pipelines.access())
             .field("direct_memory", &self.memory.direct())
             .finish()
     }
@@ -141,10 +142,24 @@ impl Gpu {
             .queue_family_index(queue_family)
             .queue_priorities(&priorities)];
         let use_import = options.zero_copy && info.external_memory_host;
+        let access = match options.access {
+            AccessPath::Auto => device_select::access_rule(&info),
+            AccessPath::DeviceAddress if !info.buffer_device_address => {
+                return Err(Error::Unsupported {
+                    what: format!("{}: bufferDeviceAddress (Vulkan 1.2)", info.name),
+                })
+            }
+            a => a,
+        };
+        let bda = access == AccessPath::DeviceAddress;
         let ext_names = [ash::ext::external_memory_host::NAME.as_ptr()];
+        let mut features12 = vk::PhysicalDeviceVulkan12Features::default().buffer_device_address(true);
         let mut dinfo = vk::DeviceCreateInfo::default().queue_create_infos(&queues);
         if use_import {
             dinfo = dinfo.enabled_extension_names(&ext_names);
+        }
+        if bda {
+            dinfo = dinfo.push_next(&mut features12);
         }
         // SAFETY: the create info and what it points to live until the call returns.
         let device = unsafe { instance.create_device(physical, &dinfo, None) }
@@ -153,7 +168,7 @@ impl Gpu {
         let device = partial.device.as_ref().expect("just set");
         // SAFETY: the family and index were requested at device creation.
         let queue = unsafe { device.get_device_queue(queue_family, 0) };
-        let host_import = use_import.then(|| HostImport::new(instance, physical, device));
+        let host_import = use_import.then(|| HostImport::new(instance, physical, device, bda));
 
         // SAFETY: `physical` belongs to `instance`.
         let props = unsafe { instance.get_physical_device_properties(physical) };
@@ -208,8 +223,9 @@ impl Gpu {
             options.memory == MemoryStrategy::Staging,
             options.force_flush,
             lim.non_coherent_atom_size,
+            bda,
         )?;
-        let pipelines = match Pipelines::new(device, variant, options.local_size, bindings) {
+        let pipelines = match Pipelines::new(device, variant, access, options.local_size, bindings) {
             Ok(p) => p,
             Err(e) => {
                 memory.destroy();
@@ -410,6 +426,11 @@ impl Gpu {
     /// The shader variant compiled for this device (never `Auto`).
     pub fn shader_variant(&self) -> ShaderVariant {
         self.pipelines.variant()
+    }
+
+    /// How the kernels reach their buffers on this device (never `Auto`).
+    pub fn access_path(&self) -> AccessPath {
+        self.pipelines.access()
     }
 
     /// Whether large caller slices are read and written in place (`VK_EXT_external_memory_host`).

@@ -33,7 +33,7 @@ pub(crate) fn create_instance(
     let app = vk::ApplicationInfo::default()
         .application_name(c"vkxform")
         .engine_name(c"vkxform")
-        .api_version(vk::API_VERSION_1_1);
+        .api_version(vk::API_VERSION_1_2);
     let layers = [VALIDATION_LAYER.as_ptr()];
     let exts = [
         ash::ext::debug_utils::NAME.as_ptr(),

@@ -6,11 +6,11 @@ pub(crate) mod instance;
 pub(crate) mod options;
 pub(crate) mod validation;
 
-pub use device_select::{choose as choose_device, Choice, DeviceInfo, HeapInfo};
+pub use device_select::{access_rule, choose as choose_device, Choice, DeviceInfo, HeapInfo};
 pub use gpu::{Gpu, MemoryStats};
 pub use instance::enumerate_devices;
 pub use options::{
-    parse_size, DeviceSelector, GpuOptions, MemoryStrategy, ShaderVariant, DEFAULT_LOCAL_SIZE,
+    parse_size, AccessPath, DeviceSelector, GpuOptions, MemoryStrategy, ShaderVariant, DEFAULT_LOCAL_SIZE,
     DEFAULT_MEMORY_BUDGET, DEFAULT_TIMEOUT, DEFAULT_ZERO_COPY_MIN_BYTES,
 };
 pub use validation::{Severity, ValidationMessage};

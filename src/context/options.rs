@@ -41,6 +41,32 @@ pub enum ShaderVariant {
     Lane,
 }
 
+/// How kernels reach their buffers, chosen per device.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum AccessPath {
+    /// The measured rule of [`crate::access_rule`]: buffer device addresses on lavapipe from
+    /// Mesa 25 on (1.0-1.5x the descriptor kernels there; 3-5x slower on Mesa 22.3), descriptors
+    /// elsewhere.
+    #[default]
+    Auto,
+    /// Storage buffers bound through descriptor sets (any Vulkan 1.1 device).
+    Descriptors,
+    /// Buffer device addresses pushed with the constants (Vulkan 1.2 `bufferDeviceAddress`).
+    DeviceAddress,
+}
+
+impl AccessPath {
+    /// Parses `auto`, `descriptors` (or `descriptor`) and `bda` (or `device_address`).
+    pub fn parse(s: &str) -> Option<Self> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "auto" => Some(AccessPath::Auto),
+            "descriptors" | "descriptor" => Some(AccessPath::Descriptors),
+            "bda" | "device_address" | "device-address" => Some(AccessPath::DeviceAddress),
+            _ => None,
+        }
+    }
+}
+
 /// How streamed data reaches the device.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum MemoryStrategy {
@@ -70,6 +96,8 @@ pub struct GpuOptions {
     pub local_size: u32,
     /// Shader shape.
     pub variant: ShaderVariant,
+    /// How kernels reach their buffers.
+    pub access: AccessPath,
     /// How data is moved to and from the device.
     pub memory: MemoryStrategy,
     /// Flush and invalidate mapped memory even where it is coherent (tests the non-coherent path).
@@ -95,6 +123,7 @@ impl Default for GpuOptions {
             timeout: DEFAULT_TIMEOUT,
             local_size: DEFAULT_LOCAL_SIZE,
             variant: ShaderVariant::Auto,
+            access: AccessPath::Auto,
             memory: MemoryStrategy::Auto,
             force_flush: false,
             max_workgroups_per_dispatch: None,
@@ -106,8 +135,9 @@ impl Default for GpuOptions {
 
 impl GpuOptions {
     /// Defaults, then the environment: `VKXFORM_DEVICE` (selector), `VKXFORM_VALIDATION`
-    /// (`1`/`0`), `VKXFORM_MEMORY_BUDGET` (bytes, or with a K/M/G suffix), `VKXFORM_TIMEOUT_MS`
-    /// and `VKXFORM_ZERO_COPY` (`0` always copies). A variable that is set but malformed is
+    /// (`1`/`0`), `VKXFORM_MEMORY_BUDGET` (bytes, or with a K/M/G suffix), `VKXFORM_TIMEOUT_MS`,
+    /// `VKXFORM_ZERO_COPY` (`0` always copies) and `VKXFORM_ACCESS` (`auto`, `descriptors`,
+    /// `bda`). A variable that is set but malformed is
     /// [`crate::Error::InvalidInput`] naming the variable and its value, never ignored.
     pub fn from_env() -> crate::Result<Self> {
         let mut o = GpuOptions::default();
@@ -125,6 +155,10 @@ impl GpuOptions {
                     "expected a positive byte count, optionally with a K, M or G suffix (e.g. 256M)",
                 )
             })?;
+        }
+        if let Some(s) = env("VKXFORM_ACCESS") {
+            o.access = AccessPath::parse(&s)
+                .ok_or_else(|| bad_env("VKXFORM_ACCESS", &s, "expected auto, descriptors or bda"))?;
         }
         if let Some(s) = env("VKXFORM_ZERO_COPY") {
             o.zero_copy = parse_switch("VKXFORM_ZERO_COPY", &s)?;

@@ -44,11 +44,13 @@ impl Params {
     }
 }
 
-/// A device buffer bound in place: the buffer, the byte offset of item 0, and (where it is
-/// vkxform's own memory) the buffer to flush and invalidate.
+/// A device buffer bound in place: the buffer, its device address (0 without device
+/// addresses), the byte offset of item 0, and (where it is vkxform's own memory) the buffer to
+/// flush and invalidate.
 #[derive(Clone, Copy)]
 pub(crate) struct Resident<'a> {
     pub(crate) buffer: vk::Buffer,
+    pub(crate) address: u64,
     pub(crate) offset: u64,
     pub(crate) memory: Option<&'a DeviceBuffer>,
 }
@@ -58,6 +60,7 @@ impl<'a> Resident<'a> {
     pub(crate) fn of(b: &'a DeviceBuffer) -> Self {
         Resident {
             buffer: b.handle(),
+            address: b.address(),
             offset: 0,
             memory: Some(b),
         }

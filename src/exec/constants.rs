@@ -3,7 +3,7 @@
 
 use crate::context::Gpu;
 use crate::error::{Error, Result};
-use crate::exec::call::{Constant, ConstantData};
+use crate::exec::call::{Constant, ConstantData, Resident};
 use crate::mem::{align_up, copy_bytes, DeviceBuffer, Placement};
 use ash::vk;
 
@@ -78,12 +78,12 @@ impl Uploaded {
         Ok(Some(up))
     }
 
-    /// `(buffer, offset, bytes)` of the constant at `binding`.
-    pub(crate) fn range(&self, binding: u32) -> Option<(vk::Buffer, u64, u64)> {
+    /// The constant at `binding`, and its bytes.
+    pub(crate) fn range(&self, binding: u32) -> Option<(Resident<'_>, u64)> {
         self.ranges
             .iter()
             .find(|r| r.0 == binding)
-            .map(|r| (self.device.handle(), r.1, r.2))
+            .map(|r| (Resident::of(&self.device).advanced(r.1), r.2))
     }
 
     /// The staging copy to record before the first dispatch, once: `(from, to, regions)`.

@@ -9,7 +9,7 @@
 //! lavapipe run both sides of every branch under a lane mask, uniform or not, so a mode read from
 //! push constants would pay for the code of every mode.
 
-use crate::context::options::ShaderVariant;
+use crate::context::options::{AccessPath, ShaderVariant};
 use crate::error::{Error, Result, VkContext};
 use crate::exec::spec::KernelSpec;
 use ash::vk;
@@ -31,6 +31,8 @@ pub(crate) struct Pipelines {
     pipelines: RwLock<HashMap<(&'static str, [u32; 4]), vk::Pipeline>>,
     /// The variant compiled.
     variant: ShaderVariant,
+    /// How kernels reach their buffers (never `Auto`).
+    access: AccessPath,
     local_size: u32,
 }
 
@@ -40,6 +42,7 @@ impl Pipelines {
     pub(crate) fn new(
         device: &ash::Device,
         variant: ShaderVariant,
+        access: AccessPath,
         local_size: u32,
         bindings: u32,
     ) -> Result<Self> {
@@ -80,6 +83,7 @@ impl Pipelines {
             bindings,
             pipelines: RwLock::new(HashMap::new()),
             variant,
+            access,
             local_size,
         };
         for k in crate::ops::kernels() {
@@ -95,7 +99,7 @@ impl Pipelines {
     }
 
     fn fits(&self, k: &KernelSpec) -> bool {
-        k.bindings.len() < self.bindings as usize
+        self.uses_device_address(k) || k.bindings.len() < self.bindings as usize
     }
 
     /// The shared descriptor-set layout.
@@ -118,6 +122,17 @@ impl Pipelines {
         self.variant
     }
 
+    /// How kernels reach their buffers.
+    pub(crate) fn access(&self) -> AccessPath {
+        self.access
+    }
+
+    /// Whether `k` runs with buffer device addresses: where the device uses them and the
+    /// kernel's addresses and parameters fit the push constants (else it binds descriptors).
+    pub(crate) fn uses_device_address(&self, k: &KernelSpec) -> bool {
+        self.access == AccessPath::DeviceAddress && k.fits_device_address()
+    }
+
     /// The workgroup size.
     pub(crate) fn local_size(&self) -> u32 {
         self.local_size
@@ -134,7 +149,8 @@ impl Pipelines {
 
     fn create(&self, device: &ash::Device, k: &KernelSpec, modes: [u32; 4]) -> Result<vk::Pipeline> {
         let during = "creating a compute pipeline";
-        let bytes = k.spirv[usize::from(self.variant != ShaderVariant::Wide)];
+        let shape = usize::from(self.variant != ShaderVariant::Wide);
+        let bytes = k.spirv[shape + 2 * usize::from(self.uses_device_address(k))];
         // The SPIR-V is embedded at build time; a malformed module is a build defect.
         let words = ash::util::read_spv(&mut std::io::Cursor::new(bytes))
             .unwrap_or_else(|e| unreachable!("embedded SPIR-V of `{}` is malformed: {e}", k.name));

@@ -4,7 +4,7 @@
 
 use crate::context::Gpu;
 use crate::error::{Result, VkContext};
-use crate::exec::call::{Call, Dst, Src};
+use crate::exec::call::{Call, ConstantData, Dst, Resident, Src};
 use crate::exec::constants::Uploaded;
 use crate::exec::pipelines::{PUSH_BYTES, PUSH_HEADER_BYTES};
 use crate::exec::plan::ChunkLayout;
@@ -28,62 +28,82 @@ pub(crate) unsafe fn barrier(
     unsafe { d.cmd_pipeline_barrier(cmd, src.0, dst.0, vk::DependencyFlags::empty(), &mb, &[], &[]) };
 }
 
-/// Points every binding of the slot's descriptor set at this chunk's data: streams in the slot
-/// or in place, constants, and the status buffer for bindings the call leaves out.
-fn write_descriptors(
-    gpu: &Gpu,
+/// Where one binding of a chunk lives: a buffer (with its device address, 0 without), the byte
+/// offset of the chunk's first item in it, and the bytes to bind.
+#[derive(Clone, Copy)]
+struct Bound {
+    buffer: vk::Buffer,
+    address: u64,
+    offset: u64,
+    range: u64,
+}
+
+/// Every binding of this chunk, status buffer first: streams in the slot or in place,
+/// constants, and the status buffer for bindings the call leaves out (the kernel does not
+/// read them in this mode).
+fn locate(
     call: &Call<'_>,
     layout: &ChunkLayout,
     slot: &Slot,
     start: usize,
     padded: usize,
     constants: Option<&Uploaded>,
-) {
-    let nbind = layout.offsets.len();
-    let total = gpu.pipelines().bindings() as usize;
-    let status = vk::DescriptorBufferInfo::default()
-        .buffer(slot.status.handle())
-        .offset(0)
-        .range(vk::WHOLE_SIZE);
-    let mut infos = Vec::with_capacity(total);
-    infos.push(status);
-    for b in 1..=nbind as u32 {
+) -> Vec<Bound> {
+    let status = Bound {
+        buffer: slot.status.handle(),
+        address: slot.status.address(),
+        offset: 0,
+        range: vk::WHOLE_SIZE,
+    };
+    let in_place = |r: Resident<'_>, offset: u64, range: u64| Bound {
+        buffer: r.buffer,
+        address: r.address,
+        offset: r.offset + offset,
+        range,
+    };
+    let mut bound = vec![status];
+    for b in 1..=layout.offsets.len() as u32 {
         let k = b as usize - 1;
         let resident = call.streams().find(|s| s.0 == b).and_then(|(_, stride, r)| {
-            r.map(|r| {
-                (
-                    r.buffer,
-                    r.offset + (start * stride) as u64,
-                    (padded * stride) as u64,
-                )
-            })
+            r.map(|r| in_place(r, (start * stride) as u64, (padded * stride) as u64))
         });
         let constant = call
             .constants
             .iter()
             .find(|c| c.binding == b)
             .and_then(|c| match c.data {
-                crate::exec::call::ConstantData::Resident(r, len) => Some((r.buffer, r.offset, len.max(4))),
-                crate::exec::call::ConstantData::Host(_) => constants.and_then(|u| u.range(b)),
+                ConstantData::Resident(r, len) => Some(in_place(r, 0, len.max(4))),
+                ConstantData::Host(_) => constants
+                    .and_then(|u| u.range(b))
+                    .map(|(r, len)| in_place(r, 0, len)),
             });
-        infos.push(if let Some((buffer, offset, range)) = resident.or(constant) {
-            vk::DescriptorBufferInfo::default()
-                .buffer(buffer)
-                .offset(offset)
-                .range(range)
-        } else if layout.strides[k] == 0 {
-            // A binding the call leaves out; the kernel does not read it in this mode.
-            status
-        } else {
-            vk::DescriptorBufferInfo::default()
-                .buffer(slot.device.handle())
-                .offset(layout.offsets[k])
-                .range(layout.strides[k] * padded as u64)
+        bound.push(match resident.or(constant) {
+            Some(place) => place,
+            None if layout.strides[k] == 0 => status,
+            None => Bound {
+                buffer: slot.device.handle(),
+                address: slot.device.address(),
+                offset: layout.offsets[k],
+                range: layout.strides[k] * padded as u64,
+            },
         });
     }
-    while infos.len() < total {
-        infos.push(status);
-    }
+    bound
+}
+
+/// Points the slot's descriptor set at `bound`; the layout's remaining bindings at the status
+/// buffer.
+fn write_descriptors(gpu: &Gpu, slot: &Slot, bound: &[Bound]) {
+    let total = gpu.pipelines().bindings() as usize;
+    let info = |b: &Bound| {
+        vk::DescriptorBufferInfo::default()
+            .buffer(b.buffer)
+            .offset(b.offset)
+            .range(b.range)
+    };
+    let infos: Vec<_> = (0..total)
+        .map(|i| info(bound.get(i).unwrap_or(&bound[0])))
+        .collect();
     let writes: Vec<_> = infos
         .iter()
         .enumerate()
@@ -113,7 +133,11 @@ pub(crate) fn record_chunk(
     let d = gpu.device();
     let unit = gpu.pipelines().items_per_invocation(call.kernel) as usize;
     let padded = len.div_ceil(unit) * unit;
-    write_descriptors(gpu, call, layout, slot, start, padded, constants.as_deref());
+    let bound = locate(call, layout, slot, start, padded, constants.as_deref());
+    let device_address = gpu.pipelines().uses_device_address(call.kernel);
+    if !device_address {
+        write_descriptors(gpu, slot, &bound);
+    }
     let pipeline = gpu.pipelines().get(d, call.kernel, call.modes)?;
     let cmd = slot.cmd;
     use vk::AccessFlags as A;
@@ -170,23 +194,35 @@ pub(crate) fn record_chunk(
             );
         }
         d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, pipeline);
-        d.cmd_bind_descriptor_sets(
-            cmd,
-            vk::PipelineBindPoint::COMPUTE,
-            gpu.pipelines().layout(),
-            0,
-            &[slot.set],
-            &[],
-        );
+        if !device_address {
+            d.cmd_bind_descriptor_sets(
+                cmd,
+                vk::PipelineBindPoint::COMPUTE,
+                gpu.pipelines().layout(),
+                0,
+                &[slot.set],
+                &[],
+            );
+        }
         let local = gpu.pipelines().local_size() as usize;
         let units = padded / unit;
         let per_dispatch = gpu.limits().max_groups as usize * local;
         let mut push = [0u8; PUSH_BYTES];
         push[4..8].copy_from_slice(&(len as u32).to_ne_bytes());
+        if device_address {
+            // Every address slot the shader declares gets one; slots past the table point at
+            // the status buffer, as unused descriptor bindings do.
+            for slot_index in 0..call.kernel.address_slots() {
+                let b = bound.get(slot_index).unwrap_or(&bound[0]);
+                let at = PUSH_HEADER_BYTES + 8 * slot_index;
+                push[at..at + 8].copy_from_slice(&(b.address + b.offset).to_ne_bytes());
+            }
+        }
+        let params_at = call.kernel.params_offset(device_address);
         let params = call.params.bytes();
-        push[PUSH_HEADER_BYTES..PUSH_HEADER_BYTES + params.len()].copy_from_slice(params);
+        push[params_at..params_at + params.len()].copy_from_slice(params);
         if let Some(hook) = call.per_chunk {
-            hook(start, &mut push[PUSH_HEADER_BYTES..]);
+            hook(start, &mut push[params_at..]);
         }
         let mut base = 0;
         while base < units {

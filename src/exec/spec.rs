@@ -47,22 +47,28 @@ pub(crate) const MAX_CHECKS: usize = 4;
 pub(crate) struct KernelSpec {
     /// The shader's file stem in `shaders/ops/`.
     pub(crate) name: &'static str,
-    /// SPIR-V of the wide and the lane variant.
-    pub(crate) spirv: [&'static [u8]; 2],
+    /// SPIR-V of the wide and the lane variant with descriptors, then the same two with
+    /// buffer device addresses.
+    pub(crate) spirv: [&'static [u8]; 4],
     /// Bindings 1.. in order.
     pub(crate) bindings: &'static [BindingSpec],
     /// Checks by status slot.
     pub(crate) checks: &'static [CheckSpec],
     /// Items one invocation of the wide variant handles (the lane variant handles one).
     pub(crate) wide_items: u32,
+    /// Bytes of the kernel's push parameters (after the header, and with buffer device
+    /// addresses after the addresses).
+    pub(crate) params: usize,
 }
 
-/// The SPIR-V of both variants of `shaders/ops/NAME.comp`, compiled by `build.rs`.
+/// The SPIR-V of every variant of `shaders/ops/NAME.comp`, compiled by `build.rs`.
 macro_rules! spirv {
     ($name:literal) => {
         [
             include_bytes!(concat!(env!("OUT_DIR"), "/", $name, ".wide.spv")).as_slice(),
             include_bytes!(concat!(env!("OUT_DIR"), "/", $name, ".lane.spv")).as_slice(),
+            include_bytes!(concat!(env!("OUT_DIR"), "/", $name, ".wide.bda.spv")).as_slice(),
+            include_bytes!(concat!(env!("OUT_DIR"), "/", $name, ".lane.bda.spv")).as_slice(),
         ]
     };
 }
@@ -131,6 +137,27 @@ impl KernelSpec {
             i += 1;
         }
         panic!("the kernel has no binding of that name");
+    }
+
+    /// Address slots in the push constants with buffer device addresses: one per binding and
+    /// the status buffer, rounded up to even so that the parameters stay 16-byte aligned (as
+    /// `build.rs` sizes `VKX_ADDRESSES`).
+    pub(crate) fn address_slots(&self) -> usize {
+        (self.bindings.len() + 2) / 2 * 2
+    }
+
+    /// Byte offset of the parameters in the push constants, with addresses or without.
+    pub(crate) fn params_offset(&self, device_address: bool) -> usize {
+        16 + if device_address {
+            8 * self.address_slots()
+        } else {
+            0
+        }
+    }
+
+    /// Whether the addresses and parameters fit the 128 push-constant bytes together.
+    pub(crate) fn fits_device_address(&self) -> bool {
+        self.params_offset(true) + self.params <= 128
     }
 
     /// The spec of binding `b` (1..).
@@ -265,8 +292,18 @@ mod tests {
         let kernels = crate::ops::kernels();
         assert!(kernels.len() >= 9, "{} kernels registered", kernels.len());
         for k in kernels {
+            for spirv in &k.spirv[2..] {
+                let declared = storage_buffers(spirv);
+                assert!(
+                    declared.is_empty(),
+                    "{}: the device-address variant binds {declared:?}",
+                    k.name
+                );
+            }
+            let mut highest = 0;
             for (variant, spirv) in ["wide", "lane"].iter().zip(k.spirv) {
                 let declared = storage_buffers(spirv);
+                highest = declared.iter().map(|d| d.binding).max().unwrap_or(0).max(highest);
                 let status = declared.iter().find(|d| d.binding == 0);
                 assert!(
                     status.is_some(),
@@ -316,6 +353,8 @@ mod tests {
                 }
                 assert!(k.checks.len() <= super::MAX_CHECKS);
             }
+            // The address slots the host fills are the ones the shaders declare.
+            assert_eq!(highest as usize, k.bindings.len(), "{}: highest binding", k.name);
         }
     }
 

@@ -36,6 +36,7 @@ impl Imports<'_> {
     fn resident(&self, k: usize) -> Option<Resident<'static>> {
         self.buffers[k].as_ref().map(|(b, off)| Resident {
             buffer: b.handle(),
+            address: b.address(),
             offset: *off,
             memory: None,
         })

@@ -71,6 +71,8 @@ pub(crate) struct Memory {
     force_flush: bool,
     /// `nonCoherentAtomSize`: every buffer's range is a multiple of it, so flushes are exact.
     atom: u64,
+    /// Whether storage buffers get a device address (the kernels reach them through it).
+    device_address: bool,
     counters: Counters,
 }
 
@@ -83,6 +85,8 @@ pub(crate) struct DeviceBuffer {
     bytes: u64,
     mapped: Option<MappedPtr>,
     coherent: bool,
+    /// The buffer's device address (0 where buffers have none).
+    address: u64,
 }
 
 impl Memory {
@@ -94,6 +98,7 @@ impl Memory {
         prefer_staging: bool,
         force_flush: bool,
         non_coherent_atom: u64,
+        device_address: bool,
     ) -> Result<Self> {
         // SAFETY: a plain query of a device of this instance.
         let props = unsafe { instance.get_physical_device_memory_properties(physical) };
@@ -112,7 +117,7 @@ impl Memory {
             device: device.clone(),
             physical_device: physical,
             debug_settings,
-            buffer_device_address: false,
+            buffer_device_address: device_address,
             allocation_sizes: AllocationSizes::new(BLOCK_BYTES, BLOCK_BYTES),
         })
         .map_err(|e| allocator_error(e, "creating the memory allocator"))?;
@@ -122,6 +127,7 @@ impl Memory {
             direct: has_direct && !prefer_staging,
             force_flush,
             atom: non_coherent_atom.max(16),
+            device_address,
             counters: Counters::default(),
         })
     }
@@ -203,6 +209,12 @@ impl Memory {
     ) -> Result<DeviceBuffer> {
         let during = "allocating a buffer";
         let bytes = align_up(size.max(16), self.atom);
+        let addressed = self.device_address && usage.contains(vk::BufferUsageFlags::STORAGE_BUFFER);
+        let usage = if addressed {
+            usage | vk::BufferUsageFlags::SHADER_DEVICE_ADDRESS
+        } else {
+            usage
+        };
         let info = vk::BufferCreateInfo::default()
             .size(bytes)
             .usage(usage)
@@ -262,6 +274,15 @@ impl Memory {
         } else {
             None
         };
+        let address = if addressed {
+            // SAFETY: the buffer was created with SHADER_DEVICE_ADDRESS and bound to memory
+            // allocated with the device-address flag.
+            unsafe {
+                device.get_buffer_device_address(&vk::BufferDeviceAddressInfo::default().buffer(buffer))
+            }
+        } else {
+            0
+        };
         self.counters.add(req.size);
         Ok(DeviceBuffer {
             buffer,
@@ -269,6 +290,7 @@ impl Memory {
             bytes: req.size,
             mapped,
             coherent: flags.contains(vk::MemoryPropertyFlags::HOST_COHERENT) && !self.force_flush,
+            address,
         })
     }
 
@@ -340,6 +362,11 @@ impl DeviceBuffer {
     /// The Vulkan buffer.
     pub(crate) fn handle(&self) -> vk::Buffer {
         self.buffer
+    }
+
+    /// The buffer's device address (0 where buffers have none).
+    pub(crate) fn address(&self) -> u64 {
+        self.address
     }
 
     /// The mapping of the whole buffer, where its memory is host-visible.

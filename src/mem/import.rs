@@ -15,6 +15,8 @@ pub(crate) struct HostImport {
     fp: ash::ext::external_memory_host::Device,
     /// `minImportedHostPointerAlignment`.
     align: u64,
+    /// Whether imports get a device address.
+    device_address: bool,
 }
 
 /// Host pages imported as a storage buffer. Freed by value with [`ImportedBuffer::free`].
@@ -23,11 +25,18 @@ pub(crate) struct ImportedBuffer {
     buffer: vk::Buffer,
     memory: vk::DeviceMemory,
     size: u64,
+    /// Device address of the buffer (0 without device addresses).
+    address: u64,
 }
 
 impl HostImport {
     /// The extension's functions and alignment on `device`.
-    pub(crate) fn new(instance: &ash::Instance, physical: vk::PhysicalDevice, device: &ash::Device) -> Self {
+    pub(crate) fn new(
+        instance: &ash::Instance,
+        physical: vk::PhysicalDevice,
+        device: &ash::Device,
+        device_address: bool,
+    ) -> Self {
         let mut ext_props = vk::PhysicalDeviceExternalMemoryHostPropertiesEXT::default();
         let mut props2 = vk::PhysicalDeviceProperties2::default().push_next(&mut ext_props);
         // SAFETY: `physical` belongs to `instance`; the chain is well formed.
@@ -35,6 +44,7 @@ impl HostImport {
         HostImport {
             fp: ash::ext::external_memory_host::Device::new(instance, device),
             align: ext_props.min_imported_host_pointer_alignment.max(1),
+            device_address,
         }
     }
 
@@ -58,9 +68,13 @@ impl HostImport {
         let size = align_up(addr + len as u64, self.align) - base;
         let handle = vk::ExternalMemoryHandleTypeFlags::HOST_ALLOCATION_EXT;
         let mut external = vk::ExternalMemoryBufferCreateInfo::default().handle_types(handle);
+        let mut usage = vk::BufferUsageFlags::STORAGE_BUFFER;
+        if self.device_address {
+            usage |= vk::BufferUsageFlags::SHADER_DEVICE_ADDRESS;
+        }
         let info = vk::BufferCreateInfo::default()
             .size(size)
-            .usage(vk::BufferUsageFlags::STORAGE_BUFFER)
+            .usage(usage)
             .sharing_mode(vk::SharingMode::EXCLUSIVE)
             .push_next(&mut external);
         // SAFETY: a valid create info; destroyed on every path that does not return it.
@@ -94,10 +108,14 @@ impl HostImport {
         let mut import_info = vk::ImportMemoryHostPointerInfoEXT::default()
             .handle_type(handle)
             .host_pointer(base as *mut std::ffi::c_void);
-        let alloc = vk::MemoryAllocateInfo::default()
+        let mut flags = vk::MemoryAllocateFlagsInfo::default().flags(vk::MemoryAllocateFlags::DEVICE_ADDRESS);
+        let mut alloc = vk::MemoryAllocateInfo::default()
             .allocation_size(size)
             .memory_type_index(type_index as u32)
             .push_next(&mut import_info);
+        if self.device_address {
+            alloc = alloc.push_next(&mut flags);
+        }
         // SAFETY: the pointer and size satisfy the import alignment; the caller keeps the pages.
         let memory = match unsafe { device.allocate_memory(&alloc, None) } {
             Ok(m) => m,
@@ -116,7 +134,23 @@ impl HostImport {
             }
             return Err(Error::vk("vkBindBufferMemory", during, r));
         }
-        Ok(Some((ImportedBuffer { buffer, memory, size }, addr - base)))
+        let address = if self.device_address {
+            // SAFETY: the buffer has SHADER_DEVICE_ADDRESS and memory with the address flag.
+            unsafe {
+                device.get_buffer_device_address(&vk::BufferDeviceAddressInfo::default().buffer(buffer))
+            }
+        } else {
+            0
+        };
+        Ok(Some((
+            ImportedBuffer {
+                buffer,
+                memory,
+                size,
+                address,
+            },
+            addr - base,
+        )))
     }
 }
 
@@ -124,6 +158,11 @@ impl ImportedBuffer {
     /// The Vulkan buffer.
     pub(crate) fn handle(&self) -> vk::Buffer {
         self.buffer
+    }
+
+    /// Device address of the buffer (0 without device addresses).
+    pub(crate) fn address(&self) -> u64 {
+        self.address
     }
 
     /// Bytes imported (whole pages).

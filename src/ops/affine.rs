@@ -26,6 +26,7 @@ pub(crate) const AFFINE: KernelSpec = KernelSpec {
     bindings: &[input("src", 12), output("dst", 12)],
     checks: &[],
     wide_items: 4,
+    params: 64,
 };
 
 /// p'_i = M_i p_i, one matrix per item, each checked to be finite and affine.
@@ -38,6 +39,7 @@ pub(crate) const AFFINE_EACH: KernelSpec = KernelSpec {
         "matrix is not affine (bottom row not (0, 0, 0, 1)) or not finite",
     )],
     wide_items: 4,
+    params: 0,
 };
 
 /// Checks that `m` is finite and affine; `argument` and `index` name it in the error.

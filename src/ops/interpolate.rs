@@ -37,6 +37,7 @@ pub(crate) const INTERPOLATE: KernelSpec = KernelSpec {
         check("ts", "interpolation parameter is NaN or infinite"),
     ],
     wide_items: 1,
+    params: 0,
 };
 
 /// Modes of [`INTERPOLATE`].

@@ -34,6 +34,7 @@ pub(crate) const ROTATE: KernelSpec = KernelSpec {
     bindings: &[input("src", 12), output("dst", 12)],
     checks: &[],
     wide_items: 4,
+    params: 16,
 };
 
 /// v'_i = q_i v_i q_i^-1 (+ t_i in the rigid mode), any valid q_i.
@@ -48,6 +49,7 @@ pub(crate) const ROTATE_EACH: KernelSpec = KernelSpec {
     ],
     checks: &[check("rot", BAD_QUAT)],
     wide_items: 4,
+    params: 0,
 };
 
 /// Quaternion in, quaternion out: normalise, inverse or product.
@@ -57,6 +59,7 @@ pub(crate) const QUAT_UNARY: KernelSpec = KernelSpec {
     bindings: &[input("qa", 16), input("qb", 16), output("dst", 16)],
     checks: &[check("qa", BAD_QUAT), check("qb", BAD_QUAT)],
     wide_items: 1,
+    params: 0,
 };
 
 /// Axis and angle to quaternion.
@@ -69,6 +72,7 @@ pub(crate) const FROM_AXIS_ANGLE: KernelSpec = KernelSpec {
         check("angles", "angle is NaN or infinite"),
     ],
     wide_items: 1,
+    params: 0,
 };
 
 /// Quaternion to rotation matrix (Mat4 or Mat3).
@@ -78,6 +82,7 @@ pub(crate) const TO_MATRIX: KernelSpec = KernelSpec {
     bindings: &[input("src", 16), output("dst", 0)],
     checks: &[check("src", BAD_QUAT)],
     wide_items: 1,
+    params: 0,
 };
 
 /// The unit quaternion of `q`, or an error naming `argument` if `q` is zero or not finite.

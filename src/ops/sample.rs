@@ -45,6 +45,7 @@ pub(crate) const SAMPLE: KernelSpec = KernelSpec {
         },
     ],
     wide_items: 1,
+    params: 12,
 };
 
 fn show_u32(b: &[u8]) -> String {

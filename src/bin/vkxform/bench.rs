@@ -130,9 +130,26 @@ struct Row {
 struct Report {
     device: String,
     driver: String,
+    /// Driver name as the device reports it (e.g. `llvmpipe`).
+    driver_name: String,
+    /// Driver description with its version (e.g. `Mesa 25.0.7 (LLVM 15.0.6)`).
+    driver_version: String,
+    /// How the kernels reached their buffers: `Descriptors` or `DeviceAddress`.
+    access: String,
     cpu: String,
     threads: usize,
+    /// 1-, 5- and 15-minute load averages before and after the run (`/proc/loadavg`), to judge
+    /// how busy the machine was.
+    load_before: Option<[f64; 3]>,
+    load_after: Option<[f64; 3]>,
     results: Vec<Row>,
+}
+
+/// The three load averages of `/proc/loadavg`, where the system has it.
+fn load_average() -> Option<[f64; 3]> {
+    let s = std::fs::read_to_string("/proc/loadavg").ok()?;
+    let mut it = s.split_whitespace().map(|v| v.parse::<f64>());
+    Some([it.next()?.ok()?, it.next()?.ok()?, it.next()?.ok()?])
 }
 
 /// Parses "1M,16M,500K,1000" (decimal suffixes).
@@ -644,6 +661,12 @@ fn print_table(report: &Report) {
     println!("device: {}", report.device);
     println!("driver: {}", report.driver);
     println!("cpu:    {} ({} threads)", report.cpu, report.threads);
+    if let (Some(b), Some(a)) = (report.load_before, report.load_after) {
+        println!(
+            "load:   {:.2} before, {:.2} after (1-minute load average)",
+            b[0], a[0]
+        );
+    }
     println!();
     println!(
         "| {:<13} | {:>11} | {:<12} | {:>10} | {:>8} | {:>6} | {:>8} | {:>8} | {:>10} |",
@@ -710,6 +733,7 @@ pub fn run(args: &BenchArgs) -> CliResult {
     let runs = usize::try_from(args.runs).unwrap_or(usize::MAX);
     let gpu = Gpu::with_options(crate::gpu_options(args.device.as_deref())?)?;
     let info = gpu.device_info();
+    let load_before = load_average();
     let bar = ProgressBar::new((ops.len() * sizes.len()) as u64);
     bar.set_style(
         ProgressStyle::with_template("{spinner} [{elapsed}] {bar:30} {pos}/{len} {msg}")
@@ -726,10 +750,11 @@ pub fn run(args: &BenchArgs) -> CliResult {
     bar.finish_and_clear();
     let report = Report {
         device: format!(
-            "{} ({}, {:?} shaders, {} memory)",
+            "{} ({}, {:?} shaders, {:?}, {} memory)",
             info.name,
             info.device_type,
             gpu.shader_variant(),
+            gpu.access_path(),
             if gpu.uses_direct_memory() {
                 "direct"
             } else {
@@ -741,8 +766,13 @@ pub fn run(args: &BenchArgs) -> CliResult {
             info.driver_name.as_deref().unwrap_or("?"),
             info.driver_info.as_deref().unwrap_or("")
         ),
+        driver_name: info.driver_name.clone().unwrap_or_default(),
+        driver_version: info.driver_info.clone().unwrap_or_default(),
+        access: format!("{:?}", gpu.access_path()),
         cpu: cpu_name(),
         threads: rayon::current_num_threads(),
+        load_before,
+        load_after: load_average(),
         results: rows,
     };
     print_table(&report);

@@ -47,11 +47,24 @@ fn print_device(d: &DeviceInfo, reason: &str) {
         mib(d.max_allocation_size)
     );
     println!(
-        "    subgroup size {}, VK_EXT_external_memory_host {}",
+        "    subgroup size {}, VK_EXT_external_memory_host {}, bufferDeviceAddress {}",
         d.subgroup_size,
-        if d.external_memory_host { "yes" } else { "no" }
+        if d.external_memory_host { "yes" } else { "no" },
+        if d.buffer_device_address { "yes" } else { "no" }
+    );
+    println!(
+        "    kernels reach buffers through: {:?} (VKXFORM_ACCESS overrides)",
+        access(d)
     );
     println!("    {reason}");
+}
+
+/// The access path the kernels would use on `d`, with the options in force.
+fn access(d: &DeviceInfo) -> vkxform::AccessPath {
+    match vkxform::GpuOptions::from_env().map(|o| o.access) {
+        Ok(vkxform::AccessPath::Auto) | Err(_) => vkxform::access_rule(d),
+        Ok(a) => a,
+    }
 }
 
 /// Runs `vkxform info`.
@@ -59,8 +72,10 @@ pub fn run(args: &InfoArgs) -> CliResult {
     let options = crate::gpu_options(args.device.as_deref())?;
     let (devices, choice) = vkxform::enumerate_devices(&options)?;
     if args.json {
+        let access: Vec<String> = devices.iter().map(|d| format!("{:?}", access(d))).collect();
         let value = serde_json::json!({
             "devices": devices,
+            "access": access,
             "chosen": choice.as_ref().ok().map(|c| c.chosen),
             "reasons": choice.as_ref().ok().map(|c| c.reasons.clone()),
             "error": choice.as_ref().err().map(|e| e.to_string()),
