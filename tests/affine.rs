@@ -488,7 +488,7 @@ fn eight_threads_share_one_gpu() {
 }
 
 #[test]
-fn a_wait_past_the_timeout_is_an_error_and_keeps_buffers() {
+fn a_wait_past_the_timeout_is_an_error_and_leaves_old_or_finished_items() {
     let Some(gpu) = gpu_with(GpuOptions {
         timeout: Duration::from_nanos(1),
         ..test_options()
@@ -497,9 +497,21 @@ fn a_wait_past_the_timeout_is_an_error_and_keeps_buffers() {
     };
     let p = random_points(81, 4_000_000, 10.0);
     let mut out = vec![Vec3::splat(7.0); p.len()];
-    let err = gpu
-        .transform_points_into(&Mat4::from_translation(Vec3::ONE), &p, &mut out)
-        .unwrap_err();
+    let m = Mat4::from_translation(Vec3::ONE);
+    let err = gpu.transform_points_into(&m, &p, &mut out).unwrap_err();
+    assert!(matches!(err, Error::Timeout { .. }), "{err}");
+    // An operation without per-item checks writes `out` directly: after a timeout each item
+    // is either as it was or finished, never anything else.
+    for (i, v) in out.iter().enumerate() {
+        assert!(
+            *v == Vec3::splat(7.0) || *v == m.transform_point3(p[i]),
+            "out[{i}] = {v} is neither the old value nor the result"
+        );
+    }
+    // A kernel with per-item checks keeps `out` unchanged whatever happens.
+    let ms = vec![m; p.len()];
+    let mut out = vec![Vec3::splat(7.0); p.len()];
+    let err = gpu.transform_points_each_into(&ms, &p, &mut out).unwrap_err();
     assert!(matches!(err, Error::Timeout { .. }), "{err}");
     assert!(out.iter().all(|v| *v == Vec3::splat(7.0)));
     // Dropping the context waits for the device, then frees the slot that timed out.

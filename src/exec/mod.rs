@@ -21,13 +21,16 @@ use call::{Call, Dst, Fault, Output, Src};
 
 impl Gpu {
     /// Runs `call` to completion. With `atomic`, the caller's host outputs are written only if
-    /// the whole call succeeds (a call of several chunks streams into temporary buffers that
-    /// are copied out at the end); otherwise outputs of chunks that finished before an error
-    /// stay written.
+    /// no item is rejected: for a kernel with per-item checks, a call of several chunks streams
+    /// into temporary buffers that are copied out at the end (a rejected item may sit in the
+    /// last chunk). A kernel without checks can only fail on a timeout, a lost device or
+    /// exhausted memory, so it writes the outputs directly (importing them where it can);
+    /// outputs of chunks that finished before such an error stay written.
     pub(crate) fn execute(&self, mut call: Call<'_>, atomic: bool) -> Result<()> {
         if call.items == 0 {
             return Ok(());
         }
+        let atomic = atomic && !call.kernel.checks.is_empty();
         self.reclaim();
         let has_host_outputs = call.outputs.iter().any(|o| matches!(o.data, Dst::Host(_)));
         let result = if atomic && has_host_outputs && self.plan(&call)?.chunks > 1 {

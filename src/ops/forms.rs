@@ -180,7 +180,7 @@ macro_rules! forms {
                 Ok(out)
             }
 
-            #[doc = concat!("[`Gpu::", stringify!($plain), "`] into `out` (as long as the result). On error `out` is unchanged.")]
+            #[doc = concat!("[`Gpu::", stringify!($plain), "`] into `out` (as long as the result). When the input is rejected `out` is unchanged; after a timeout or a lost device it may hold some of the results (see the crate docs).")]
             pub fn $into(&self, $($u: $ut,)* $($pre: &[$pt],)* $tgt: &[$tt], $($post: &[$qt],)* out: &mut [$tt]) -> $crate::Result<()> {
                 let launch = $launch(self, $($u),*)?;
                 let n = $crate::ops::forms::forms!(@lengths launch, 0usize $(+ { let _ = stringify!($pre); 1 })*,
@@ -251,7 +251,7 @@ macro_rules! forms {
                 Ok(out)
             }
 
-            #[doc = concat!("[`Gpu::", stringify!($plain), "`] into `out` (as long as the result). On error `out` is unchanged.")]
+            #[doc = concat!("[`Gpu::", stringify!($plain), "`] into `out` (as long as the result). When the input is rejected `out` is unchanged; after a timeout or a lost device it may hold some of the results (see the crate docs).")]
             pub fn $into(&self, $($u: $ut,)* $first: &[$ft], $($s: &[$st],)* $($v: $vt,)* out: &mut [$ot]) -> $crate::Result<()> {
                 let launch = $launch(self, $($u,)* $($v),*)?;
                 let n = $crate::ops::forms::forms!(@lengths launch, 0, [stringify!($first) => $first.len() $(, stringify!($s) => $s.len())*] $($check)?)?;
@@ -306,7 +306,7 @@ macro_rules! forms {
                 Ok(out)
             }
 
-            #[doc = concat!("[`Gpu::", stringify!($plain), "`] into `out` (as long as the result). On error `out` is unchanged.")]
+            #[doc = concat!("[`Gpu::", stringify!($plain), "`] into `out` (as long as the result). When the input is rejected `out` is unchanged; after a timeout or a lost device it may hold some of the results (see the crate docs).")]
             pub fn $into(&self, $($u: $ut,)* out: &mut [$ot]) -> $crate::Result<()> {
                 let launch = $launch(self, $($u),*)?;
                 let n = launch.items.unwrap_or(0);
