@@ -25,7 +25,8 @@
 //! basis-change matrices. Quaternions are (x, y, z, w) in both.
 //!
 //! ## What is here
-//! - [`affine`]: points, vectors, normals, one matrix or one per point.
+//! - [`affine`]: points, vectors, normals, one matrix or one per point; [`layouts`]: the same
+//!   (and rotations) on 16-byte items and on columns (structure of arrays).
 //! - [`quat`]: rotations, rigid transforms, products, inverses, axis-angle, matrices.
 //! - [`interpolate`], [`sample`] and [`tracks`]: SLERP/NLERP of pairs and sampling of keyframe
 //!   tracks and poses.
@@ -66,7 +67,7 @@ pub use context::{
 };
 pub use error::{Error, Result, INSTALL_HINT};
 pub use ops::affine::AFFINE_TOLERANCE;
-pub use ops::{affine, interpolate, quat, sample, Operation, OPERATIONS};
+pub use ops::{affine, interpolate, layouts, quat, sample, Operation, OPERATIONS};
 pub use resident::{GpuBuffer, GpuTracks};
 pub use tracks::{
     Extrapolation, Interpolation, RotationTracks, SampleOptions, Tracks, TransformTracks, Vec3Tracks,

@@ -15,7 +15,23 @@ fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
 }
 
-const PATHS: [&str; 5] = ["gpu_plain", "gpu_resident", "glam_1t", "glam_rayon", "memcpy"];
+const PATHS: [&str; 7] = [
+    "gpu_plain",
+    "gpu_into",
+    "gpu_resident",
+    "glam_1t",
+    "glam_1t_alloc",
+    "glam_rayon",
+    "memcpy",
+];
+
+/// A copy between device buffers has no plain or `_into` form and nothing to allocate.
+fn paths(op: &str) -> Vec<&'static str> {
+    PATHS
+        .into_iter()
+        .filter(|p| op != "copy" || !["gpu_plain", "gpu_into", "glam_1t_alloc"].contains(p))
+        .collect()
+}
 
 #[test]
 fn json_has_every_op_and_path_with_errors_within_bounds() {
@@ -40,9 +56,14 @@ fn json_has_every_op_and_path_with_errors_within_bounds() {
     assert!(v["threads"].as_u64().is_some_and(|t| t >= 1), "{v}");
     let results = v["results"].as_array().expect("`results` array");
     // Sampling needs a whole number of times for 1,000 tracks, so it runs 1,000 and 2,000.
+    let mut expected = 0;
     for (op, sizes) in [
         ("affine", [1000, 2003]),
+        ("affine_vec4", [1000, 2003]),
+        ("affine_soa", [1000, 2003]),
         ("rotate", [1000, 2003]),
+        ("rotate_vec4", [1000, 2003]),
+        ("rotate_soa", [1000, 2003]),
         ("rigid", [1000, 2003]),
         ("slerp", [1000, 2003]),
         ("sample", [1000, 2000]),
@@ -50,8 +71,8 @@ fn json_has_every_op_and_path_with_errors_within_bounds() {
         ("copy", [1000, 2003]),
     ] {
         for n in sizes {
-            // A copy has no plain-slice GPU form.
-            for path in PATHS.into_iter().filter(|p| op != "copy" || *p != "gpu_plain") {
+            for path in paths(op) {
+                expected += 1;
                 let row = results
                     .iter()
                     .find(|r| r["op"] == op && r["n"] == n && r["path"] == path)
@@ -75,7 +96,13 @@ fn json_has_every_op_and_path_with_errors_within_bounds() {
             }
         }
     }
-    assert_eq!(results.len(), 6 * 2 * PATHS.len() + 2 * (PATHS.len() - 1), "{v}");
+    assert_eq!(results.len(), expected, "{v}");
+    for key in ["driver_name", "driver_version", "access"] {
+        assert!(v[key].as_str().is_some_and(|s| !s.is_empty()), "`{key}` in {v}");
+    }
+    for key in ["load_before", "load_after"] {
+        assert!(v[key].as_array().is_some_and(|a| a.len() == 3), "`{key}` in {v}");
+    }
 }
 
 #[test]

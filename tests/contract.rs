@@ -6,11 +6,11 @@
 mod common;
 
 use common::*;
-use glam::{Mat4, Quat, Vec3, Vec4};
+use glam::{Mat4, Quat, Vec3, Vec3A, Vec4};
 use proptest::prelude::*;
-use proptest::test_runner::{Config, TestRunner};
+use proptest::test_runner::{Config, TestRng, TestRunner};
 use std::panic::{catch_unwind, AssertUnwindSafe};
-use vkxform::cpu::{quat as cq, sample as cs, slerp as csl};
+use vkxform::cpu::{layouts as cl, quat as cq, sample as cs, slerp as csl};
 use vkxform::{cpu, Error, Gpu, RotationTracks, SampleOptions, OPERATIONS};
 
 fn float() -> impl Strategy<Value = f32> {
@@ -173,11 +173,14 @@ fn run(
     cases: u32,
     mut case: impl FnMut(&Gpu, &mut TestRunner) -> Result<(), String>,
 ) {
-    let mut runner = TestRunner::new(Config {
+    let config = Config {
         cases,
         failure_persistence: None,
         ..Config::default()
-    });
+    };
+    // The same cases on every run, so that a failure in CI reproduces.
+    let rng = TestRng::deterministic_rng(config.rng_algorithm);
+    let mut runner = TestRunner::new_with_rng(config, rng);
     if let Err(e) = case(gpu, &mut runner) {
         panic!("{name}: {e}");
     }
@@ -236,6 +239,116 @@ fn every_operation_keeps_the_bad_input_contract() {
     affine!(transform_vectors, transform_vectors_into, cpu::transform_vectors);
     affine!(transform_normals, transform_normals_into, cpu::transform_normals);
 
+    macro_rules! affine_a {
+        ($op:ident, $into:ident, $cpu:path) => {{
+            covered.push(stringify!($op));
+            run(gpu, stringify!($op), cases, |gpu, r| {
+                r.run(
+                    &(mat(), prop::collection::vec((vec3(), float()), 0..200)),
+                    |(m, p)| {
+                        let p: Vec<Vec3A> = p
+                            .iter()
+                            .map(|(v, w)| bytemuck::cast([v.x, v.y, v.z, *w]))
+                            .collect();
+                        check(
+                            stringify!($op),
+                            || gpu.$op(&m, &p),
+                            |o| gpu.$into(&m, &p, o),
+                            || $cpu(&m, &p),
+                            |g: &[Vec3A], w: &[Vec3A]| worst(floats(g), floats(w)),
+                            1e-5,
+                        )
+                    },
+                )
+                .map_err(|e| e.to_string())
+            });
+        }};
+    }
+    affine_a!(
+        transform_points_a,
+        transform_points_a_into,
+        cl::transform_points_a
+    );
+    affine_a!(
+        transform_vectors_a,
+        transform_vectors_a_into,
+        cl::transform_vectors_a
+    );
+    affine_a!(
+        transform_normals_a,
+        transform_normals_a_into,
+        cl::transform_normals_a
+    );
+    covered.push("rotate_vectors_a");
+    run(gpu, "rotate_vectors_a", cases, |gpu, r| {
+        r.run(&(quat(), prop::collection::vec(vec3(), 0..200)), |(q, v)| {
+            let v: Vec<Vec3A> = v.iter().map(|v| Vec3A::from(*v)).collect();
+            check(
+                "rotate_vectors_a",
+                || gpu.rotate_vectors_a(q, &v),
+                |o| gpu.rotate_vectors_a_into(q, &v, o),
+                || cl::rotate_vectors_a(q, &v),
+                |g: &[Vec3A], w: &[Vec3A]| worst(floats(g), floats(w)),
+                1e-5,
+            )
+        })
+        .map_err(|e| e.to_string())
+    });
+    macro_rules! soa {
+        ($op:ident, $into:ident, $cpu:path, |$m:ident, $q:ident| $u:expr) => {{
+            covered.push(stringify!($op));
+            run(gpu, stringify!($op), cases, |gpu, r| {
+                let columns = lengths(3).prop_flat_map(|n| {
+                    (
+                        prop::collection::vec(float(), n[0]),
+                        prop::collection::vec(float(), n[1]),
+                        prop::collection::vec(float(), n[2]),
+                    )
+                });
+                r.run(&(columns, mat(), quat()), |((xs, ys, zs), $m, $q)| {
+                    let u = $u;
+                    check(
+                        stringify!($op),
+                        || gpu.$op(u, &xs, &ys, &zs).map(|c| c.concat()),
+                        |o: &mut [f32]| {
+                            let third = o.len() / 3;
+                            let (a, rest) = o.split_at_mut(third);
+                            let (b, c) = rest.split_at_mut(third);
+                            gpu.$into(u, &xs, &ys, &zs, a, b, c)
+                        },
+                        || $cpu(u, &xs, &ys, &zs).map(|c| c.concat()),
+                        worst,
+                        1e-5,
+                    )
+                })
+                .map_err(|e| e.to_string())
+            });
+        }};
+    }
+    soa!(
+        transform_points_soa,
+        transform_points_soa_into,
+        cl::transform_points_soa,
+        |m, _q| &m
+    );
+    soa!(
+        transform_vectors_soa,
+        transform_vectors_soa_into,
+        cl::transform_vectors_soa,
+        |m, _q| &m
+    );
+    soa!(
+        transform_normals_soa,
+        transform_normals_soa_into,
+        cl::transform_normals_soa,
+        |m, _q| &m
+    );
+    soa!(
+        rotate_vectors_soa,
+        rotate_vectors_soa_into,
+        cl::rotate_vectors_soa,
+        |_m, q| q
+    );
     covered.push("transform_points_each");
     run(gpu, "transform_points_each", cases, |gpu, r| {
         r.run(
@@ -401,10 +514,11 @@ fn every_operation_keeps_the_bad_input_contract() {
                 )
             }),
             |(axes, mut angles, extra)| {
-                // A few special angles among the ordinary ones.
+                // A few special angles among the ordinary ones (large finite angles have
+                // accuracy tests of their own).
                 for (k, a) in extra.into_iter().enumerate() {
                     if let Some(slot) = angles.get_mut(k * 7) {
-                        *slot = a;
+                        *slot = if a.is_finite() { a.clamp(-1e4, 1e4) } else { a };
                     }
                 }
                 check(

@@ -4,10 +4,10 @@
 mod common;
 
 use common::*;
-use glam::{Mat3, Mat4, Quat, Vec3, Vec4};
+use glam::{Mat3, Mat4, Quat, Vec3, Vec3A, Vec4};
 use rand::Rng;
 use std::collections::BTreeSet;
-use vkxform::cpu::{quat as cq, sample as cs, slerp as csl};
+use vkxform::cpu::{layouts as cl, quat as cq, sample as cs, slerp as csl};
 use vkxform::{
     cpu, AccessPath, Error, Gpu, GpuOptions, MemoryStrategy, RotationTracks, SampleOptions, ShaderVariant,
     TransformTracks, Vec3Tracks, OPERATIONS,
@@ -64,6 +64,45 @@ macro_rules! forms {
         let mut $dst = $gpu.buffer(plain.len()).unwrap();
         $buf.unwrap();
         assert!($dst.read().unwrap() == plain, "{}_buf differs", $name);
+        seen.insert(concat!($name, "_buf"));
+        plain
+    }};
+}
+
+/// The forms of a structure-of-arrays operation, checked to agree bit for bit.
+macro_rules! soa_forms {
+    ($seen:expr, $name:literal, $gpu:expr, $u:expr, $op:ident, $into:ident, $in_place:ident, $buf:ident, $cols:expr) => {{
+        let seen = $seen.entry($name).or_default();
+        let [xs, ys, zs] = $cols;
+        let plain = $gpu.$op($u, xs, ys, zs).unwrap();
+        seen.insert($name);
+        let n = xs.len();
+        let (mut a, mut b, mut c) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        $gpu.$into($u, xs, ys, zs, &mut a, &mut b, &mut c).unwrap();
+        assert!(
+            [&a, &b, &c] == [&plain[0], &plain[1], &plain[2]],
+            "{}_into differs",
+            $name
+        );
+        seen.insert(concat!($name, "_into"));
+        let (mut a, mut b, mut c) = (xs.to_vec(), ys.to_vec(), zs.to_vec());
+        $gpu.$in_place($u, &mut a, &mut b, &mut c).unwrap();
+        assert!(
+            [&a, &b, &c] == [&plain[0], &plain[1], &plain[2]],
+            "{}_in_place differs",
+            $name
+        );
+        seen.insert(concat!($name, "_in_place"));
+        let up = |v: &[f32]| $gpu.buffer_from(v).unwrap();
+        let (bx, by, bz) = (up(xs), up(ys), up(zs));
+        let (mut da, mut db, mut dc) = (
+            $gpu.buffer(n).unwrap(),
+            $gpu.buffer(n).unwrap(),
+            $gpu.buffer(n).unwrap(),
+        );
+        $gpu.$buf($u, &bx, &by, &bz, &mut da, &mut db, &mut dc).unwrap();
+        let got = [da.read().unwrap(), db.read().unwrap(), dc.read().unwrap()];
+        assert!(got == plain, "{}_buf differs", $name);
         seen.insert(concat!($name, "_buf"));
         plain
     }};
@@ -224,6 +263,113 @@ fn all_operations(gpu: &Gpu, seen: &mut Seen) {
         into: |o| gpu.quats_to_mat3_into(&qs, &mut o),
         buf: |dst| gpu.quats_to_mat3_buf(&bqs, &mut dst));
     assert!(max_rel(floats(&got), floats(&cq::quats_to_mat3(&qs).unwrap())) < 1e-5);
+
+    // The fourth floats differ, so that keeping them is checked.
+    let pa: Vec<Vec3A> = p
+        .iter()
+        .enumerate()
+        .map(|(i, v)| bytemuck::cast([v.x, v.y, v.z, i as f32]))
+        .collect();
+    let w = |v: &[Vec3A]| -> Vec<f32> {
+        v.iter()
+            .map(|p| bytemuck::cast::<Vec3A, [f32; 4]>(*p)[3])
+            .collect()
+    };
+    let bpa = gpu.buffer_from(&pa).unwrap();
+    let xyz = |v: &[Vec3A]| -> Vec<f32> { v.iter().flat_map(|p| p.to_array()).collect() };
+    macro_rules! vec4_case {
+        ($name:literal, $u:expr, $op:ident, $into:ident, $in_place:ident, $buf:ident, $cpu:path) => {{
+            let got = forms!(seen, $name, gpu, plain: gpu.$op($u, &pa),
+                into: |o| gpu.$into($u, &pa, &mut o),
+                in_place: (d = pa.clone()) => gpu.$in_place($u, &mut d),
+                buf: |dst| gpu.$buf($u, &bpa, &mut dst));
+            assert!(max_rel(&xyz(&got), &xyz(&$cpu($u, &pa).unwrap())) < 1e-5, $name);
+            assert_eq!(w(&got), w(&pa), "{}: the fourth floats", $name);
+        }};
+    }
+    vec4_case!(
+        "transform_points_a",
+        &m,
+        transform_points_a,
+        transform_points_a_into,
+        transform_points_a_in_place,
+        transform_points_a_buf,
+        cl::transform_points_a
+    );
+    vec4_case!(
+        "transform_vectors_a",
+        &m,
+        transform_vectors_a,
+        transform_vectors_a_into,
+        transform_vectors_a_in_place,
+        transform_vectors_a_buf,
+        cl::transform_vectors_a
+    );
+    vec4_case!(
+        "transform_normals_a",
+        &m,
+        transform_normals_a,
+        transform_normals_a_into,
+        transform_normals_a_in_place,
+        transform_normals_a_buf,
+        cl::transform_normals_a
+    );
+    vec4_case!(
+        "rotate_vectors_a",
+        q,
+        rotate_vectors_a,
+        rotate_vectors_a_into,
+        rotate_vectors_a_in_place,
+        rotate_vectors_a_buf,
+        cl::rotate_vectors_a
+    );
+    let cols: [Vec<f32>; 3] = [0, 1, 2].map(|k| p.iter().map(|v| v[k]).collect());
+    let colr = [&cols[0][..], &cols[1][..], &cols[2][..]];
+    macro_rules! soa_case {
+        ($name:literal, $u:expr, $op:ident, $into:ident, $in_place:ident, $buf:ident, $cpu:path) => {{
+            let got = soa_forms!(seen, $name, gpu, $u, $op, $into, $in_place, $buf, colr);
+            let want = $cpu($u, colr[0], colr[1], colr[2]).unwrap();
+            for k in 0..3 {
+                assert!(max_rel(&got[k], &want[k]) < 1e-5, $name);
+            }
+        }};
+    }
+    soa_case!(
+        "transform_points_soa",
+        &m,
+        transform_points_soa,
+        transform_points_soa_into,
+        transform_points_soa_in_place,
+        transform_points_soa_buf,
+        cl::transform_points_soa
+    );
+    soa_case!(
+        "transform_vectors_soa",
+        &m,
+        transform_vectors_soa,
+        transform_vectors_soa_into,
+        transform_vectors_soa_in_place,
+        transform_vectors_soa_buf,
+        cl::transform_vectors_soa
+    );
+    soa_case!(
+        "transform_normals_soa",
+        &m,
+        transform_normals_soa,
+        transform_normals_soa_into,
+        transform_normals_soa_in_place,
+        transform_normals_soa_buf,
+        cl::transform_normals_soa
+    );
+    soa_case!(
+        "rotate_vectors_soa",
+        q,
+        rotate_vectors_soa,
+        rotate_vectors_soa_into,
+        rotate_vectors_soa_in_place,
+        rotate_vectors_soa_buf,
+        cl::rotate_vectors_soa
+    );
 
     let got = forms!(seen, "slerp_each", gpu, plain: gpu.slerp_each(&qs, &qb, &t),
         into: |o| gpu.slerp_each_into(&qs, &qb, &t, &mut o),

@@ -103,6 +103,7 @@ pub mod bound {
     }
 }
 
+pub mod layouts;
 pub mod quat;
 pub mod sample;
 pub mod slerp;

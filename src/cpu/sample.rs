@@ -54,6 +54,28 @@ pub fn sample_tracks(
     Ok(out)
 }
 
+/// [`sample_tracks`] into `out` (`tracks.len() * times.len()` elements); on error `out` is
+/// unchanged.
+pub fn sample_tracks_into(
+    tracks: &RotationTracks,
+    times: &[f32],
+    opts: SampleOptions,
+    out: &mut [Quat],
+) -> Result<(), Error> {
+    check_sample_times("times", times)?;
+    let n = tracks.len();
+    crate::error::check_len("out", out.len(), "tracks x times", n.saturating_mul(times.len()))?;
+    if n == 0 {
+        return Ok(());
+    }
+    for (row, &t) in out.chunks_exact_mut(n).zip(times) {
+        for (i, o) in row.iter_mut().enumerate() {
+            *o = sample_rotation(tracks, i, t, opts);
+        }
+    }
+    Ok(())
+}
+
 /// Same as [`sample_tracks`] (bit-for-bit identical output), parallelised with
 /// rayon over blocks of sample times.
 pub fn sample_tracks_rayon(

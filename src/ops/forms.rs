@@ -66,6 +66,15 @@ pub(crate) fn host_input<'a, T: bytemuck::Pod>(name: &'static str, binding: u32,
     }
 }
 
+/// Three host columns as the inputs `xs`, `ys`, `zs` of a structure-of-arrays kernel.
+pub(crate) fn soa_inputs<'a>(kernel: &KernelSpec, [xs, ys, zs]: [&'a [f32]; 3]) -> Vec<Input<'a>> {
+    vec![
+        host_input("xs", kernel.binding("xs"), xs),
+        host_input("ys", kernel.binding("ys"), ys),
+        host_input("zs", kernel.binding("zs"), zs),
+    ]
+}
+
 /// A device buffer as the input at `binding`.
 pub(crate) fn buffer_input<'a, T: bytemuck::Pod>(
     name: &'static str,
@@ -109,15 +118,33 @@ impl Gpu {
         output: Output<'a>,
         atomic: bool,
     ) -> Result<()> {
+        self.run_form_outputs(kernel, launch, items, inputs, vec![output], atomic)
+    }
+
+    /// [`Gpu::run_form`] with several outputs.
+    pub(crate) fn run_form_outputs<'a>(
+        &self,
+        kernel: &'static KernelSpec,
+        launch: &'a Launch<'a>,
+        items: usize,
+        inputs: Vec<Input<'a>>,
+        outputs: Vec<Output<'a>>,
+        atomic: bool,
+    ) -> Result<()> {
         // The strides come from the Rust types of the signature; the kernel's table says what
         // its shader reads.
         debug_assert!(inputs
             .iter()
             .map(|i| (i.binding, i.stride, Role::Input))
-            .chain([(output.binding, output.stride, Role::Output)])
+            .chain(outputs.iter().map(|o| (o.binding, o.stride, Role::Output)))
             .all(|(b, stride, role)| kernel
                 .binding_spec(b)
                 .is_some_and(|spec| spec.role == role && (spec.stride == 0 || spec.stride == stride))));
+        debug_assert!(
+            launch.params.bytes().len() <= kernel.params,
+            "`{}`: parameters",
+            kernel.name
+        );
         self.execute(
             Call {
                 kernel,
@@ -125,7 +152,7 @@ impl Gpu {
                 params: launch.params,
                 items,
                 inputs,
-                outputs: vec![output],
+                outputs,
                 constants: launch.constants.clone(),
                 per_chunk: launch.per_chunk.as_deref(),
             },
@@ -137,7 +164,8 @@ impl Gpu {
 /// Writes the public forms of one operation (see the module doc) and its [`Operation`] entry.
 ///
 /// Arms: `inout` (an argument of the output's type: all four forms), `map` (streams in, a new
-/// type out: no in-place form) and `generate` (no streamed input; the launch gives the count).
+/// type out: no in-place form), `generate` (no streamed input; the launch gives the count) and
+/// `soa` (three `f32` columns in and three out: all four forms).
 macro_rules! forms {
     // The length check: an explicit one, or every stream against the primary one.
     (@lengths $launch:ident, $primary:expr, [$($name:expr => $len:expr),*]) => {
@@ -323,6 +351,87 @@ macro_rules! forms {
                 $crate::ops::forms::check_owner(self, &[("dst", dst.gpu())])?;
                 let output = $crate::ops::forms::buffer_output(const { $k.binding($ob) }, dst);
                 self.run_form(&$k, &launch, n, Vec::new(), output, false)
+            }
+        }
+    };
+
+    (
+        $(#[$doc:meta])*
+        soa $info:ident: $plain:ident, $into:ident, $in_place:ident, $buf:ident;
+        kernel $k:path, launch $launch:ident ($($u:ident: $ut:ty),*);
+        [$x:literal, $y:literal, $z:literal] -> [$ox:literal, $oy:literal, $oz:literal]
+    ) => {
+        /// The operation's entry in the registry.
+        pub(crate) const $info: $crate::ops::forms::Operation = $crate::ops::forms::Operation {
+            name: stringify!($plain),
+            forms: &[stringify!($plain), stringify!($into), stringify!($in_place), stringify!($buf)],
+            streams: &[("xs", "f32"), ("ys", "f32"), ("zs", "f32")],
+            output: "[Vec<f32>; 3]",
+            kernel: &$k,
+        };
+
+        impl $crate::Gpu {
+            $(#[$doc])*
+            pub fn $plain(&self, $($u: $ut,)* xs: &[f32], ys: &[f32], zs: &[f32]) -> $crate::Result<[Vec<f32>; 3]> {
+                let launch = $launch(self, $($u),*)?;
+                let n = $crate::ops::forms::same_lengths(0, &[("xs", xs.len()), ("ys", ys.len()), ("zs", zs.len())])?;
+                let mut out = [
+                    $crate::mem::output_vec::<f32>(n)?,
+                    $crate::mem::output_vec::<f32>(n)?,
+                    $crate::mem::output_vec::<f32>(n)?,
+                ];
+                let [ox, oy, oz] = &mut out;
+                self.run_form_outputs(&$k, &launch, n, $crate::ops::forms::soa_inputs(&$k, [xs, ys, zs]), vec![
+                    $crate::ops::forms::host_output(const { $k.binding($ox) }, ox),
+                    $crate::ops::forms::host_output(const { $k.binding($oy) }, oy),
+                    $crate::ops::forms::host_output(const { $k.binding($oz) }, oz),
+                ], false)?;
+                Ok(out)
+            }
+
+            #[doc = concat!("[`Gpu::", stringify!($plain), "`] into `out_xs`, `out_ys` and `out_zs` (as long as the inputs). When the input is rejected they are unchanged; after a timeout or a lost device they may hold some of the results (see the crate docs).")]
+            #[allow(clippy::too_many_arguments)]
+            pub fn $into(&self, $($u: $ut,)* xs: &[f32], ys: &[f32], zs: &[f32], out_xs: &mut [f32], out_ys: &mut [f32], out_zs: &mut [f32]) -> $crate::Result<()> {
+                let launch = $launch(self, $($u),*)?;
+                let n = $crate::ops::forms::same_lengths(0, &[("xs", xs.len()), ("ys", ys.len()), ("zs", zs.len())])?;
+                for (name, len) in [("out_xs", out_xs.len()), ("out_ys", out_ys.len()), ("out_zs", out_zs.len())] {
+                    $crate::error::check_len(name, len, "xs", n)?;
+                }
+                self.run_form_outputs(&$k, &launch, n, $crate::ops::forms::soa_inputs(&$k, [xs, ys, zs]), vec![
+                    $crate::ops::forms::host_output(const { $k.binding($ox) }, out_xs),
+                    $crate::ops::forms::host_output(const { $k.binding($oy) }, out_ys),
+                    $crate::ops::forms::host_output(const { $k.binding($oz) }, out_zs),
+                ], true)
+            }
+
+            #[doc = concat!("[`Gpu::", stringify!($plain), "`] in place of `xs`, `ys` and `zs`. On error they are unchanged.")]
+            pub fn $in_place(&self, $($u: $ut,)* xs: &mut [f32], ys: &mut [f32], zs: &mut [f32]) -> $crate::Result<()> {
+                let [x, y, z] = self.$plain($($u,)* xs, ys, zs)?;
+                xs.copy_from_slice(&x);
+                ys.copy_from_slice(&y);
+                zs.copy_from_slice(&z);
+                Ok(())
+            }
+
+            #[doc = concat!("[`Gpu::", stringify!($plain), "`] on device buffers of this `Gpu`: `dst_xs`, `dst_ys` and `dst_zs` (as long as the inputs) receive the result.")]
+            #[allow(clippy::too_many_arguments)]
+            pub fn $buf(&self, $($u: $ut,)* xs: &$crate::GpuBuffer<'_, f32>, ys: &$crate::GpuBuffer<'_, f32>, zs: &$crate::GpuBuffer<'_, f32>, dst_xs: &mut $crate::GpuBuffer<'_, f32>, dst_ys: &mut $crate::GpuBuffer<'_, f32>, dst_zs: &mut $crate::GpuBuffer<'_, f32>) -> $crate::Result<()> {
+                let launch = $launch(self, $($u),*)?;
+                $crate::ops::forms::check_owner(self, &[("xs", xs.gpu()), ("ys", ys.gpu()), ("zs", zs.gpu()), ("dst_xs", dst_xs.gpu()), ("dst_ys", dst_ys.gpu()), ("dst_zs", dst_zs.gpu())])?;
+                let n = $crate::ops::forms::same_lengths(0, &[("xs", xs.len()), ("ys", ys.len()), ("zs", zs.len())])?;
+                for (name, len) in [("dst_xs", dst_xs.len()), ("dst_ys", dst_ys.len()), ("dst_zs", dst_zs.len())] {
+                    $crate::error::check_len(name, len, "xs", n)?;
+                }
+                let inputs = vec![
+                    $crate::ops::forms::buffer_input("xs", const { $k.binding($x) }, xs),
+                    $crate::ops::forms::buffer_input("ys", const { $k.binding($y) }, ys),
+                    $crate::ops::forms::buffer_input("zs", const { $k.binding($z) }, zs),
+                ];
+                self.run_form_outputs(&$k, &launch, n, inputs, vec![
+                    $crate::ops::forms::buffer_output(const { $k.binding($ox) }, dst_xs),
+                    $crate::ops::forms::buffer_output(const { $k.binding($oy) }, dst_ys),
+                    $crate::ops::forms::buffer_output(const { $k.binding($oz) }, dst_zs),
+                ], false)
             }
         }
     };

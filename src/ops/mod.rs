@@ -8,6 +8,7 @@
 pub mod affine;
 pub(crate) mod forms;
 pub mod interpolate;
+pub mod layouts;
 pub mod quat;
 pub mod sample;
 
@@ -29,6 +30,14 @@ pub const OPERATIONS: &[Operation] = &[
     quat::QUATS_FROM_AXIS_ANGLE,
     quat::QUATS_TO_MAT4,
     quat::QUATS_TO_MAT3,
+    layouts::TRANSFORM_POINTS_A,
+    layouts::TRANSFORM_VECTORS_A,
+    layouts::TRANSFORM_NORMALS_A,
+    layouts::ROTATE_VECTORS_A,
+    layouts::TRANSFORM_POINTS_SOA,
+    layouts::TRANSFORM_VECTORS_SOA,
+    layouts::TRANSFORM_NORMALS_SOA,
+    layouts::ROTATE_VECTORS_SOA,
     interpolate::SLERP_EACH,
     interpolate::NLERP_EACH,
     sample::SAMPLE_TRACKS,

@@ -63,6 +63,26 @@ const SCENARIOS: &[Scenario] = &[
         run: bench_rotate,
     },
     Scenario {
+        name: "affine_vec4",
+        operation: "transform_points_a",
+        run: crate::bench_layouts::affine_vec4,
+    },
+    Scenario {
+        name: "affine_soa",
+        operation: "transform_points_soa",
+        run: crate::bench_layouts::affine_soa,
+    },
+    Scenario {
+        name: "rotate_vec4",
+        operation: "rotate_vectors_a",
+        run: crate::bench_layouts::rotate_vec4,
+    },
+    Scenario {
+        name: "rotate_soa",
+        operation: "rotate_vectors_soa",
+        run: crate::bench_layouts::rotate_soa,
+    },
+    Scenario {
         name: "rigid",
         operation: "transform_points_rigid_each",
         run: bench_rigid,
@@ -114,7 +134,7 @@ fn scenarios(op: &str) -> CliResult<Vec<&'static Scenario>> {
 
 /// One measured path.
 #[derive(Serialize, Clone)]
-struct Row {
+pub(crate) struct Row {
     op: String,
     n: usize,
     path: &'static str,
@@ -243,7 +263,7 @@ fn check_memory(ops: &[&str], sizes: &[usize]) -> CliResult {
 }
 
 /// A host vector of `n` copies of `v`, or an error instead of an abort when memory is short.
-fn host_vec<T: Clone>(n: usize, v: T) -> CliResult<Vec<T>> {
+pub(crate) fn host_vec<T: Clone>(n: usize, v: T) -> CliResult<Vec<T>> {
     let mut out = Vec::new();
     out.try_reserve_exact(n).map_err(|e| {
         format!(
@@ -276,13 +296,13 @@ const ERR_SAMPLES: usize = 1_000_000;
 
 /// The largest `err(i)` (0 when none is larger) over every `(len / cap).max(1)`-th index of
 /// `0..len`: about `cap` items at most.
-fn max_sampled(len: usize, cap: usize, err: impl Fn(usize) -> f64) -> f64 {
+pub(crate) fn max_sampled(len: usize, cap: usize, err: impl Fn(usize) -> f64) -> f64 {
     let step = (len / cap).max(1);
     (0..len).step_by(step).map(err).fold(0.0, f64::max)
 }
 
 /// Largest |got - exact| / sum|terms| over up to ~1M sampled items (a multiple of f32::EPSILON).
-fn affine_rel_err(m: &Mat4, p: &[Vec3], got: &[Vec3]) -> f64 {
+pub(crate) fn affine_rel_err(m: &Mat4, p: &[Vec3], got: &[Vec3]) -> f64 {
     max_sampled(p.len(), ERR_SAMPLES, |i| {
         let exact = cpu::exact::transform_point(m, p[i]);
         let scale = (cpu::bound::point(m, p[i]) / (4.0 * f32::EPSILON)).as_dvec3();
@@ -298,7 +318,7 @@ const PAUSE: std::time::Duration = std::time::Duration::from_millis(20);
 type Path<'a> = (&'static str, Option<f64>, Box<dyn FnMut() -> CliResult + 'a>);
 
 /// The paths of one operation and size, timed together by [`Measured::finish`].
-struct Measured<'a> {
+pub(crate) struct Measured<'a> {
     rows: &'a mut Vec<Row>,
     op: &'static str,
     n: usize,
@@ -308,7 +328,7 @@ struct Measured<'a> {
 }
 
 impl<'a> Measured<'a> {
-    fn new(rows: &'a mut Vec<Row>, op: &'static str, n: usize, bytes: u64, runs: usize) -> Self {
+    pub(crate) fn new(rows: &'a mut Vec<Row>, op: &'static str, n: usize, bytes: u64, runs: usize) -> Self {
         Measured {
             rows,
             op,
@@ -319,14 +339,14 @@ impl<'a> Measured<'a> {
         }
     }
 
-    fn add<F: FnMut() -> CliResult + 'a>(&mut self, path: &'static str, err: Option<f64>, f: F) {
+    pub(crate) fn add<F: FnMut() -> CliResult + 'a>(&mut self, path: &'static str, err: Option<f64>, f: F) {
         self.paths.push((path, err, Box::new(f)));
     }
 
     /// Adds the memcpy ceiling (one thread copying `bytes / 2` bytes: read + write = bytes),
     /// warms every path up once, then runs `runs` interleaved rounds and records each path's
     /// median, min and max.
-    fn finish(mut self) -> CliResult {
+    pub(crate) fn finish(mut self) -> CliResult {
         let len = (self.bytes / 2) as usize;
         let src = host_vec(len, 1u8)?;
         let mut dst = host_vec(len, 0u8)?;
@@ -382,10 +402,14 @@ fn bench_affine(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliRes
     let mut out_par = host_vec(n, Vec3::ZERO)?;
     let src = gpu.buffer_from(&p)?;
     let mut dst = gpu.buffer::<Vec3>(n)?;
+    let mut into = host_vec(n, Vec3::ZERO)?;
     let mut ms = Measured::new(rows, "affine", n, 24 * n as u64, runs);
     ms.add("gpu_plain", Some(err), || {
         std::hint::black_box(gpu.transform_points(&m, &p)?);
         Ok(())
+    });
+    ms.add("gpu_into", Some(err), || {
+        Ok(gpu.transform_points_into(&m, &p, &mut into)?)
     });
     ms.add("gpu_resident", Some(err), || {
         Ok(gpu.transform_points_buf(&m, &src, &mut dst)?)
@@ -395,6 +419,11 @@ fn bench_affine(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliRes
             *o = m.transform_point3(*q);
         }
         std::hint::black_box(&mut out);
+        Ok(())
+    });
+    ms.add("glam_1t_alloc", None, || {
+        let v: Vec<Vec3> = p.iter().map(|q| m.transform_point3(*q)).collect();
+        std::hint::black_box(v);
         Ok(())
     });
     ms.add("glam_rayon", None, || {
@@ -413,7 +442,7 @@ fn bench_affine(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliRes
 }
 
 /// Largest |got - exact| / |v| over up to ~1M sampled items.
-fn rotate_rel_err(q: &[Quat], t: Option<&[Vec3]>, p: &[Vec3], got: &[Vec3]) -> f64 {
+pub(crate) fn rotate_rel_err(q: &[Quat], t: Option<&[Vec3]>, p: &[Vec3], got: &[Vec3]) -> f64 {
     max_sampled(p.len(), ERR_SAMPLES, |i| {
         let qi = if q.len() == 1 { q[0] } else { q[i] };
         let mut exact = cpu::quat::exact::rotate(qi, p[i]);
@@ -436,10 +465,14 @@ fn bench_rotate(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliRes
     let mut out_par = host_vec(n, Vec3::ZERO)?;
     let src = gpu.buffer_from(&p)?;
     let mut dst = gpu.buffer::<Vec3>(n)?;
+    let mut into = host_vec(n, Vec3::ZERO)?;
     let mut ms = Measured::new(rows, "rotate", n, 24 * n as u64, runs);
     ms.add("gpu_plain", Some(err), || {
         std::hint::black_box(gpu.rotate_vectors(q, &p)?);
         Ok(())
+    });
+    ms.add("gpu_into", Some(err), || {
+        Ok(gpu.rotate_vectors_into(q, &p, &mut into)?)
     });
     ms.add("gpu_resident", Some(err), || {
         Ok(gpu.rotate_vectors_buf(q, &src, &mut dst)?)
@@ -449,6 +482,11 @@ fn bench_rotate(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliRes
             *o = q * *v;
         }
         std::hint::black_box(&mut out);
+        Ok(())
+    });
+    ms.add("glam_1t_alloc", None, || {
+        let v: Vec<Vec3> = p.iter().map(|v| q * *v).collect();
+        std::hint::black_box(v);
         Ok(())
     });
     ms.add("glam_rayon", None, || {
@@ -480,10 +518,14 @@ fn bench_rigid(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResu
     let mut out_par = host_vec(n, Vec3::ZERO)?;
     let (qb, tb, pb) = (gpu.buffer_from(&q)?, gpu.buffer_from(&t)?, gpu.buffer_from(&p)?);
     let mut dst = gpu.buffer::<Vec3>(n)?;
+    let mut into = host_vec(n, Vec3::ZERO)?;
     let mut ms = Measured::new(rows, "rigid", n, (12 + 16 + 12 + 12) * n as u64, runs);
     ms.add("gpu_plain", Some(err), || {
         std::hint::black_box(gpu.transform_points_rigid_each(&q, &t, &p)?);
         Ok(())
+    });
+    ms.add("gpu_into", Some(err), || {
+        Ok(gpu.transform_points_rigid_each_into(&q, &t, &p, &mut into)?)
     });
     ms.add("gpu_resident", Some(err), || {
         Ok(gpu.transform_points_rigid_each_buf(&qb, &tb, &pb, &mut dst)?)
@@ -493,6 +535,11 @@ fn bench_rigid(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResu
             out[i] = q[i] * p[i] + t[i];
         }
         std::hint::black_box(&mut out);
+        Ok(())
+    });
+    ms.add("glam_1t_alloc", None, || {
+        let v: Vec<Vec3> = (0..n).map(|i| q[i] * p[i] + t[i]).collect();
+        std::hint::black_box(v);
         Ok(())
     });
     ms.add("glam_rayon", None, || {
@@ -544,10 +591,14 @@ fn bench_slerp(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResu
     let mut out_par = host_vec(n, Quat::IDENTITY)?;
     let (ab, bb, tb) = (gpu.buffer_from(&a)?, gpu.buffer_from(&b)?, gpu.buffer_from(&t)?);
     let mut dst = gpu.buffer::<Quat>(n)?;
+    let mut into = host_vec(n, Quat::IDENTITY)?;
     let mut ms = Measured::new(rows, "slerp", n, (16 + 16 + 4 + 16) * n as u64, runs);
     ms.add("gpu_plain", Some(err), || {
         std::hint::black_box(gpu.slerp_each(&a, &b, &t)?);
         Ok(())
+    });
+    ms.add("gpu_into", Some(err), || {
+        Ok(gpu.slerp_each_into(&a, &b, &t, &mut into)?)
     });
     ms.add("gpu_resident", Some(err), || {
         Ok(gpu.slerp_each_buf(&ab, &bb, &tb, &mut dst)?)
@@ -557,6 +608,11 @@ fn bench_slerp(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResu
             out[i] = a[i].slerp(b[i], t[i]);
         }
         std::hint::black_box(&mut out);
+        Ok(())
+    });
+    ms.add("glam_1t_alloc", None, || {
+        let v: Vec<Quat> = (0..n).map(|i| a[i].slerp(b[i], t[i])).collect();
+        std::hint::black_box(v);
         Ok(())
     });
     ms.add("glam_rayon", None, || {
@@ -608,15 +664,25 @@ fn bench_sample(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>, uneven: b
     drop((got, want));
     let uploaded = gpu.upload_tracks(&tracks)?;
     let mut dst = gpu.buffer::<Quat>(n)?;
+    let mut into = host_vec(n, Quat::IDENTITY)?;
+    let mut out = host_vec(n, Quat::IDENTITY)?;
     let mut ms = Measured::new(rows, op, n, 16 * n as u64, runs);
     ms.add("gpu_plain", Some(err), || {
         std::hint::black_box(gpu.sample_tracks(&tracks, &sample_times, opts)?);
         Ok(())
     });
+    ms.add("gpu_into", Some(err), || {
+        Ok(gpu.sample_tracks_into(&tracks, &sample_times, opts, &mut into)?)
+    });
     ms.add("gpu_resident", Some(err), || {
         Ok(gpu.sample_uploaded_tracks_buf(&uploaded, &sample_times, opts, &mut dst)?)
     });
     ms.add("glam_1t", None, || {
+        cpu::sample::sample_tracks_into(&tracks, &sample_times, opts, &mut out)?;
+        std::hint::black_box(&mut out);
+        Ok(())
+    });
+    ms.add("glam_1t_alloc", None, || {
         std::hint::black_box(cpu::sample::sample_tracks(&tracks, &sample_times, opts)?);
         Ok(())
     });
@@ -669,7 +735,7 @@ fn print_table(report: &Report) {
     }
     println!();
     println!(
-        "| {:<13} | {:>11} | {:<12} | {:>10} | {:>8} | {:>6} | {:>8} | {:>8} | {:>10} |",
+        "| {:<13} | {:>11} | {:<13} | {:>10} | {:>8} | {:>6} | {:>8} | {:>8} | {:>10} |",
         "op", "n", "path", "median ms", "Mpts/s", "GB/s", "vs glam", "% memcpy", "max err"
     );
     println!(
@@ -699,7 +765,7 @@ fn print_table(report: &Report) {
             .map(|e| format!("{e:.2e}"))
             .unwrap_or_else(|| "-".into());
         println!(
-            "| {:<13} | {:>11} | {:<12} | {:>10.2} | {:>8.1} | {:>6.2} | {:>8} | {:>8} | {:>10} |",
+            "| {:<13} | {:>11} | {:<13} | {:>10.2} | {:>8.1} | {:>6.2} | {:>8} | {:>8} | {:>10} |",
             r.op,
             r.n,
             r.path,

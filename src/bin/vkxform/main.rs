@@ -2,6 +2,7 @@
 
 mod apply;
 mod bench;
+mod bench_layouts;
 mod info;
 mod signals;
 
