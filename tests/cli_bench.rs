@@ -25,12 +25,17 @@ const PATHS: [&str; 7] = [
     "memcpy",
 ];
 
-/// A copy between device buffers has no plain or `_into` form and nothing to allocate.
+/// A copy between device buffers has no plain or `_into` form and nothing to allocate; the
+/// round trip of `submit` moves nothing.
 fn paths(op: &str) -> Vec<&'static str> {
-    PATHS
-        .into_iter()
-        .filter(|p| op != "copy" || !["gpu_plain", "gpu_into", "glam_1t_alloc"].contains(p))
-        .collect()
+    match op {
+        "submit" => vec!["gpu_resident"],
+        "copy" => PATHS
+            .into_iter()
+            .filter(|p| !["gpu_plain", "gpu_into", "glam_1t_alloc"].contains(p))
+            .collect(),
+        _ => PATHS.to_vec(),
+    }
 }
 
 #[test]
@@ -69,6 +74,7 @@ fn json_has_every_op_and_path_with_errors_within_bounds() {
         ("sample", [1000, 2000]),
         ("sample_uneven", [1000, 2000]),
         ("copy", [1000, 2003]),
+        ("submit", [1000, 2003]),
     ] {
         for n in sizes {
             for path in paths(op) {
@@ -86,6 +92,8 @@ fn json_has_every_op_and_path_with_errors_within_bounds() {
                 let err = &row["max_rel_err"];
                 if op == "copy" && path == "gpu_resident" {
                     assert_eq!(err.as_f64(), Some(0.0), "{row}");
+                } else if op == "submit" {
+                    assert!(err.is_null(), "{row}");
                 } else if path.starts_with("gpu") {
                     // Relative to the operand size: a few f32 epsilons at most.
                     let e = err.as_f64().unwrap_or_else(|| panic!("no error in {row}"));

@@ -74,6 +74,8 @@ pub struct Gpu {
     options: GpuOptions,
     /// Zero-copy import of caller memory, where enabled and offered.
     host_import: Option<HostImport>,
+    /// The command buffer of [`Gpu::round_trip`], recorded on first use.
+    round_trip: Mutex<Option<crate::exec::round_trip::RoundTrip>>,
 }
 
 impl std::fmt::Debug for Gpu {
@@ -250,7 +252,15 @@ impl Gpu {
             limits,
             options,
             host_import,
+            round_trip: Mutex::new(None),
         })
+    }
+
+    /// The command buffer of [`Gpu::round_trip`], under its lock.
+    pub(crate) fn round_trip_slot(
+        &self,
+    ) -> std::sync::MutexGuard<'_, Option<crate::exec::round_trip::RoundTrip>> {
+        self.round_trip.lock().unwrap_or_else(PoisonError::into_inner)
     }
 
     /// The logical device.
@@ -335,9 +345,24 @@ impl Gpu {
         unsafe { self.device.queue_submit(*queue, &[submit], fence) }.ctx("vkQueueSubmit", during)
     }
 
-    /// Waits for `fence` with the configured timeout; a timeout is counted.
+    /// Waits for `fence` with the configured timeout; a timeout is counted. Short work is
+    /// polled for a few microseconds first, so that a call that finishes quickly does not pay
+    /// for putting the thread to sleep and waking it again.
     pub(crate) fn wait_fence(&self, fence: vk::Fence, during: &str) -> Result<()> {
-        let ns = u64::try_from(self.options.timeout.as_nanos()).unwrap_or(u64::MAX);
+        const SPIN: std::time::Duration = std::time::Duration::from_micros(20);
+        let started = std::time::Instant::now();
+        let spin_until = started + SPIN.min(self.options.timeout);
+        loop {
+            // SAFETY: the fence is alive while its owner waits on it.
+            match unsafe { self.device.get_fence_status(fence) } {
+                Ok(true) => return Ok(()),
+                Ok(false) if std::time::Instant::now() < spin_until => std::hint::spin_loop(),
+                Ok(false) => break,
+                Err(r) => return Err(Error::vk("vkGetFenceStatus", during, r)),
+            }
+        }
+        let left = self.options.timeout.saturating_sub(started.elapsed());
+        let ns = u64::try_from(left.as_nanos()).unwrap_or(u64::MAX);
         // SAFETY: the fence is alive while its owner waits on it.
         match unsafe { self.device.wait_for_fences(&[fence], true, ns) } {
             Ok(()) => Ok(()),
@@ -482,6 +507,9 @@ impl Drop for Gpu {
             let _ = self.device.device_wait_idle();
             for r in self.retired.take_all() {
                 self.release(r);
+            }
+            if let Some(rt) = self.round_trip_slot().take() {
+                rt.destroy(self);
             }
             self.pool.destroy(self);
             self.memory.destroy();

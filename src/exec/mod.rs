@@ -10,6 +10,7 @@ pub(crate) mod one_off;
 pub(crate) mod pipelines;
 pub(crate) mod plan;
 pub(crate) mod record;
+pub(crate) mod round_trip;
 pub(crate) mod slots;
 pub(crate) mod spec;
 pub(crate) mod stream;

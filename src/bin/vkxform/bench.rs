@@ -20,8 +20,10 @@ use vkxform::{cpu, Gpu, RotationTracks, SampleOptions};
 /// Arguments of `vkxform bench`.
 #[derive(Args)]
 pub struct BenchArgs {
-    /// Operations: affine, rotate, rigid, slerp, sample, sample_uneven, copy, all
-    /// (comma-separated; the registered operation's name, e.g. transform_points, works too). `sample` samples 1,000 rotation tracks of 1,000 evenly spaced keys
+    /// Operations: affine, affine_vec4, affine_soa, rotate, rotate_vec4, rotate_soa, rigid,
+    /// slerp, sample, sample_uneven, copy, submit, all (comma-separated; the registered
+    /// operation's name, e.g. transform_points, works too). `submit` times one workgroup of a
+    /// kernel that does nothing: the floor every call pays. `sample` samples 1,000 rotation tracks of 1,000 evenly spaced keys
     /// each at n / 1,000 times (n samples in all), `sample_uneven` the same with unevenly spaced
     /// keys; `copy` copies n points between two device buffers, the device's bandwidth ceiling.
     #[arg(long, default_value = "all")]
@@ -106,6 +108,11 @@ const SCENARIOS: &[Scenario] = &[
         name: "copy",
         operation: "",
         run: bench_copy,
+    },
+    Scenario {
+        name: "submit",
+        operation: "",
+        run: bench_submit,
     },
 ];
 
@@ -348,13 +355,15 @@ impl<'a> Measured<'a> {
     /// median, min and max.
     pub(crate) fn finish(mut self) -> CliResult {
         let len = (self.bytes / 2) as usize;
-        let src = host_vec(len, 1u8)?;
-        let mut dst = host_vec(len, 0u8)?;
-        self.add("memcpy", None, move || {
-            dst.copy_from_slice(&src);
-            std::hint::black_box(&mut dst);
-            Ok(())
-        });
+        if len > 0 {
+            let src = host_vec(len, 1u8)?;
+            let mut dst = host_vec(len, 0u8)?;
+            self.add("memcpy", None, move || {
+                dst.copy_from_slice(&src);
+                std::hint::black_box(&mut dst);
+                Ok(())
+            });
+        }
         for (_, _, f) in &mut self.paths {
             f()?;
         }
@@ -720,6 +729,15 @@ fn bench_copy(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResul
         std::hint::black_box(&mut out_par);
         Ok(())
     });
+    ms.finish()
+}
+
+/// The floor of every call: one workgroup of a kernel that does nothing, submitted and
+/// waited for (`n` is ignored: nothing moves). Read every operation's time at small n against it.
+fn bench_submit(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResult {
+    gpu.round_trip()?;
+    let mut ms = Measured::new(rows, "submit", n, 0, runs);
+    ms.add("gpu_resident", None, || Ok(gpu.round_trip()?));
     ms.finish()
 }
 
