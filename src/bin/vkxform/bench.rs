@@ -41,14 +41,25 @@ pub struct BenchArgs {
     /// path fails at once).
     #[arg(long)]
     json: Option<std::path::PathBuf>,
+    /// Sweep each operation from 1 item to `--max-n` in decade steps (instead of `--n`), and
+    /// write log-log plots of the time per call and the items per second to `--plots`,
+    /// marking where the device beats glam on one thread and on all cores.
+    #[arg(long)]
+    sweep: bool,
+    /// Largest size of a sweep (sizes that do not fit memory are skipped with a note).
+    #[arg(long, default_value = "100M")]
+    max_n: String,
+    /// Folder for the sweep's SVG plots.
+    #[arg(long, default_value = "target/bench-sweep")]
+    plots: std::path::PathBuf,
 }
 
 /// A benchmark scenario: its name in `--op`, the registered operation it measures (its name
 /// is accepted in `--op` too) and the function that measures it.
-struct Scenario {
-    name: &'static str,
+pub(crate) struct Scenario {
+    pub(crate) name: &'static str,
     operation: &'static str,
-    run: fn(&Gpu, usize, usize, &mut Vec<Row>) -> CliResult,
+    pub(crate) run: fn(&Gpu, usize, usize, &mut Vec<Row>) -> CliResult,
 }
 
 /// Every scenario, in the order `--op all` runs them. `copy` measures no operation but the
@@ -142,15 +153,15 @@ fn scenarios(op: &str) -> CliResult<Vec<&'static Scenario>> {
 /// One measured path.
 #[derive(Serialize, Clone)]
 pub(crate) struct Row {
-    op: String,
-    n: usize,
-    path: &'static str,
-    median_s: f64,
-    min_s: f64,
-    max_s: f64,
-    max_rel_err: Option<f64>,
+    pub(crate) op: String,
+    pub(crate) n: usize,
+    pub(crate) path: &'static str,
+    pub(crate) median_s: f64,
+    pub(crate) min_s: f64,
+    pub(crate) max_s: f64,
+    pub(crate) max_rel_err: Option<f64>,
     #[serde(skip)]
-    bytes: u64,
+    pub(crate) bytes: u64,
 }
 
 #[derive(Serialize)]
@@ -170,6 +181,9 @@ struct Report {
     load_before: Option<[f64; 3]>,
     load_after: Option<[f64; 3]>,
     results: Vec<Row>,
+    /// With `--sweep`: per operation, the crossover sizes and the slope of the cost above them.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    sweep: Vec<serde_json::Value>,
 }
 
 /// The three load averages of `/proc/loadavg`, where the system has it.
@@ -246,7 +260,7 @@ fn available_memory() -> Option<u64> {
 }
 
 /// Refuses a run whose largest operation and size would not fit the available memory.
-fn check_memory(ops: &[&str], sizes: &[usize]) -> CliResult {
+pub(crate) fn check_memory(ops: &[&str], sizes: &[usize]) -> CliResult {
     let Some(avail) = available_memory() else {
         return Ok(());
     };
@@ -803,10 +817,17 @@ fn print_table(report: &Report) {
 
 /// Runs `vkxform bench`.
 pub fn run(args: &BenchArgs) -> CliResult {
-    let sizes = parse_sizes(&args.n)?;
+    let sizes = if args.sweep {
+        let max = parse_sizes(&args.max_n)?.into_iter().max().unwrap_or(1);
+        crate::sweep::sizes(max)
+    } else {
+        parse_sizes(&args.n)?
+    };
     let ops = scenarios(&args.op)?;
     let names: Vec<&str> = ops.iter().map(|s| s.name).collect();
-    check_memory(&names, &sizes)?;
+    if !args.sweep {
+        check_memory(&names, &sizes)?;
+    }
     let json = match &args.json {
         Some(path) => Some((
             path,
@@ -824,11 +845,17 @@ pub fn run(args: &BenchArgs) -> CliResult {
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     let mut rows = Vec::new();
-    for op in &ops {
-        for &n in &sizes {
-            bar.set_message(format!("{} n={n}", op.name));
-            (op.run)(&gpu, n, runs, &mut rows)?;
-            bar.inc(1);
+    let mut sweep = Vec::new();
+    if args.sweep {
+        let max = sizes.last().copied().unwrap_or(1);
+        sweep = crate::sweep::run(&gpu, &ops, max, runs, &mut rows, &args.plots, &bar)?;
+    } else {
+        for op in &ops {
+            for &n in &sizes {
+                bar.set_message(format!("{} n={n}", op.name));
+                (op.run)(&gpu, n, runs, &mut rows)?;
+                bar.inc(1);
+            }
         }
     }
     bar.finish_and_clear();
@@ -858,8 +885,22 @@ pub fn run(args: &BenchArgs) -> CliResult {
         load_before,
         load_after: load_average(),
         results: rows,
+        sweep,
     };
     print_table(&report);
+    for s in &report.sweep {
+        println!(
+            "sweep {}: resident beats glam_1t from n = {}, glam_rayon from n = {}; plain beats glam_1t from n = {}; slope above {:.2}",
+            s["op"].as_str().unwrap_or(""),
+            s["gpu_resident_beats_glam_1t_from"],
+            s["gpu_resident_beats_glam_rayon_from"],
+            s["gpu_plain_beats_glam_1t_from"],
+            s["gpu_resident_slope_above_crossover"].as_f64().unwrap_or(f64::NAN)
+        );
+    }
+    if args.sweep {
+        println!("plots: {}", args.plots.display());
+    }
     if let Some((path, mut file)) = json {
         use std::io::Write as _;
         file.write_all(serde_json::to_string_pretty(&report)?.as_bytes())

@@ -4,7 +4,9 @@ mod apply;
 mod bench;
 mod bench_layouts;
 mod info;
+mod plot;
 mod signals;
+mod sweep;
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use std::process::ExitCode;
