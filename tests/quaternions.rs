@@ -387,6 +387,11 @@ fn axis_angle_and_matrices() {
     angles[4] = PI;
     angles[5] = 100.0;
     angles[6] = -1000.0;
+    // Large angles are reduced exactly (see tests/math_accuracy.rs for every binade).
+    angles[7] = 1e7;
+    angles[8] = f32::MAX;
+    angles[10] = -0.0;
+    angles[11] = 3.5e7;
     let got = gpu.quats_from_axis_angle(&axes, &angles).unwrap();
     let glam = cq::quats_from_axis_angle(&axes, &angles).unwrap();
     for i in 0..n {

@@ -106,3 +106,4 @@ pub mod bound {
 pub mod quat;
 pub mod sample;
 pub mod slerp;
+pub mod trig;

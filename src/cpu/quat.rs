@@ -163,10 +163,11 @@ pub mod bound {
         UNIT / q.length() + f32::MIN_POSITIVE
     }
 
-    /// Per-component bound of an axis-angle quaternion: sin and cos of the half angle are
-    /// accurate to ~1e-7 on lavapipe and 2^-11 relative (the Vulkan minimum) elsewhere, with
-    /// range reduction adding about eps |angle|.
-    pub fn from_axis_angle(angle: f32) -> f32 {
-        5e-7 + 2.0 * f32::EPSILON * angle.abs()
+    /// Per-component bound of an axis-angle quaternion, for every finite angle: the shaders'
+    /// own sin and cos of the half angle are accurate to ~1e-7 with the argument reduced
+    /// exactly (measured against f64: 1.7e-7 in [-1e6, 1e6], 1.4e-7 up to `f32::MAX`), and the
+    /// axis is normalised in f32.
+    pub fn from_axis_angle(_angle: f32) -> f32 {
+        5e-7
     }
 }
