@@ -28,7 +28,5 @@ void main() {
     if (quat_bad(a) || quat_bad(b) || non_finite(t)) {
         report_bad(i);
     }
-    a = quat_unit(a);
-    b = quat_unit(b);
-    dst[i] = OP == 0u ? quat_slerp(a, b, t) : quat_nlerp(a, b, t);
+    dst[i] = quat_interpolate(a, b, t, OP == 1u);
 }

@@ -66,7 +66,8 @@ impl Tracks<Quat> {
     ///
     /// Keys are normalised (any finite non-zero quaternion is accepted,
     /// however small or large) and each key is negated when its dot product
-    /// with the previous (already fixed) key is negative.
+    /// with the previous (already fixed) key is negative (decided as
+    /// [`crate::cpu::slerp::hemisphere_sign`] does).
     ///
     /// Errors (`Error::InvalidInput`, `argument` is `"tracks[i].times"` or
     /// `"tracks[i].keys"`, `index` the key index where there is one): length
@@ -82,9 +83,10 @@ impl Tracks<Quat> {
                 return Err(format!("key {k:?} is not finite"));
             }
             let q = normalize_robust(k).ok_or_else(|| format!("key {k:?} has zero length"))?;
+            // The samplers' own decision, so that they never flip a stored key again.
             Ok(match prev {
-                Some(p) if p.dot(q) < 0.0 => -q,
-                _ => q,
+                Some(p) => q * crate::cpu::slerp::hemisphere_sign(p, q),
+                None => q,
             })
         })?;
         Ok(Self { offsets, times, keys })

@@ -12,7 +12,9 @@
 //! `times[i] <= t < times[i + 1]`, local `u = (t - times[i]) / (times[i + 1] - times[i])`
 //! in `[0, 1)`. `u == 0` (a time equal to a key time) returns that key bit for bit;
 //! [`Interpolation::Step`] returns key `i`; Slerp / Nlerp interpolate rotations with
-//! [`slerp_f32`] / [`nlerp_f32`]; translation and scale are always linear
+//! [`slerp_arc_f32`] / [`nlerp_arc_f32`] (the keys' hemispheres were fixed when the tracks
+//! were built, with [`crate::cpu::slerp::hemisphere_sign`], so deciding again would never
+//! flip one: the device does not either); translation and scale are always linear
 //! (except with Step).
 //!
 //! Sample times must be finite: NaN or infinite times are rejected with
@@ -22,7 +24,7 @@
 use glam::{DQuat, Mat4, Quat, Vec3};
 use rayon::prelude::*;
 
-use crate::cpu::slerp::{nlerp_f32, nlerp_f64, slerp_f32, slerp_f64};
+use crate::cpu::slerp::{nlerp_arc_f32, nlerp_arc_f64, slerp_arc_f32, slerp_arc_f64};
 use crate::tracks::{
     check_sample_times, Extrapolation, Interpolation, RotationTracks, SampleOptions, TransformTracks,
     Vec3Tracks,
@@ -154,8 +156,10 @@ pub fn sample_poses(
 }
 
 /// `f64` reference for [`sample_tracks`]: same layout and conventions, with the
-/// time mapping, local parameter and interpolation ([`slerp_f64`] /
-/// [`nlerp_f64`]) all done in `f64` on the stored keys.
+/// time mapping, local parameter and interpolation ([`slerp_arc_f64`] /
+/// [`nlerp_arc_f64`]) all done in `f64` on the stored keys. The keys' hemispheres were fixed
+/// when the tracks were built, with the decision the samplers make, so the `f64` reference
+/// follows the stored arc rather than deciding again.
 pub fn sample_tracks_f64(
     tracks: &RotationTracks,
     times: &[f32],
@@ -174,8 +178,8 @@ pub fn sample_tracks_f64(
             } else {
                 let b = ks[k + 1].as_dquat();
                 match opts.interpolation {
-                    Interpolation::Nlerp => nlerp_f64(a, b, u),
-                    _ => slerp_f64(a, b, u),
+                    Interpolation::Nlerp => nlerp_arc_f64(a, b, u),
+                    _ => slerp_arc_f64(a, b, u),
                 }
             });
         }
@@ -193,8 +197,9 @@ fn sample_rotation(tracks: &RotationTracks, i: usize, t: f32, opts: SampleOption
     }
     match opts.interpolation {
         Interpolation::Step => ks[k],
-        Interpolation::Nlerp => nlerp_f32(ks[k], ks[k + 1], u),
-        Interpolation::Slerp => slerp_f32(ks[k], ks[k + 1], u),
+        // The keys' hemispheres were fixed when the tracks were built.
+        Interpolation::Nlerp => nlerp_arc_f32(ks[k], ks[k + 1], u),
+        Interpolation::Slerp => slerp_arc_f32(ks[k], ks[k + 1], u),
     }
 }
 
@@ -567,9 +572,10 @@ mod tests {
         let tr = RotationTracks::new([(&t[..], &[a, b][..])]).unwrap();
         let (ka, kb) = (tr.keys()[0], tr.keys()[1]);
         let s = sample_tracks(&tr, &[0.5], CLAMP_SLERP).unwrap()[0];
-        assert_eq!(s, slerp_f32(ka, kb, 0.25));
+        // The deciding forms agree: the stored keys are in one hemisphere.
+        assert_eq!(s, crate::cpu::slerp::slerp_f32(ka, kb, 0.25));
         let n = sample_tracks(&tr, &[0.5], opts(Interpolation::Nlerp, Extrapolation::Clamp)).unwrap()[0];
-        assert_eq!(n, nlerp_f32(ka, kb, 0.25));
+        assert_eq!(n, crate::cpu::slerp::nlerp_f32(ka, kb, 0.25));
         assert!(s3_angle(s.as_dquat(), n.as_dquat()) > 1e-3);
         assert_eq!(SampleOptions::default(), CLAMP_SLERP);
     }

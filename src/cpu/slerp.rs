@@ -6,7 +6,8 @@
 //! (`if c { a } else { b }` on already computed values, i.e. GLSL `mix`/`?:`),
 //! never early returns. The `f64` functions are the accuracy references.
 
-use glam::{DQuat, Quat};
+use crate::cpu::trig;
+use glam::{DQuat, Quat, Vec4};
 
 /// High half of pi/2: the `f32` just below it, 1.5707963 (`0x3fc9_0fda`; GLSL
 /// `uintBitsToFloat(0x3fc90fdau)`).
@@ -82,13 +83,55 @@ pub fn acos_f32(x: f32) -> f32 {
 ///   NLERP errors of ~8e-6 at `t = 1.5`, visible when extrapolating.
 pub const LERP_DOT_THRESHOLD: f32 = 1.0 - 1.0e-6;
 
+/// Whether `b` must be negated to lie in the hemisphere of `a`: `-1.0` when `a . b < 0`,
+/// `1.0` otherwise (zero, either sign, included). Any finite lengths.
+///
+/// The shaders decide with the same bits in the same order, so that device and reference take
+/// the same arc even when the dot product is a rounding error away from zero: each quaternion
+/// is scaled by an exact power of two (not normalised: a division or square root rounds
+/// differently per device), components below 2^-40 of the largest (and subnormal ones) count
+/// as zero, so that no product or sum is subnormal (devices may flush those), and the dot is
+/// associated as `(x x' + y y') + (z z' + w w')` without fused multiply-adds. `hemisphere_sign(a, -b) == -hemisphere_sign(a, b)` unless the dot is zero.
+#[inline]
+pub fn hemisphere_sign(a: Quat, b: Quat) -> f32 {
+    let (a, b) = (hemisphere_scaled(a), hemisphere_scaled(b));
+    let d = (a.x * b.x + a.y * b.y) + (a.z * b.z + a.w * b.w);
+    if d < 0.0 {
+        -1.0
+    } else {
+        1.0
+    }
+}
+
+/// `2^-e` for a positive `m` in the binade `[2^e, 2^(e+1))`, with `e` held to `[-126, 126]` so
+/// that the factor is a normal float: `m * pow2_inverse(m)` is in `[1, 4)` and exact.
+#[inline]
+fn pow2_inverse(m: f32) -> f32 {
+    let e = ((m.to_bits() >> 23) & 0xff).clamp(1, 253);
+    f32::from_bits((254 - e) << 23)
+}
+
+/// `q` for the hemisphere decision: `s = q p` with `p` the power of two that brings its
+/// largest |component| into `[1, 4)`, then the components of `s` below 2^-40, and those that
+/// were subnormal in `q` (below 2^-126 `p`), zeroed. Every product and sum of the dot of two
+/// of these is zero or a normal multiple of 2^-103, so a device that flushes subnormals
+/// computes the same dot.
+#[inline]
+fn hemisphere_scaled(q: Quat) -> Vec4 {
+    let q = Vec4::from(q);
+    let p = pow2_inverse(q.abs().max_element());
+    let s = q * p;
+    let limit = f32::from_bits(0x2b80_0000).max(f32::MIN_POSITIVE * p); // 2^-40
+    Vec4::select(s.abs().cmplt(Vec4::splat(limit)), Vec4::ZERO, s)
+}
+
 /// Spherical linear interpolation between unit quaternions `a` and `b`.
 ///
 /// Computes `sin((1 - t) theta) / sin(theta) * a + sin(t theta) / sin(theta) * b'`
-/// with `theta = acos(a . b')` and `b' = +-b` chosen so that `a . b' >= 0`
-/// (shorter arc). `t` may be outside `[0, 1]`: the same great circle is followed
-/// at the same constant angular speed. Below [`LERP_DOT_THRESHOLD`] the weights
-/// of normalised LERP are used instead. The result is normalised to unit length.
+/// with `theta = acos(a . b')` and `b' = hemisphere_sign(a, b) b` (shorter arc). `t` may be
+/// outside `[0, 1]`: the same great circle is followed at the same constant angular speed.
+/// Below [`LERP_DOT_THRESHOLD`] the weights of normalised LERP are used instead. The result
+/// is normalised to unit length. See [`slerp_arc_f32`] for accuracy and large `t`.
 ///
 /// Inputs are assumed to be unit quaternions (not checked; non-unit inputs give
 /// a unit result that is not a true SLERP). Identical inputs return that
@@ -96,50 +139,102 @@ pub const LERP_DOT_THRESHOLD: f32 = 1.0 - 1.0e-6;
 /// neither gives NaN. NaN in, NaN out.
 #[inline]
 pub fn slerp_f32(a: Quat, b: Quat, t: f32) -> Quat {
-    let dot = a.x * b.x + a.y * b.y + a.z * b.z + a.w * b.w;
-    let sign = if dot < 0.0 { -1.0 } else { 1.0 };
-    let d = dot * sign; // |a . b'|, in [0, 1] up to rounding (acos clamps)
-    let theta = acos_f32(d);
-    let inv_sin = 1.0 / theta.sin(); // inf when theta == 0; discarded below
-    let sa = ((1.0 - t) * theta).sin() * inv_sin;
-    let sb = (t * theta).sin() * inv_sin;
-    let lerp = d > LERP_DOT_THRESHOLD;
-    let wa = if lerp { 1.0 - t } else { sa };
-    let wb = (if lerp { t } else { sb }) * sign;
-    blend_unit(a, b, wa, wb)
+    slerp_arc_f32(a, b * hemisphere_sign(a, b), t)
 }
+
+/// SLERP from `a` to `b` as given (no hemisphere decision: `b` is assumed to lie in `a`'s).
+///
+/// `sin(t theta)` and `cos(t theta)` come from the exact product of `t` and `theta`
+/// ([`trig::sin_cos_mul`]), and `sin((1 - t) theta) = sin theta cos(t theta) -
+/// cos theta sin(t theta)`, so no angle is rounded or overflows however large `t` is: every
+/// finite `t` gives a finite unit quaternion on the great circle through `a` and `b`.
+/// Accuracy against [`slerp_f64`] on the same inputs is 1e-6 for `t` in
+/// [`ACCURATE_T`]; beyond it the error grows with `|t|` because `theta` itself is an `f32`
+/// (off by ~2e-7), whatever the reduction.
+#[inline]
+pub fn slerp_arc_f32(a: Quat, b: Quat, t: f32) -> Quat {
+    let d = a.x * b.x + a.y * b.y + a.z * b.z + a.w * b.w;
+    let theta = acos_f32(d);
+    let (s0, c0) = trig::sin_cos_small(theta);
+    let (st, ct) = trig::sin_cos_mul(t, theta);
+    let inv_sin = 1.0 / s0; // inf when theta == 0; discarded below
+    let sa = (s0 * ct - c0 * st) * inv_sin;
+    let sb = st * inv_sin;
+    // The LERP weights as a + t (b - a): 1 - t and t would cancel for large t, that form
+    // keeps b = a at a and b near a on the arc for any t.
+    let lerp = d > LERP_DOT_THRESHOLD;
+    let wa = if lerp { 1.0 } else { sa };
+    let wb = if lerp { t } else { sb };
+    blend_unit(a, if lerp { sub(b, a) } else { b }, wa, wb)
+}
+
+/// `b - a` component by component.
+#[inline]
+fn sub(b: Quat, a: Quat) -> Quat {
+    Quat::from_xyzw(b.x - a.x, b.y - a.y, b.z - a.z, b.w - a.w)
+}
+
+/// Range of `t` over which [`slerp_f32`] (and the device's SLERP) is within 1e-6 of
+/// [`slerp_f64`] on the same inputs: measured 4.4e-7 on the CPU and 4.8e-7 on lavapipe over
+/// 4M pairs of every kind (2.2e-7 for `t` in [0, 1]; 8.2e-7 in [-1.5, 2.5], 9.4e-7 in [-2, 3],
+/// 1.1e-6 in [-2.5, 3.5], 1e-5 at `|t|` = 10). The limit is `theta`, not `t` or the
+/// reduction: `acos` of an `f32` dot product is off by up to ~3e-7 and the error of the result
+/// grows with `|t|` times that, on any `f32` implementation.
+pub const ACCURATE_T: std::ops::RangeInclusive<f32> = -1.0..=2.0;
+
+/// Range of `t` over which [`nlerp_f32`] (and the device's NLERP) is within 1e-6 of
+/// [`nlerp_f64`] on the same inputs: measured 5.6e-7 on the CPU and 4.6e-7 on lavapipe over 4M
+/// pairs of every kind (8.4e-7 for random pairs with `t` in [-20, 21]).
+pub const NLERP_ACCURATE_T: std::ops::RangeInclusive<f32> = -5.0..=6.0;
 
 /// Normalised linear interpolation (NLERP) between unit quaternions, shorter arc.
 ///
-/// Returns `normalize((1 - t) a + t b')` with `b' = +-b` such that `a . b' >= 0`.
+/// Returns `normalize((1 - t) a + t b')` with `b' = hemisphere_sign(a, b) b`.
 /// It follows the same great arc as SLERP but is *not* constant speed: `t` moves
 /// the point at constant speed along the straight chord from `a` to `b'`, and
 /// projecting the chord onto the sphere compresses the motion near the ends and
 /// stretches it in the middle (the angle is `atan(t sin theta / (1 - t + t cos theta))`
 /// rather than `t theta`). The deviation from SLERP is ~`theta^3 |t (t-1) (2t-1)| / 6`,
 /// negligible for nearby keys and up to ~0.07 rad at `theta = pi/2`, `t` in `[0, 1]`.
-/// Inputs are assumed unit. Never divides by zero for finite unit inputs:
-/// `|(1 - t) a + t b'|^2 >= 1/2` whenever `a . b' >= 0`.
+/// Inputs are assumed unit. Every finite `t` gives a finite unit result (the weights are
+/// scaled by a power of two before they are applied).
 #[inline]
 pub fn nlerp_f32(a: Quat, b: Quat, t: f32) -> Quat {
-    let dot = a.x * b.x + a.y * b.y + a.z * b.z + a.w * b.w;
-    let sign = if dot < 0.0 { -1.0 } else { 1.0 };
-    let wa = 1.0 - t;
-    let wb = t * sign;
-    blend_unit(a, b, wa, wb)
+    nlerp_arc_f32(a, b * hemisphere_sign(a, b), t)
+}
+
+/// NLERP from `a` to `b` as given (no hemisphere decision).
+#[inline]
+pub fn nlerp_arc_f32(a: Quat, b: Quat, t: f32) -> Quat {
+    // a + t (b - a), as the LERP weights of SLERP.
+    blend_unit(a, sub(b, a), 1.0, t)
 }
 
 /// `wa a + wb b`, scaled to unit length.
+///
+/// The weights are first scaled by the power of two that brings the larger into `[1, 4)`:
+/// exact, so results are the same as without it wherever that does not overflow, and any
+/// finite weights (`t` up to `f32::MAX`) give a finite sum. A sum too short to normalise
+/// (`|v|^2 < 2^-100`: only on the LERP path, as `a + t (b - a)` with `b = a`, or nearly, and
+/// `|t| > 2^50`) gives `a` itself.
 #[inline]
 fn blend_unit(a: Quat, b: Quat, wa: f32, wb: f32) -> Quat {
+    let s = pow2_inverse(wa.abs().max(wb.abs()));
+    let (wa, wb) = (wa * s, wb * s);
     let (x, y, z, w) = (
         wa * a.x + wb * b.x,
         wa * a.y + wb * b.y,
         wa * a.z + wb * b.z,
         wa * a.w + wb * b.w,
     );
-    let inv_len = 1.0 / (x * x + y * y + z * z + w * w).sqrt();
-    Quat::from_xyzw(x * inv_len, y * inv_len, z * inv_len, w * inv_len)
+    let len2 = x * x + y * y + z * z + w * w;
+    let inv_len = 1.0 / len2.sqrt();
+    if len2 < f32::from_bits(0x0d80_0000) {
+        // 2^-100
+        a
+    } else {
+        Quat::from_xyzw(x * inv_len, y * inv_len, z * inv_len, w * inv_len)
+    }
 }
 
 /// `f64` reference SLERP with the conventions of [`slerp_f32`]: shorter arc,
@@ -148,9 +243,14 @@ fn blend_unit(a: Quat, b: Quat, wa: f32, wb: f32) -> Quat {
 /// Falls back to NLERP only for `a . b' > 1 - 1e-14` (`theta < 1.4e-7`, where
 /// the NLERP deviation is below 1e-21 for `|t| <= 2`). Inputs are assumed unit.
 pub fn slerp_f64(a: DQuat, b: DQuat, t: f64) -> DQuat {
-    let dot = a.dot(b);
-    let sign = if dot < 0.0 { -1.0 } else { 1.0 };
-    let d = (dot * sign).min(1.0);
+    let sign = if a.dot(b) < 0.0 { -1.0 } else { 1.0 };
+    slerp_arc_f64(a, b * sign, t)
+}
+
+/// [`slerp_f64`] from `a` to `b` as given (no hemisphere decision), for checking results
+/// whose hemisphere was decided by [`hemisphere_sign`].
+pub fn slerp_arc_f64(a: DQuat, b: DQuat, t: f64) -> DQuat {
+    let d = a.dot(b).clamp(-1.0, 1.0);
     let (wa, wb) = if d > 1.0 - 1e-14 {
         (1.0 - t, t)
     } else {
@@ -158,24 +258,29 @@ pub fn slerp_f64(a: DQuat, b: DQuat, t: f64) -> DQuat {
         let s = theta.sin();
         (((1.0 - t) * theta).sin() / s, (t * theta).sin() / s)
     };
-    (a * wa + b * (wb * sign)).normalize()
+    (a * wa + b * wb).normalize()
 }
 
 /// `f64` reference NLERP with the conventions of [`nlerp_f32`].
 pub fn nlerp_f64(a: DQuat, b: DQuat, t: f64) -> DQuat {
     let sign = if a.dot(b) < 0.0 { -1.0 } else { 1.0 };
-    (a * (1.0 - t) + b * (t * sign)).normalize()
+    nlerp_arc_f64(a, b * sign, t)
+}
+
+/// [`nlerp_f64`] from `a` to `b` as given (no hemisphere decision).
+pub fn nlerp_arc_f64(a: DQuat, b: DQuat, t: f64) -> DQuat {
+    (a * (1.0 - t) + b * t).normalize()
 }
 
 /// Batch form of [`slerp_f32`] with the GPU's semantics: inputs normalised first; zero or
 /// non-finite quaternions and non-finite `t` are errors naming the argument and index.
 pub fn slerp_each(a: &[Quat], b: &[Quat], t: &[f32]) -> crate::Result<Vec<Quat>> {
-    interpolate_each(a, b, t, slerp_f32)
+    interpolate_each(a, b, t, slerp_arc_f32)
 }
 
 /// Batch form of [`nlerp_f32`], checked like [`slerp_each`].
 pub fn nlerp_each(a: &[Quat], b: &[Quat], t: &[f32]) -> crate::Result<Vec<Quat>> {
-    interpolate_each(a, b, t, nlerp_f32)
+    interpolate_each(a, b, t, nlerp_arc_f32)
 }
 
 fn interpolate_each(
@@ -200,7 +305,9 @@ fn interpolate_each(
                     "interpolation parameter is NaN or infinite",
                 ));
             }
-            Ok(f(qa, qb, t[i]))
+            // The hemisphere is decided on the inputs as given, as the device does: the
+            // normalised copies differ per device in the last bit.
+            Ok(f(qa, qb * hemisphere_sign(a[i], b[i]), t[i]))
         })
         .collect()
 }
