@@ -2,11 +2,13 @@
 //!
 //! Conventions (the same in [`crate::cpu::slerp`] and [`crate::cpu::sample`]):
 //! - SLERP(a, b, t) = sin((1-t)θ)/sin θ · a + sin(tθ)/sin θ · b, θ = arccos(a·b), along the
-//!   shorter arc (b is negated when a·b < 0), for any t: outside [0, 1] it extrapolates at
-//!   constant angular speed. When θ < 1.41e-3 (a·b > 1 - 1e-6) the LERP weights are used,
-//!   which differ from SLERP by less than 1e-10 there. Results are unit length. arccos and sin
-//!   are polynomial implementations accurate to ~2e-7 on every device (GLSL's `acos` on
-//!   lavapipe is off by 1.6e-4).
+//!   shorter arc (b is negated when a·b < 0, decided bit for bit as
+//!   [`crate::cpu::slerp::hemisphere_sign`] does), for any finite t: outside [0, 1] it
+//!   extrapolates at constant angular speed. When θ < 1.41e-3 (a·b > 1 - 1e-6) the LERP weights
+//!   are used, which differ from SLERP by less than 1e-10 there. Results are unit length for
+//!   every finite t (tθ is reduced exactly), and within 1e-6 of f64 for t in
+//!   [`crate::cpu::slerp::ACCURATE_T`]. arccos and sin are polynomial implementations accurate
+//!   to ~2e-7 on every device (GLSL's `acos` on lavapipe is off by 1.6e-4).
 //! - NLERP is normalised LERP along the shorter arc. It moves at constant speed along the
 //!   chord, not the arc, so the rotation is slower near the keys and faster between them.
 //! - Inputs need not be unit: they are normalised first. Zero or non-finite quaternions and
