@@ -29,7 +29,8 @@ vec2 sin_cos_quadrant(float r, uint q, uint neg) {
     float cv = swap ? s : c;
     uint sin_neg = ((q & 2u) << 30u) ^ neg;
     uint cos_neg = ((q + 1u) & 2u) << 30u;
-    return vec2(uintBitsToFloat(floatBitsToUint(sv) ^ sin_neg), uintBitsToFloat(floatBitsToUint(cv) ^ cos_neg));
+    return vec2(uintBitsToFloat(floatBitsToUint(sv) ^ sin_neg),
+                uintBitsToFloat(floatBitsToUint(cv) ^ cos_neg));
 }
 
 // Quadrant count q (mod 4) and remainder r of ax in [0, 8192).

@@ -91,7 +91,9 @@ pub const LERP_DOT_THRESHOLD: f32 = 1.0 - 1.0e-6;
 /// is scaled by an exact power of two (not normalised: a division or square root rounds
 /// differently per device), components below 2^-40 of the largest (and subnormal ones) count
 /// as zero, so that no product or sum is subnormal (devices may flush those), and the dot is
-/// associated as `(x x' + y y') + (z z' + w w')` without fused multiply-adds. `hemisphere_sign(a, -b) == -hemisphere_sign(a, b)` unless the dot is zero.
+/// associated as `(x x' + y y') + (z z' + w w')` without fused multiply-adds.
+/// `hemisphere_sign(a, -b) == -hemisphere_sign(a, b)` unless the dot is zero, so a key fixed
+/// with it is never flipped by deciding again.
 #[inline]
 pub fn hemisphere_sign(a: Quat, b: Quat) -> f32 {
     let (a, b) = (hemisphere_scaled(a), hemisphere_scaled(b));
@@ -150,7 +152,7 @@ pub fn slerp_f32(a: Quat, b: Quat, t: f32) -> Quat {
 /// finite `t` gives a finite unit quaternion on the great circle through `a` and `b`.
 /// Accuracy against [`slerp_f64`] on the same inputs is 1e-6 for `t` in
 /// [`ACCURATE_T`]; beyond it the error grows with `|t|` because `theta` itself is an `f32`
-/// (off by ~2e-7), whatever the reduction.
+/// (off by up to ~3e-7), whatever the reduction.
 #[inline]
 pub fn slerp_arc_f32(a: Quat, b: Quat, t: f32) -> Quat {
     let d = a.x * b.x + a.y * b.y + a.z * b.z + a.w * b.w;
