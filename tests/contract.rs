@@ -514,11 +514,10 @@ fn every_operation_keeps_the_bad_input_contract() {
                 )
             }),
             |(axes, mut angles, extra)| {
-                // A few special angles among the ordinary ones (large finite angles have
-                // accuracy tests of their own).
+                // A few special angles among the ordinary ones.
                 for (k, a) in extra.into_iter().enumerate() {
                     if let Some(slot) = angles.get_mut(k * 7) {
-                        *slot = if a.is_finite() { a.clamp(-1e4, 1e4) } else { a };
+                        *slot = a;
                     }
                 }
                 check(

@@ -34,7 +34,5 @@ void main() {
     if (non_finite(t)) {
         report_bad(2u, i);
     }
-    a = quat_unit(a);
-    b = quat_unit(b);
-    dst[i] = OP == 0u ? quat_slerp(a, b, t) : quat_nlerp(a, b, t);
+    dst[i] = quat_interpolate(a, b, t, OP == 1u);
 }

@@ -107,3 +107,4 @@ pub mod layouts;
 pub mod quat;
 pub mod sample;
 pub mod slerp;
+pub mod trig;
