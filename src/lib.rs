@@ -60,7 +60,7 @@ pub mod row_vector;
 pub mod tracks;
 
 pub use context::{
-    access_rule, choose_device, enumerate_devices, parse_size, AccessPath, Choice, DeviceInfo,
+    access_rule, choose_device, enumerate_devices, parse_size, AccessPath, Choice, CpuBelow, DeviceInfo,
     DeviceSelector, Gpu, GpuOptions, HeapInfo, MemoryStats, MemoryStrategy, Severity, ShaderVariant,
     ValidationMessage, DEFAULT_LOCAL_SIZE, DEFAULT_MEMORY_BUDGET, DEFAULT_TIMEOUT,
     DEFAULT_ZERO_COPY_MIN_BYTES,

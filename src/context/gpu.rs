@@ -76,6 +76,10 @@ pub struct Gpu {
     host_import: Option<HostImport>,
     /// The command buffer of [`Gpu::round_trip`], recorded on first use.
     round_trip: Mutex<Option<crate::exec::round_trip::RoundTrip>>,
+    /// Seconds of one round trip, measured once (for `CpuBelow::Auto`).
+    floor: std::sync::OnceLock<f64>,
+    /// Per operation, the item count below which the CPU reference is faster (`CpuBelow::Auto`).
+    cpu_crossovers: Mutex<std::collections::HashMap<&'static str, usize>>,
 }
 
 impl std::fmt::Debug for Gpu {
@@ -253,7 +257,43 @@ impl Gpu {
             options,
             host_import,
             round_trip: Mutex::new(None),
+            floor: std::sync::OnceLock::new(),
+            cpu_crossovers: Mutex::new(std::collections::HashMap::new()),
         })
+    }
+
+    /// Seconds of one device round trip: the median of 9, measured on first use.
+    pub(crate) fn floor_seconds(&self) -> Result<f64> {
+        if let Some(f) = self.floor.get() {
+            return Ok(*f);
+        }
+        self.round_trip()?;
+        let mut t = Vec::with_capacity(9);
+        for _ in 0..9 {
+            let start = std::time::Instant::now();
+            self.round_trip()?;
+            t.push(start.elapsed().as_secs_f64());
+        }
+        t.sort_by(f64::total_cmp);
+        Ok(*self.floor.get_or_init(|| t[t.len() / 2]))
+    }
+
+    /// Under [`crate::CpuBelow::Auto`], the item count below which calls of the operation
+    /// named `op` (its plain form's name) run on the CPU reference, once measured.
+    pub fn cpu_crossover(&self, op: &str) -> Option<usize> {
+        self.cpu_crossovers
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .get(op)
+            .copied()
+    }
+
+    /// Records the CPU crossover of `op`.
+    pub(crate) fn set_cpu_crossover(&self, op: &'static str, items: usize) {
+        self.cpu_crossovers
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .insert(op, items);
     }
 
     /// The command buffer of [`Gpu::round_trip`], under its lock.

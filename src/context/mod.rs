@@ -10,7 +10,7 @@ pub use device_select::{access_rule, choose as choose_device, Choice, DeviceInfo
 pub use gpu::{Gpu, MemoryStats};
 pub use instance::enumerate_devices;
 pub use options::{
-    parse_size, AccessPath, DeviceSelector, GpuOptions, MemoryStrategy, ShaderVariant, DEFAULT_LOCAL_SIZE,
-    DEFAULT_MEMORY_BUDGET, DEFAULT_TIMEOUT, DEFAULT_ZERO_COPY_MIN_BYTES,
+    parse_size, AccessPath, CpuBelow, DeviceSelector, GpuOptions, MemoryStrategy, ShaderVariant,
+    DEFAULT_LOCAL_SIZE, DEFAULT_MEMORY_BUDGET, DEFAULT_TIMEOUT, DEFAULT_ZERO_COPY_MIN_BYTES,
 };
 pub use validation::{Severity, ValidationMessage};

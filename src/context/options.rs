@@ -67,6 +67,38 @@ impl AccessPath {
     }
 }
 
+/// When a call runs on the CPU reference instead of the device.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum CpuBelow {
+    /// Always on the device.
+    #[default]
+    Off,
+    /// Calls with fewer items than this run on the CPU reference.
+    Items(usize),
+    /// Per operation, calls with fewer items than the CPU reference processes in one device
+    /// round trip ([`crate::Gpu::round_trip`]), measured once per `Gpu`: on the first call of
+    /// 256 to 100,000 items, whose CPU result is used. Smaller calls before that run on the CPU.
+    Auto,
+}
+
+impl CpuBelow {
+    /// Parses `off`, `auto` or an item count (with a K/M suffix: decimal).
+    pub fn parse(s: &str) -> Option<Self> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "off" | "0" => Some(CpuBelow::Off),
+            "auto" => Some(CpuBelow::Auto),
+            t => {
+                let (num, mul) = match t.chars().last()? {
+                    'k' => (&t[..t.len() - 1], 1_000),
+                    'm' => (&t[..t.len() - 1], 1_000_000),
+                    _ => (t, 1),
+                };
+                num.parse::<usize>().ok()?.checked_mul(mul).map(CpuBelow::Items)
+            }
+        }
+    }
+}
+
 /// How streamed data reaches the device.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum MemoryStrategy {
@@ -109,6 +141,10 @@ pub struct GpuOptions {
     pub zero_copy: bool,
     /// Smallest slice, in bytes, worth importing instead of copying.
     pub zero_copy_min_bytes: usize,
+    /// Small calls on the CPU reference instead of the device (off by default): the same
+    /// results within the references' bounds and the same errors. `_buf` forms always run on
+    /// the device.
+    pub cpu_below: CpuBelow,
 }
 
 /// Default for [`GpuOptions::zero_copy_min_bytes`].
@@ -129,6 +165,7 @@ impl Default for GpuOptions {
             max_workgroups_per_dispatch: None,
             zero_copy: true,
             zero_copy_min_bytes: DEFAULT_ZERO_COPY_MIN_BYTES,
+            cpu_below: CpuBelow::Off,
         }
     }
 }
@@ -136,8 +173,8 @@ impl Default for GpuOptions {
 impl GpuOptions {
     /// Defaults, then the environment: `VKXFORM_DEVICE` (selector), `VKXFORM_VALIDATION`
     /// (`1`/`0`), `VKXFORM_MEMORY_BUDGET` (bytes, or with a K/M/G suffix), `VKXFORM_TIMEOUT_MS`,
-    /// `VKXFORM_ZERO_COPY` (`0` always copies) and `VKXFORM_ACCESS` (`auto`, `descriptors`,
-    /// `bda`). A variable that is set but malformed is
+    /// `VKXFORM_ZERO_COPY` (`0` always copies), `VKXFORM_ACCESS` (`auto`, `descriptors`,
+    /// `bda`) and `VKXFORM_CPU_BELOW` (`off`, `auto` or an item count). A variable that is set but malformed is
     /// [`crate::Error::InvalidInput`] naming the variable and its value, never ignored.
     pub fn from_env() -> crate::Result<Self> {
         let mut o = GpuOptions::default();
@@ -159,6 +196,10 @@ impl GpuOptions {
         if let Some(s) = env("VKXFORM_ACCESS") {
             o.access = AccessPath::parse(&s)
                 .ok_or_else(|| bad_env("VKXFORM_ACCESS", &s, "expected auto, descriptors or bda"))?;
+        }
+        if let Some(s) = env("VKXFORM_CPU_BELOW") {
+            o.cpu_below = CpuBelow::parse(&s)
+                .ok_or_else(|| bad_env("VKXFORM_CPU_BELOW", &s, "expected off, auto or an item count"))?;
         }
         if let Some(s) = env("VKXFORM_ZERO_COPY") {
             o.zero_copy = parse_switch("VKXFORM_ZERO_COPY", &s)?;

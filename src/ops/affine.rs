@@ -112,14 +112,14 @@ forms! {
     /// Transforms points: p' = M p with w = 1 (translation applies). `m` must be affine.
     inout TRANSFORM_POINTS: transform_points, transform_points_into, transform_points_in_place, transform_points_buf;
     kernel AFFINE, launch points_launch(m: &Mat4);
-    [] [points: Vec3 => "src"] [] -> "dst"
+    [] [points: Vec3 => "src"] [] -> "dst"; cpu crate::cpu::transform_points
 }
 
 forms! {
     /// Transforms direction vectors: v' = M v with w = 0 (translation ignored). `m` must be affine.
     inout TRANSFORM_VECTORS: transform_vectors, transform_vectors_into, transform_vectors_in_place, transform_vectors_buf;
     kernel AFFINE, launch vectors_launch(m: &Mat4);
-    [] [v: Vec3 => "src"] [] -> "dst"
+    [] [v: Vec3 => "src"] [] -> "dst"; cpu crate::cpu::transform_vectors
 }
 
 forms! {
@@ -128,7 +128,7 @@ forms! {
     /// length; normalise them if you need unit normals. A singular M is an error.
     inout TRANSFORM_NORMALS: transform_normals, transform_normals_into, transform_normals_in_place, transform_normals_buf;
     kernel AFFINE, launch normals_launch(m: &Mat4);
-    [] [n: Vec3 => "src"] [] -> "dst"
+    [] [n: Vec3 => "src"] [] -> "dst"; cpu crate::cpu::transform_normals
 }
 
 forms! {
@@ -137,5 +137,5 @@ forms! {
     /// names the first bad index of `ms`).
     inout TRANSFORM_POINTS_EACH: transform_points_each, transform_points_each_into, transform_points_each_in_place, transform_points_each_buf;
     kernel AFFINE_EACH, launch each_launch();
-    [ms: Mat4 => "mats"] [points: Vec3 => "src"] [] -> "dst"
+    [ms: Mat4 => "mats"] [points: Vec3 => "src"] [] -> "dst"; cpu crate::cpu::transform_points_each
 }

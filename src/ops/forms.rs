@@ -107,7 +107,54 @@ pub(crate) fn buffer_output<'a, T: bytemuck::Pod>(binding: u32, b: &'a GpuBuffer
     }
 }
 
+/// How a call runs under [`crate::CpuBelow`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum CpuPath {
+    /// On the CPU reference.
+    Cpu,
+    /// On the CPU reference, timed to measure the operation's crossover.
+    Measure,
+}
+
+/// The smallest call that measures a crossover (smaller ones run on the CPU meanwhile), and
+/// the largest (larger ones run on the device meanwhile).
+const MEASURE_ITEMS: std::ops::RangeInclusive<usize> = 256..=100_000;
+
 impl Gpu {
+    /// Whether a call of `n` items of `op` runs on the CPU reference, under the options.
+    pub(crate) fn cpu_path(&self, op: &'static str, n: usize) -> Option<CpuPath> {
+        match self.options().cpu_below {
+            crate::CpuBelow::Off => None,
+            crate::CpuBelow::Items(k) => (n < k).then_some(CpuPath::Cpu),
+            crate::CpuBelow::Auto => match self.cpu_crossover(op) {
+                Some(k) => (n < k).then_some(CpuPath::Cpu),
+                None if n < *MEASURE_ITEMS.start() => Some(CpuPath::Cpu),
+                None if MEASURE_ITEMS.contains(&n) => Some(CpuPath::Measure),
+                None => None,
+            },
+        }
+    }
+
+    /// Runs `reference` for a call of `n` items of `op`; when measuring, records the count
+    /// the reference processes in one device round trip as the operation's crossover.
+    pub(crate) fn on_cpu<T>(
+        &self,
+        op: &'static str,
+        n: usize,
+        path: CpuPath,
+        reference: impl FnOnce() -> Result<T>,
+    ) -> Result<T> {
+        let start = std::time::Instant::now();
+        let out = reference()?;
+        if path == CpuPath::Measure {
+            let per_item = start.elapsed().as_secs_f64() / n.max(1) as f64;
+            let floor = self.floor_seconds()?;
+            let items = (floor / per_item.max(1e-12)).min(1e9) as usize;
+            self.set_cpu_crossover(op, items.max(1));
+        }
+        Ok(out)
+    }
+
     /// Runs `kernel` with `launch` over `items` items.
     pub(crate) fn run_form<'a>(
         &self,
@@ -174,13 +221,38 @@ macro_rules! forms {
     (@lengths $launch:ident, $primary:expr, [$($name:expr => $len:expr),*] $check:path) => {
         $check(&$launch, &[$(($name, $len)),*])
     };
+    // Under `CpuBelow`, a small call returns the CPU reference's result (nothing without one).
+    (@cpu $s:expr, $n:ident, $name:expr, [], $args:tt) => {};
+    (@cpu $s:expr, $n:ident, $name:expr, [$cpu:path], ($($a:expr),* $(,)?)) => {
+        if let Some(path) = $s.cpu_path($name, $n) {
+            return $s.on_cpu($name, $n, path, || $cpu($($a),*));
+        }
+    };
+    (@cpu_into $s:expr, $n:ident, $name:expr, $out:ident, [], $args:tt) => {};
+    (@cpu_into $s:expr, $n:ident, $name:expr, $out:ident, [$cpu:path], ($($a:expr),* $(,)?)) => {
+        if let Some(path) = $s.cpu_path($name, $n) {
+            let v = $s.on_cpu($name, $n, path, || $cpu($($a),*))?;
+            $out.copy_from_slice(&v);
+            return Ok(());
+        }
+    };
+    (@cpu_soa_into $s:expr, $n:ident, $name:expr, [$ox:ident, $oy:ident, $oz:ident], [], $args:tt) => {};
+    (@cpu_soa_into $s:expr, $n:ident, $name:expr, [$ox:ident, $oy:ident, $oz:ident], [$cpu:path], ($($a:expr),* $(,)?)) => {
+        if let Some(path) = $s.cpu_path($name, $n) {
+            let [x, y, z] = $s.on_cpu($name, $n, path, || $cpu($($a),*))?;
+            $ox.copy_from_slice(&x);
+            $oy.copy_from_slice(&y);
+            $oz.copy_from_slice(&z);
+            return Ok(());
+        }
+    };
 
     (
         $(#[$doc:meta])*
         inout $info:ident: $plain:ident, $into:ident, $in_place:ident, $buf:ident;
         kernel $k:path, launch $launch:ident ($($u:ident: $ut:ty),*);
         [$($pre:ident: $pt:ty => $pb:literal),*] [$tgt:ident: $tt:ty => $tb:literal] [$($post:ident: $qt:ty => $qb:literal),*]
-        -> $ob:literal $(; validate $check:path)?
+        -> $ob:literal $(; validate $check:path)? $(; cpu $cpu:path)?
     ) => {
         /// The operation's entry in the registry.
         pub(crate) const $info: $crate::ops::forms::Operation = $crate::ops::forms::Operation {
@@ -197,6 +269,7 @@ macro_rules! forms {
                 let launch = $launch(self, $($u),*)?;
                 let n = $crate::ops::forms::forms!(@lengths launch, 0usize $(+ { let _ = stringify!($pre); 1 })*,
                     [$(stringify!($pre) => $pre.len(),)* stringify!($tgt) => $tgt.len() $(, stringify!($post) => $post.len())*] $($check)?)?;
+                $crate::ops::forms::forms!(@cpu self, n, stringify!($plain), [$($cpu)?], ($($u,)* $($pre,)* $tgt $(, $post)*));
                 let mut out = $crate::mem::output_vec::<$tt>(n)?;
                 let inputs = vec![
                     $($crate::ops::forms::host_input(stringify!($pre), const { $k.binding($pb) }, $pre),)*
@@ -214,6 +287,7 @@ macro_rules! forms {
                 let n = $crate::ops::forms::forms!(@lengths launch, 0usize $(+ { let _ = stringify!($pre); 1 })*,
                     [$(stringify!($pre) => $pre.len(),)* stringify!($tgt) => $tgt.len() $(, stringify!($post) => $post.len())*] $($check)?)?;
                 $crate::error::check_len("out", out.len(), stringify!($tgt), n)?;
+                $crate::ops::forms::forms!(@cpu_into self, n, stringify!($plain), out, [$($cpu)?], ($($u,)* $($pre,)* $tgt $(, $post)*));
                 let inputs = vec![
                     $($crate::ops::forms::host_input(stringify!($pre), const { $k.binding($pb) }, $pre),)*
                     $crate::ops::forms::host_input(stringify!($tgt), const { $k.binding($tb) }, $tgt)
@@ -253,7 +327,7 @@ macro_rules! forms {
         map $info:ident: $plain:ident, $into:ident, $buf:ident;
         kernel $k:path, launch $launch:ident ($($u:ident: $ut:ty),*);
         [$first:ident: $ft:ty => $fb:literal $(, $s:ident: $st:ty => $sb:literal)*] ($($v:ident: $vt:ty),*)
-        -> $ot:ty => $ob:literal $(; validate $check:path)?
+        -> $ot:ty => $ob:literal $(; validate $check:path)? $(; cpu $cpu:path)?
     ) => {
         /// The operation's entry in the registry.
         pub(crate) const $info: $crate::ops::forms::Operation = $crate::ops::forms::Operation {
@@ -269,6 +343,7 @@ macro_rules! forms {
             pub fn $plain(&self, $($u: $ut,)* $first: &[$ft], $($s: &[$st],)* $($v: $vt),*) -> $crate::Result<Vec<$ot>> {
                 let launch = $launch(self, $($u,)* $($v),*)?;
                 let n = $crate::ops::forms::forms!(@lengths launch, 0, [stringify!($first) => $first.len() $(, stringify!($s) => $s.len())*] $($check)?)?;
+                $crate::ops::forms::forms!(@cpu self, n, stringify!($plain), [$($cpu)?], ($($u,)* $first, $($s,)* $($v),*));
                 let mut out = $crate::mem::output_vec::<$ot>(n)?;
                 let inputs = vec![
                     $crate::ops::forms::host_input(stringify!($first), const { $k.binding($fb) }, $first)
@@ -284,6 +359,7 @@ macro_rules! forms {
                 let launch = $launch(self, $($u,)* $($v),*)?;
                 let n = $crate::ops::forms::forms!(@lengths launch, 0, [stringify!($first) => $first.len() $(, stringify!($s) => $s.len())*] $($check)?)?;
                 $crate::error::check_len("out", out.len(), stringify!($first), n)?;
+                $crate::ops::forms::forms!(@cpu_into self, n, stringify!($plain), out, [$($cpu)?], ($($u,)* $first, $($s,)* $($v),*));
                 let inputs = vec![
                     $crate::ops::forms::host_input(stringify!($first), const { $k.binding($fb) }, $first)
                     $(, $crate::ops::forms::host_input(stringify!($s), const { $k.binding($sb) }, $s))*
@@ -312,7 +388,7 @@ macro_rules! forms {
         $(#[$doc:meta])*
         generate $info:ident: $plain:ident, $into:ident, $buf:ident;
         kernel $k:path, launch $launch:ident ($($u:ident: $ut:ty),*);
-        -> $ot:ty => $ob:literal
+        -> $ot:ty => $ob:literal $(; cpu $cpu:path)?
     ) => {
         /// The operation's entry in the registry.
         pub(crate) const $info: $crate::ops::forms::Operation = $crate::ops::forms::Operation {
@@ -328,6 +404,7 @@ macro_rules! forms {
             pub fn $plain(&self, $($u: $ut),*) -> $crate::Result<Vec<$ot>> {
                 let launch = $launch(self, $($u),*)?;
                 let n = launch.items.unwrap_or(0);
+                $crate::ops::forms::forms!(@cpu self, n, stringify!($plain), [$($cpu)?], ($($u),*));
                 let mut out = $crate::mem::output_vec::<$ot>(n)?;
                 let output = $crate::ops::forms::host_output(const { $k.binding($ob) }, &mut out);
                 self.run_form(&$k, &launch, n, Vec::new(), output, false)?;
@@ -339,6 +416,7 @@ macro_rules! forms {
                 let launch = $launch(self, $($u),*)?;
                 let n = launch.items.unwrap_or(0);
                 $crate::error::check_len("out", out.len(), "tracks x times", n)?;
+                $crate::ops::forms::forms!(@cpu_into self, n, stringify!($plain), out, [$($cpu)?], ($($u),*));
                 let output = $crate::ops::forms::host_output(const { $k.binding($ob) }, out);
                 self.run_form(&$k, &launch, n, Vec::new(), output, true)
             }
@@ -359,7 +437,7 @@ macro_rules! forms {
         $(#[$doc:meta])*
         soa $info:ident: $plain:ident, $into:ident, $in_place:ident, $buf:ident;
         kernel $k:path, launch $launch:ident ($($u:ident: $ut:ty),*);
-        [$x:literal, $y:literal, $z:literal] -> [$ox:literal, $oy:literal, $oz:literal]
+        [$x:literal, $y:literal, $z:literal] -> [$ox:literal, $oy:literal, $oz:literal] $(; cpu $cpu:path)?
     ) => {
         /// The operation's entry in the registry.
         pub(crate) const $info: $crate::ops::forms::Operation = $crate::ops::forms::Operation {
@@ -375,6 +453,7 @@ macro_rules! forms {
             pub fn $plain(&self, $($u: $ut,)* xs: &[f32], ys: &[f32], zs: &[f32]) -> $crate::Result<[Vec<f32>; 3]> {
                 let launch = $launch(self, $($u),*)?;
                 let n = $crate::ops::forms::same_lengths(0, &[("xs", xs.len()), ("ys", ys.len()), ("zs", zs.len())])?;
+                $crate::ops::forms::forms!(@cpu self, n, stringify!($plain), [$($cpu)?], ($($u,)* xs, ys, zs));
                 let mut out = [
                     $crate::mem::output_vec::<f32>(n)?,
                     $crate::mem::output_vec::<f32>(n)?,
@@ -397,6 +476,7 @@ macro_rules! forms {
                 for (name, len) in [("out_xs", out_xs.len()), ("out_ys", out_ys.len()), ("out_zs", out_zs.len())] {
                     $crate::error::check_len(name, len, "xs", n)?;
                 }
+                $crate::ops::forms::forms!(@cpu_soa_into self, n, stringify!($plain), [out_xs, out_ys, out_zs], [$($cpu)?], ($($u,)* xs, ys, zs));
                 self.run_form_outputs(&$k, &launch, n, $crate::ops::forms::soa_inputs(&$k, [xs, ys, zs]), vec![
                     $crate::ops::forms::host_output(const { $k.binding($ox) }, out_xs),
                     $crate::ops::forms::host_output(const { $k.binding($oy) }, out_ys),

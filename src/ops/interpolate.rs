@@ -67,12 +67,12 @@ forms! {
     /// (see the module doc). All three lengths must match.
     inout SLERP_EACH: slerp_each, slerp_each_into, slerp_each_in_place, slerp_each_buf;
     kernel INTERPOLATE, launch slerp_launch();
-    [] [a: Quat => "qa"] [b: Quat => "qb", t: f32 => "ts"] -> "dst"
+    [] [a: Quat => "qa"] [b: Quat => "qb", t: f32 => "ts"] -> "dst"; cpu crate::cpu::slerp::slerp_each
 }
 
 forms! {
     /// Normalised LERP of each pair, shorter arc. Cheaper than SLERP but not constant speed.
     inout NLERP_EACH: nlerp_each, nlerp_each_into, nlerp_each_in_place, nlerp_each_buf;
     kernel INTERPOLATE, launch nlerp_launch();
-    [] [a: Quat => "qa"] [b: Quat => "qb", t: f32 => "ts"] -> "dst"
+    [] [a: Quat => "qa"] [b: Quat => "qb", t: f32 => "ts"] -> "dst"; cpu crate::cpu::slerp::nlerp_each
 }

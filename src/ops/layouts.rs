@@ -81,28 +81,28 @@ forms! {
     /// [`Gpu::transform_points`] on 16-byte items (`Vec3A`, or a `Vec4` cast to it: w kept).
     inout TRANSFORM_POINTS_A: transform_points_a, transform_points_a_into, transform_points_a_in_place, transform_points_a_buf;
     kernel POINTS4, launch points_launch(m: &Mat4);
-    [] [points: Vec3A => "src"] [] -> "dst"
+    [] [points: Vec3A => "src"] [] -> "dst"; cpu crate::cpu::layouts::transform_points_a
 }
 
 forms! {
     /// [`Gpu::transform_vectors`] on 16-byte items.
     inout TRANSFORM_VECTORS_A: transform_vectors_a, transform_vectors_a_into, transform_vectors_a_in_place, transform_vectors_a_buf;
     kernel POINTS4, launch vectors_launch(m: &Mat4);
-    [] [v: Vec3A => "src"] [] -> "dst"
+    [] [v: Vec3A => "src"] [] -> "dst"; cpu crate::cpu::layouts::transform_vectors_a
 }
 
 forms! {
     /// [`Gpu::transform_normals`] on 16-byte items.
     inout TRANSFORM_NORMALS_A: transform_normals_a, transform_normals_a_into, transform_normals_a_in_place, transform_normals_a_buf;
     kernel POINTS4, launch normals_launch(m: &Mat4);
-    [] [n: Vec3A => "src"] [] -> "dst"
+    [] [n: Vec3A => "src"] [] -> "dst"; cpu crate::cpu::layouts::transform_normals_a
 }
 
 forms! {
     /// [`Gpu::rotate_vectors`] on 16-byte items.
     inout ROTATE_VECTORS_A: rotate_vectors_a, rotate_vectors_a_into, rotate_vectors_a_in_place, rotate_vectors_a_buf;
     kernel POINTS4, launch rotate_launch(q: Quat);
-    [] [v: Vec3A => "src"] [] -> "dst"
+    [] [v: Vec3A => "src"] [] -> "dst"; cpu crate::cpu::layouts::rotate_vectors_a
 }
 
 forms! {
@@ -110,26 +110,26 @@ forms! {
     /// three columns of the result.
     soa TRANSFORM_POINTS_SOA: transform_points_soa, transform_points_soa_into, transform_points_soa_in_place, transform_points_soa_buf;
     kernel POINTS_SOA, launch points_launch(m: &Mat4);
-    ["xs", "ys", "zs"] -> ["out_xs", "out_ys", "out_zs"]
+    ["xs", "ys", "zs"] -> ["out_xs", "out_ys", "out_zs"]; cpu crate::cpu::layouts::transform_points_soa
 }
 
 forms! {
     /// [`Gpu::transform_vectors`] on columns.
     soa TRANSFORM_VECTORS_SOA: transform_vectors_soa, transform_vectors_soa_into, transform_vectors_soa_in_place, transform_vectors_soa_buf;
     kernel POINTS_SOA, launch vectors_launch(m: &Mat4);
-    ["xs", "ys", "zs"] -> ["out_xs", "out_ys", "out_zs"]
+    ["xs", "ys", "zs"] -> ["out_xs", "out_ys", "out_zs"]; cpu crate::cpu::layouts::transform_vectors_soa
 }
 
 forms! {
     /// [`Gpu::transform_normals`] on columns.
     soa TRANSFORM_NORMALS_SOA: transform_normals_soa, transform_normals_soa_into, transform_normals_soa_in_place, transform_normals_soa_buf;
     kernel POINTS_SOA, launch normals_launch(m: &Mat4);
-    ["xs", "ys", "zs"] -> ["out_xs", "out_ys", "out_zs"]
+    ["xs", "ys", "zs"] -> ["out_xs", "out_ys", "out_zs"]; cpu crate::cpu::layouts::transform_normals_soa
 }
 
 forms! {
     /// [`Gpu::rotate_vectors`] on columns.
     soa ROTATE_VECTORS_SOA: rotate_vectors_soa, rotate_vectors_soa_into, rotate_vectors_soa_in_place, rotate_vectors_soa_buf;
     kernel POINTS_SOA, launch rotate_launch(q: Quat);
-    ["xs", "ys", "zs"] -> ["out_xs", "out_ys", "out_zs"]
+    ["xs", "ys", "zs"] -> ["out_xs", "out_ys", "out_zs"]; cpu crate::cpu::layouts::rotate_vectors_soa
 }

@@ -195,14 +195,14 @@ forms! {
     /// normalised once); zero or non-finite `q` is an error.
     inout ROTATE_VECTORS: rotate_vectors, rotate_vectors_into, rotate_vectors_in_place, rotate_vectors_buf;
     kernel ROTATE, launch rotate_launch(q: Quat);
-    [] [v: Vec3 => "src"] [] -> "dst"
+    [] [v: Vec3 => "src"] [] -> "dst"; cpu crate::cpu::quat::rotate_vectors
 }
 
 forms! {
     /// Rotates each vector by its own quaternion: v'_i = q_i v_i q_i^-1, any valid q_i.
     inout ROTATE_VECTORS_EACH: rotate_vectors_each, rotate_vectors_each_into, rotate_vectors_each_in_place, rotate_vectors_each_buf;
     kernel ROTATE_EACH, launch pure_launch();
-    [qs: Quat => "rot"] [v: Vec3 => "src"] [] -> "dst"
+    [qs: Quat => "rot"] [v: Vec3 => "src"] [] -> "dst"; cpu crate::cpu::quat::rotate_vectors_each
 }
 
 forms! {
@@ -210,7 +210,7 @@ forms! {
     /// a Mat4's 16). All three lengths must match; `rot` as in [`Gpu::rotate_vectors_each`].
     inout TRANSFORM_POINTS_RIGID_EACH: transform_points_rigid_each, transform_points_rigid_each_into, transform_points_rigid_each_in_place, transform_points_rigid_each_buf;
     kernel ROTATE_EACH, launch rigid_launch();
-    [rot: Quat => "rot", trans: Vec3 => "trans"] [p: Vec3 => "src"] [] -> "dst"
+    [rot: Quat => "rot", trans: Vec3 => "trans"] [p: Vec3 => "src"] [] -> "dst"; cpu crate::cpu::quat::transform_points_rigid_each
 }
 
 forms! {
@@ -218,21 +218,21 @@ forms! {
     /// need not be unit; zero or non-finite ones are an error naming `a` or `b` and the index.
     inout QUAT_MUL_EACH: quat_mul_each, quat_mul_each_into, quat_mul_each_in_place, quat_mul_each_buf;
     kernel QUAT_UNARY, launch mul_launch();
-    [] [a: Quat => "qa"] [b: Quat => "qb"] -> "dst"
+    [] [a: Quat => "qa"] [b: Quat => "qb"] -> "dst"; cpu crate::cpu::quat::quat_mul_each
 }
 
 forms! {
     /// q_i / |q_i|; zero or non-finite q_i is an error.
     inout QUAT_NORMALIZE_EACH: quat_normalize_each, quat_normalize_each_into, quat_normalize_each_in_place, quat_normalize_each_buf;
     kernel QUAT_UNARY, launch normalize_launch();
-    [] [q: Quat => "qa"] [] -> "dst"
+    [] [q: Quat => "qa"] [] -> "dst"; cpu crate::cpu::quat::quat_normalize_each
 }
 
 forms! {
     /// q_i^-1 = conj(q_i) / |q_i|^2, valid for non-unit q_i; zero or non-finite q_i is an error.
     inout QUAT_INVERSE_EACH: quat_inverse_each, quat_inverse_each_into, quat_inverse_each_in_place, quat_inverse_each_buf;
     kernel QUAT_UNARY, launch inverse_launch();
-    [] [q: Quat => "qa"] [] -> "dst"
+    [] [q: Quat => "qa"] [] -> "dst"; cpu crate::cpu::quat::quat_inverse_each
 }
 
 forms! {
@@ -240,7 +240,7 @@ forms! {
     /// axis. Axes need not be unit; a zero or non-finite axis, or a non-finite angle, is an error.
     map QUATS_FROM_AXIS_ANGLE: quats_from_axis_angle, quats_from_axis_angle_into, quats_from_axis_angle_buf;
     kernel FROM_AXIS_ANGLE, launch plain_launch();
-    [axes: Vec3 => "axes", angles: f32 => "angles"] () -> Quat => "dst"
+    [axes: Vec3 => "axes", angles: f32 => "angles"] () -> Quat => "dst"; cpu crate::cpu::quat::quats_from_axis_angle
 }
 
 forms! {
@@ -248,12 +248,12 @@ forms! {
     /// matrices as glam's `Mat4::from_quat`. Zero or non-finite q_i is an error.
     map QUATS_TO_MAT4: quats_to_mat4, quats_to_mat4_into, quats_to_mat4_buf;
     kernel TO_MATRIX, launch mat4_launch();
-    [q: Quat => "src"] () -> Mat4 => "dst"
+    [q: Quat => "src"] () -> Mat4 => "dst"; cpu crate::cpu::quat::quats_to_mat4
 }
 
 forms! {
     /// 3x3 form of [`Gpu::quats_to_mat4`] (glam `Mat3::from_quat`).
     map QUATS_TO_MAT3: quats_to_mat3, quats_to_mat3_into, quats_to_mat3_buf;
     kernel TO_MATRIX, launch mat3_launch();
-    [q: Quat => "src"] () -> Mat3 => "dst"
+    [q: Quat => "src"] () -> Mat3 => "dst"; cpu crate::cpu::quat::quats_to_mat3
 }

@@ -266,7 +266,7 @@ forms! {
     /// `times[j]` (one pose per time). Non-finite times are an error naming the index.
     generate SAMPLE_TRACKS: sample_tracks, sample_tracks_into, sample_tracks_buf;
     kernel SAMPLE, launch tracks_launch(tracks: &RotationTracks, times: &[f32], opts: SampleOptions);
-    -> Quat => "dst"
+    -> Quat => "dst"; cpu crate::cpu::sample::sample_tracks
 }
 
 forms! {
@@ -275,7 +275,7 @@ forms! {
     /// (glam's `Mat4::from_scale_rotation_translation`). Layout as [`Gpu::sample_tracks`].
     generate SAMPLE_POSES: sample_poses, sample_poses_into, sample_poses_buf;
     kernel SAMPLE, launch poses_launch(tracks: &TransformTracks, times: &[f32], opts: SampleOptions);
-    -> Mat4 => "dst"
+    -> Mat4 => "dst"; cpu crate::cpu::sample::sample_poses
 }
 
 forms! {
@@ -299,5 +299,5 @@ forms! {
     map SAMPLE_TRACKS_AT: sample_tracks_at, sample_tracks_at_into, sample_tracks_at_buf;
     kernel SAMPLE, launch at_launch(tracks: &RotationTracks);
     [track: u32 => "track", time: f32 => "time"] (opts: SampleOptions)
-    -> Quat => "dst"; validate at_lengths
+    -> Quat => "dst"; validate at_lengths; cpu crate::cpu::sample::sample_tracks_at
 }
