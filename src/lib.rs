@@ -25,7 +25,8 @@
 //! basis-change matrices. Quaternions are (x, y, z, w) in both.
 //!
 //! ## What is here
-//! - [`affine`]: points, vectors, normals, one matrix or one per point.
+//! - [`affine`]: points, vectors, normals, one matrix or one per point; [`layouts`]: the same
+//!   (and rotations) on 16-byte items and on columns (structure of arrays).
 //! - [`quat`]: rotations, rigid transforms, products, inverses, axis-angle, matrices.
 //! - [`interpolate`], [`sample`] and [`tracks`]: SLERP/NLERP of pairs and sampling of keyframe
 //!   tracks and poses.
@@ -59,13 +60,14 @@ pub mod row_vector;
 pub mod tracks;
 
 pub use context::{
-    choose_device, enumerate_devices, parse_size, Choice, DeviceInfo, DeviceSelector, Gpu, GpuOptions,
-    HeapInfo, MemoryStats, MemoryStrategy, PciAddress, Severity, ShaderVariant, ValidationMessage,
-    DEFAULT_LOCAL_SIZE, DEFAULT_MEMORY_BUDGET, DEFAULT_TIMEOUT, DEFAULT_ZERO_COPY_MIN_BYTES,
+    access_rule, choose_device, enumerate_devices, parse_size, AccessPath, Choice, CpuBelow, DeviceInfo,
+    DeviceSelector, Gpu, GpuOptions, HeapInfo, MemoryStats, MemoryStrategy, PciAddress, Severity,
+    ShaderVariant, ValidationMessage, DEFAULT_LOCAL_SIZE, DEFAULT_MEMORY_BUDGET, DEFAULT_TIMEOUT,
+    DEFAULT_ZERO_COPY_MIN_BYTES,
 };
 pub use error::{Error, Result, INSTALL_HINT};
 pub use ops::affine::AFFINE_TOLERANCE;
-pub use ops::{affine, interpolate, quat, sample, Operation, OPERATIONS};
+pub use ops::{affine, interpolate, layouts, quat, sample, Operation, OPERATIONS};
 pub use resident::{GpuBuffer, GpuTracks};
 pub use tracks::{
     Extrapolation, Interpolation, RotationTracks, SampleOptions, Tracks, TransformTracks, Vec3Tracks,

@@ -3,7 +3,7 @@
 
 use crate::context::device_select::{self, Choice, DeviceInfo};
 use crate::context::instance::{create_instance, load_entry, physical_devices};
-use crate::context::options::{GpuOptions, MemoryStrategy, ShaderVariant};
+use crate::context::options::{AccessPath, GpuOptions, MemoryStrategy, ShaderVariant};
 use crate::context::validation::{Messenger, ValidationLog, ValidationMessage};
 use crate::error::{Error, Result, VkContext};
 use crate::exec::pipelines::Pipelines;
@@ -74,6 +74,12 @@ pub struct Gpu {
     options: GpuOptions,
     /// Zero-copy import of caller memory, where enabled and offered.
     host_import: Option<HostImport>,
+    /// The command buffer of [`Gpu::round_trip`], recorded on first use.
+    round_trip: Mutex<Option<crate::exec::round_trip::RoundTrip>>,
+    /// Seconds of one round trip, measured once (for `CpuBelow::Auto`).
+    floor: std::sync::OnceLock<f64>,
+    /// Per operation, the item count below which the CPU reference is faster (`CpuBelow::Auto`).
+    cpu_crossovers: Mutex<std::collections::HashMap<&'static str, usize>>,
 }
 
 impl std::fmt::Debug for Gpu {
@@ -81,6 +87,7 @@ impl std::fmt::Debug for Gpu {
         f.debug_struct("Gpu")
             .field("device", &self.info.name)
             .field("variant", &self.pipelines.variant())
+            .field("access", &self.pipelines.access())
             .field("direct_memory", &self.memory.direct())
             .finish()
     }
@@ -141,10 +148,24 @@ impl Gpu {
             .queue_family_index(queue_family)
             .queue_priorities(&priorities)];
         let use_import = options.zero_copy && info.external_memory_host;
+        let access = match options.access {
+            AccessPath::Auto => device_select::access_rule(&info),
+            AccessPath::DeviceAddress if !info.buffer_device_address => {
+                return Err(Error::Unsupported {
+                    what: format!("{}: bufferDeviceAddress (Vulkan 1.2)", info.name),
+                })
+            }
+            a => a,
+        };
+        let bda = access == AccessPath::DeviceAddress;
         let ext_names = [ash::ext::external_memory_host::NAME.as_ptr()];
+        let mut features12 = vk::PhysicalDeviceVulkan12Features::default().buffer_device_address(true);
         let mut dinfo = vk::DeviceCreateInfo::default().queue_create_infos(&queues);
         if use_import {
             dinfo = dinfo.enabled_extension_names(&ext_names);
+        }
+        if bda {
+            dinfo = dinfo.push_next(&mut features12);
         }
         // SAFETY: the create info and what it points to live until the call returns.
         let device = unsafe { instance.create_device(physical, &dinfo, None) }
@@ -153,7 +174,7 @@ impl Gpu {
         let device = partial.device.as_ref().expect("just set");
         // SAFETY: the family and index were requested at device creation.
         let queue = unsafe { device.get_device_queue(queue_family, 0) };
-        let host_import = use_import.then(|| HostImport::new(instance, physical, device));
+        let host_import = use_import.then(|| HostImport::new(instance, physical, device, bda));
 
         // SAFETY: `physical` belongs to `instance`.
         let props = unsafe { instance.get_physical_device_properties(physical) };
@@ -208,8 +229,9 @@ impl Gpu {
             options.memory == MemoryStrategy::Staging,
             options.force_flush,
             lim.non_coherent_atom_size,
+            bda,
         )?;
-        let pipelines = match Pipelines::new(device, variant, options.local_size, bindings) {
+        let pipelines = match Pipelines::new(device, variant, access, options.local_size, bindings) {
             Ok(p) => p,
             Err(e) => {
                 memory.destroy();
@@ -234,7 +256,51 @@ impl Gpu {
             limits,
             options,
             host_import,
+            round_trip: Mutex::new(None),
+            floor: std::sync::OnceLock::new(),
+            cpu_crossovers: Mutex::new(std::collections::HashMap::new()),
         })
+    }
+
+    /// Seconds of one device round trip: the median of 9, measured on first use.
+    pub(crate) fn floor_seconds(&self) -> Result<f64> {
+        if let Some(f) = self.floor.get() {
+            return Ok(*f);
+        }
+        self.round_trip()?;
+        let mut t = Vec::with_capacity(9);
+        for _ in 0..9 {
+            let start = std::time::Instant::now();
+            self.round_trip()?;
+            t.push(start.elapsed().as_secs_f64());
+        }
+        t.sort_by(f64::total_cmp);
+        Ok(*self.floor.get_or_init(|| t[t.len() / 2]))
+    }
+
+    /// Under [`crate::CpuBelow::Auto`], the item count below which calls of the operation
+    /// named `op` (its plain form's name) run on the CPU reference, once measured.
+    pub fn cpu_crossover(&self, op: &str) -> Option<usize> {
+        self.cpu_crossovers
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .get(op)
+            .copied()
+    }
+
+    /// Records the CPU crossover of `op`.
+    pub(crate) fn set_cpu_crossover(&self, op: &'static str, items: usize) {
+        self.cpu_crossovers
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .insert(op, items);
+    }
+
+    /// The command buffer of [`Gpu::round_trip`], under its lock.
+    pub(crate) fn round_trip_slot(
+        &self,
+    ) -> std::sync::MutexGuard<'_, Option<crate::exec::round_trip::RoundTrip>> {
+        self.round_trip.lock().unwrap_or_else(PoisonError::into_inner)
     }
 
     /// The logical device.
@@ -319,9 +385,24 @@ impl Gpu {
         unsafe { self.device.queue_submit(*queue, &[submit], fence) }.ctx("vkQueueSubmit", during)
     }
 
-    /// Waits for `fence` with the configured timeout; a timeout is counted.
+    /// Waits for `fence` with the configured timeout; a timeout is counted. Short work is
+    /// polled for a few microseconds first, so that a call that finishes quickly does not pay
+    /// for putting the thread to sleep and waking it again.
     pub(crate) fn wait_fence(&self, fence: vk::Fence, during: &str) -> Result<()> {
-        let ns = u64::try_from(self.options.timeout.as_nanos()).unwrap_or(u64::MAX);
+        const SPIN: std::time::Duration = std::time::Duration::from_micros(20);
+        let started = std::time::Instant::now();
+        let spin_until = started + SPIN.min(self.options.timeout);
+        loop {
+            // SAFETY: the fence is alive while its owner waits on it.
+            match unsafe { self.device.get_fence_status(fence) } {
+                Ok(true) => return Ok(()),
+                Ok(false) if std::time::Instant::now() < spin_until => std::hint::spin_loop(),
+                Ok(false) => break,
+                Err(r) => return Err(Error::vk("vkGetFenceStatus", during, r)),
+            }
+        }
+        let left = self.options.timeout.saturating_sub(started.elapsed());
+        let ns = u64::try_from(left.as_nanos()).unwrap_or(u64::MAX);
         // SAFETY: the fence is alive while its owner waits on it.
         match unsafe { self.device.wait_for_fences(&[fence], true, ns) } {
             Ok(()) => Ok(()),
@@ -412,6 +493,11 @@ impl Gpu {
         self.pipelines.variant()
     }
 
+    /// How the kernels reach their buffers on this device (never `Auto`).
+    pub fn access_path(&self) -> AccessPath {
+        self.pipelines.access()
+    }
+
     /// Whether large caller slices are read and written in place (`VK_EXT_external_memory_host`).
     pub fn uses_zero_copy(&self) -> bool {
         self.host_import.is_some()
@@ -461,6 +547,9 @@ impl Drop for Gpu {
             let _ = self.device.device_wait_idle();
             for r in self.retired.take_all() {
                 self.release(r);
+            }
+            if let Some(rt) = self.round_trip_slot().take() {
+                rt.destroy(self);
             }
             self.pool.destroy(self);
             self.memory.destroy();

@@ -150,6 +150,64 @@ pub enum ShaderVariant {
     Lane,
 }
 
+/// How kernels reach their buffers, chosen per device.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum AccessPath {
+    /// The measured rule of [`crate::access_rule`]: buffer device addresses on lavapipe from
+    /// Mesa 25 on (1.0-1.5x the descriptor kernels there; 3-5x slower on Mesa 22.3), descriptors
+    /// elsewhere.
+    #[default]
+    Auto,
+    /// Storage buffers bound through descriptor sets (any Vulkan 1.1 device).
+    Descriptors,
+    /// Buffer device addresses pushed with the constants (Vulkan 1.2 `bufferDeviceAddress`).
+    DeviceAddress,
+}
+
+impl AccessPath {
+    /// Parses `auto`, `descriptors` (or `descriptor`) and `bda` (or `device_address`).
+    pub fn parse(s: &str) -> Option<Self> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "auto" => Some(AccessPath::Auto),
+            "descriptors" | "descriptor" => Some(AccessPath::Descriptors),
+            "bda" | "device_address" | "device-address" => Some(AccessPath::DeviceAddress),
+            _ => None,
+        }
+    }
+}
+
+/// When a call runs on the CPU reference instead of the device.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum CpuBelow {
+    /// Always on the device.
+    #[default]
+    Off,
+    /// Calls with fewer items than this run on the CPU reference.
+    Items(usize),
+    /// Per operation, calls with fewer items than the CPU reference processes in one device
+    /// round trip ([`crate::Gpu::round_trip`]), measured once per `Gpu`: on the first call of
+    /// 256 to 100,000 items, whose CPU result is used. Smaller calls before that run on the CPU.
+    Auto,
+}
+
+impl CpuBelow {
+    /// Parses `off`, `auto` or an item count (with a K/M suffix: decimal).
+    pub fn parse(s: &str) -> Option<Self> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "off" | "0" => Some(CpuBelow::Off),
+            "auto" => Some(CpuBelow::Auto),
+            t => {
+                let (num, mul) = match t.chars().last()? {
+                    'k' => (&t[..t.len() - 1], 1_000),
+                    'm' => (&t[..t.len() - 1], 1_000_000),
+                    _ => (t, 1),
+                };
+                num.parse::<usize>().ok()?.checked_mul(mul).map(CpuBelow::Items)
+            }
+        }
+    }
+}
+
 /// How streamed data reaches the device.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum MemoryStrategy {
@@ -179,6 +237,8 @@ pub struct GpuOptions {
     pub local_size: u32,
     /// Shader shape.
     pub variant: ShaderVariant,
+    /// How kernels reach their buffers.
+    pub access: AccessPath,
     /// How data is moved to and from the device.
     pub memory: MemoryStrategy,
     /// Flush and invalidate mapped memory even where it is coherent (tests the non-coherent path).
@@ -190,6 +250,10 @@ pub struct GpuOptions {
     pub zero_copy: bool,
     /// Smallest slice, in bytes, worth importing instead of copying.
     pub zero_copy_min_bytes: usize,
+    /// Small calls on the CPU reference instead of the device (off by default): the same
+    /// results within the references' bounds and the same errors. `_buf` forms always run on
+    /// the device.
+    pub cpu_below: CpuBelow,
 }
 
 /// Default for [`GpuOptions::zero_copy_min_bytes`].
@@ -204,19 +268,22 @@ impl Default for GpuOptions {
             timeout: DEFAULT_TIMEOUT,
             local_size: DEFAULT_LOCAL_SIZE,
             variant: ShaderVariant::Auto,
+            access: AccessPath::Auto,
             memory: MemoryStrategy::Auto,
             force_flush: false,
             max_workgroups_per_dispatch: None,
             zero_copy: true,
             zero_copy_min_bytes: DEFAULT_ZERO_COPY_MIN_BYTES,
+            cpu_below: CpuBelow::Off,
         }
     }
 }
 
 impl GpuOptions {
     /// Defaults, then the environment: `VKXFORM_DEVICE` (selector: index, name, `uuid:` or `pci:`), `VKXFORM_VALIDATION`
-    /// (`1`/`0`), `VKXFORM_MEMORY_BUDGET` (bytes, or with a K/M/G suffix), `VKXFORM_TIMEOUT_MS`
-    /// and `VKXFORM_ZERO_COPY` (`0` always copies). A variable that is set but malformed is
+    /// (`1`/`0`), `VKXFORM_MEMORY_BUDGET` (bytes, or with a K/M/G suffix), `VKXFORM_TIMEOUT_MS`,
+    /// `VKXFORM_ZERO_COPY` (`0` always copies), `VKXFORM_ACCESS` (`auto`, `descriptors`,
+    /// `bda`) and `VKXFORM_CPU_BELOW` (`off`, `auto` or an item count). A variable that is set but malformed is
     /// [`crate::Error::InvalidInput`] naming the variable and its value, never ignored.
     pub fn from_env() -> crate::Result<Self> {
         let mut o = GpuOptions::default();
@@ -240,6 +307,14 @@ impl GpuOptions {
                     "expected a positive byte count, optionally with a K, M or G suffix (e.g. 256M)",
                 )
             })?;
+        }
+        if let Some(s) = env("VKXFORM_ACCESS") {
+            o.access = AccessPath::parse(&s)
+                .ok_or_else(|| bad_env("VKXFORM_ACCESS", &s, "expected auto, descriptors or bda"))?;
+        }
+        if let Some(s) = env("VKXFORM_CPU_BELOW") {
+            o.cpu_below = CpuBelow::parse(&s)
+                .ok_or_else(|| bad_env("VKXFORM_CPU_BELOW", &s, "expected off, auto or an item count"))?;
         }
         if let Some(s) = env("VKXFORM_ZERO_COPY") {
             o.zero_copy = parse_switch("VKXFORM_ZERO_COPY", &s)?;

@@ -103,6 +103,8 @@ pub mod bound {
     }
 }
 
+pub mod layouts;
 pub mod quat;
 pub mod sample;
 pub mod slerp;
+pub mod trig;

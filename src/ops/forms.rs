@@ -66,6 +66,15 @@ pub(crate) fn host_input<'a, T: bytemuck::Pod>(name: &'static str, binding: u32,
     }
 }
 
+/// Three host columns as the inputs `xs`, `ys`, `zs` of a structure-of-arrays kernel.
+pub(crate) fn soa_inputs<'a>(kernel: &KernelSpec, [xs, ys, zs]: [&'a [f32]; 3]) -> Vec<Input<'a>> {
+    vec![
+        host_input("xs", kernel.binding("xs"), xs),
+        host_input("ys", kernel.binding("ys"), ys),
+        host_input("zs", kernel.binding("zs"), zs),
+    ]
+}
+
 /// A device buffer as the input at `binding`.
 pub(crate) fn buffer_input<'a, T: bytemuck::Pod>(
     name: &'static str,
@@ -98,7 +107,54 @@ pub(crate) fn buffer_output<'a, T: bytemuck::Pod>(binding: u32, b: &'a GpuBuffer
     }
 }
 
+/// How a call runs under [`crate::CpuBelow`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum CpuPath {
+    /// On the CPU reference.
+    Cpu,
+    /// On the CPU reference, timed to measure the operation's crossover.
+    Measure,
+}
+
+/// The smallest call that measures a crossover (smaller ones run on the CPU meanwhile), and
+/// the largest (larger ones run on the device meanwhile).
+const MEASURE_ITEMS: std::ops::RangeInclusive<usize> = 256..=100_000;
+
 impl Gpu {
+    /// Whether a call of `n` items of `op` runs on the CPU reference, under the options.
+    pub(crate) fn cpu_path(&self, op: &'static str, n: usize) -> Option<CpuPath> {
+        match self.options().cpu_below {
+            crate::CpuBelow::Off => None,
+            crate::CpuBelow::Items(k) => (n < k).then_some(CpuPath::Cpu),
+            crate::CpuBelow::Auto => match self.cpu_crossover(op) {
+                Some(k) => (n < k).then_some(CpuPath::Cpu),
+                None if n < *MEASURE_ITEMS.start() => Some(CpuPath::Cpu),
+                None if MEASURE_ITEMS.contains(&n) => Some(CpuPath::Measure),
+                None => None,
+            },
+        }
+    }
+
+    /// Runs `reference` for a call of `n` items of `op`; when measuring, records the count
+    /// the reference processes in one device round trip as the operation's crossover.
+    pub(crate) fn on_cpu<T>(
+        &self,
+        op: &'static str,
+        n: usize,
+        path: CpuPath,
+        reference: impl FnOnce() -> Result<T>,
+    ) -> Result<T> {
+        let start = std::time::Instant::now();
+        let out = reference()?;
+        if path == CpuPath::Measure {
+            let per_item = start.elapsed().as_secs_f64() / n.max(1) as f64;
+            let floor = self.floor_seconds()?;
+            let items = (floor / per_item.max(1e-12)).min(1e9) as usize;
+            self.set_cpu_crossover(op, items.max(1));
+        }
+        Ok(out)
+    }
+
     /// Runs `kernel` with `launch` over `items` items.
     pub(crate) fn run_form<'a>(
         &self,
@@ -109,15 +165,33 @@ impl Gpu {
         output: Output<'a>,
         atomic: bool,
     ) -> Result<()> {
+        self.run_form_outputs(kernel, launch, items, inputs, vec![output], atomic)
+    }
+
+    /// [`Gpu::run_form`] with several outputs.
+    pub(crate) fn run_form_outputs<'a>(
+        &self,
+        kernel: &'static KernelSpec,
+        launch: &'a Launch<'a>,
+        items: usize,
+        inputs: Vec<Input<'a>>,
+        outputs: Vec<Output<'a>>,
+        atomic: bool,
+    ) -> Result<()> {
         // The strides come from the Rust types of the signature; the kernel's table says what
         // its shader reads.
         debug_assert!(inputs
             .iter()
             .map(|i| (i.binding, i.stride, Role::Input))
-            .chain([(output.binding, output.stride, Role::Output)])
+            .chain(outputs.iter().map(|o| (o.binding, o.stride, Role::Output)))
             .all(|(b, stride, role)| kernel
                 .binding_spec(b)
                 .is_some_and(|spec| spec.role == role && (spec.stride == 0 || spec.stride == stride))));
+        debug_assert!(
+            launch.params.bytes().len() <= kernel.params,
+            "`{}`: parameters",
+            kernel.name
+        );
         self.execute(
             Call {
                 kernel,
@@ -125,7 +199,7 @@ impl Gpu {
                 params: launch.params,
                 items,
                 inputs,
-                outputs: vec![output],
+                outputs,
                 constants: launch.constants.clone(),
                 per_chunk: launch.per_chunk.as_deref(),
             },
@@ -137,7 +211,8 @@ impl Gpu {
 /// Writes the public forms of one operation (see the module doc) and its [`Operation`] entry.
 ///
 /// Arms: `inout` (an argument of the output's type: all four forms), `map` (streams in, a new
-/// type out: no in-place form) and `generate` (no streamed input; the launch gives the count).
+/// type out: no in-place form), `generate` (no streamed input; the launch gives the count) and
+/// `soa` (three `f32` columns in and three out: all four forms).
 macro_rules! forms {
     // The length check: an explicit one, or every stream against the primary one.
     (@lengths $launch:ident, $primary:expr, [$($name:expr => $len:expr),*]) => {
@@ -146,13 +221,38 @@ macro_rules! forms {
     (@lengths $launch:ident, $primary:expr, [$($name:expr => $len:expr),*] $check:path) => {
         $check(&$launch, &[$(($name, $len)),*])
     };
+    // Under `CpuBelow`, a small call returns the CPU reference's result (nothing without one).
+    (@cpu $s:expr, $n:ident, $name:expr, [], $args:tt) => {};
+    (@cpu $s:expr, $n:ident, $name:expr, [$cpu:path], ($($a:expr),* $(,)?)) => {
+        if let Some(path) = $s.cpu_path($name, $n) {
+            return $s.on_cpu($name, $n, path, || $cpu($($a),*));
+        }
+    };
+    (@cpu_into $s:expr, $n:ident, $name:expr, $out:ident, [], $args:tt) => {};
+    (@cpu_into $s:expr, $n:ident, $name:expr, $out:ident, [$cpu:path], ($($a:expr),* $(,)?)) => {
+        if let Some(path) = $s.cpu_path($name, $n) {
+            let v = $s.on_cpu($name, $n, path, || $cpu($($a),*))?;
+            $out.copy_from_slice(&v);
+            return Ok(());
+        }
+    };
+    (@cpu_soa_into $s:expr, $n:ident, $name:expr, [$ox:ident, $oy:ident, $oz:ident], [], $args:tt) => {};
+    (@cpu_soa_into $s:expr, $n:ident, $name:expr, [$ox:ident, $oy:ident, $oz:ident], [$cpu:path], ($($a:expr),* $(,)?)) => {
+        if let Some(path) = $s.cpu_path($name, $n) {
+            let [x, y, z] = $s.on_cpu($name, $n, path, || $cpu($($a),*))?;
+            $ox.copy_from_slice(&x);
+            $oy.copy_from_slice(&y);
+            $oz.copy_from_slice(&z);
+            return Ok(());
+        }
+    };
 
     (
         $(#[$doc:meta])*
         inout $info:ident: $plain:ident, $into:ident, $in_place:ident, $buf:ident;
         kernel $k:path, launch $launch:ident ($($u:ident: $ut:ty),*);
         [$($pre:ident: $pt:ty => $pb:literal),*] [$tgt:ident: $tt:ty => $tb:literal] [$($post:ident: $qt:ty => $qb:literal),*]
-        -> $ob:literal $(; validate $check:path)?
+        -> $ob:literal $(; validate $check:path)? $(; cpu $cpu:path)?
     ) => {
         /// The operation's entry in the registry.
         pub(crate) const $info: $crate::ops::forms::Operation = $crate::ops::forms::Operation {
@@ -169,6 +269,7 @@ macro_rules! forms {
                 let launch = $launch(self, $($u),*)?;
                 let n = $crate::ops::forms::forms!(@lengths launch, 0usize $(+ { let _ = stringify!($pre); 1 })*,
                     [$(stringify!($pre) => $pre.len(),)* stringify!($tgt) => $tgt.len() $(, stringify!($post) => $post.len())*] $($check)?)?;
+                $crate::ops::forms::forms!(@cpu self, n, stringify!($plain), [$($cpu)?], ($($u,)* $($pre,)* $tgt $(, $post)*));
                 let mut out = $crate::mem::output_vec::<$tt>(n)?;
                 let inputs = vec![
                     $($crate::ops::forms::host_input(stringify!($pre), const { $k.binding($pb) }, $pre),)*
@@ -180,12 +281,13 @@ macro_rules! forms {
                 Ok(out)
             }
 
-            #[doc = concat!("[`Gpu::", stringify!($plain), "`] into `out` (as long as the result). On error `out` is unchanged.")]
+            #[doc = concat!("[`Gpu::", stringify!($plain), "`] into `out` (as long as the result). When the input is rejected `out` is unchanged; after a timeout or a lost device it may hold some of the results (see the crate docs).")]
             pub fn $into(&self, $($u: $ut,)* $($pre: &[$pt],)* $tgt: &[$tt], $($post: &[$qt],)* out: &mut [$tt]) -> $crate::Result<()> {
                 let launch = $launch(self, $($u),*)?;
                 let n = $crate::ops::forms::forms!(@lengths launch, 0usize $(+ { let _ = stringify!($pre); 1 })*,
                     [$(stringify!($pre) => $pre.len(),)* stringify!($tgt) => $tgt.len() $(, stringify!($post) => $post.len())*] $($check)?)?;
                 $crate::error::check_len("out", out.len(), stringify!($tgt), n)?;
+                $crate::ops::forms::forms!(@cpu_into self, n, stringify!($plain), out, [$($cpu)?], ($($u,)* $($pre,)* $tgt $(, $post)*));
                 let inputs = vec![
                     $($crate::ops::forms::host_input(stringify!($pre), const { $k.binding($pb) }, $pre),)*
                     $crate::ops::forms::host_input(stringify!($tgt), const { $k.binding($tb) }, $tgt)
@@ -225,7 +327,7 @@ macro_rules! forms {
         map $info:ident: $plain:ident, $into:ident, $buf:ident;
         kernel $k:path, launch $launch:ident ($($u:ident: $ut:ty),*);
         [$first:ident: $ft:ty => $fb:literal $(, $s:ident: $st:ty => $sb:literal)*] ($($v:ident: $vt:ty),*)
-        -> $ot:ty => $ob:literal $(; validate $check:path)?
+        -> $ot:ty => $ob:literal $(; validate $check:path)? $(; cpu $cpu:path)?
     ) => {
         /// The operation's entry in the registry.
         pub(crate) const $info: $crate::ops::forms::Operation = $crate::ops::forms::Operation {
@@ -241,6 +343,7 @@ macro_rules! forms {
             pub fn $plain(&self, $($u: $ut,)* $first: &[$ft], $($s: &[$st],)* $($v: $vt),*) -> $crate::Result<Vec<$ot>> {
                 let launch = $launch(self, $($u,)* $($v),*)?;
                 let n = $crate::ops::forms::forms!(@lengths launch, 0, [stringify!($first) => $first.len() $(, stringify!($s) => $s.len())*] $($check)?)?;
+                $crate::ops::forms::forms!(@cpu self, n, stringify!($plain), [$($cpu)?], ($($u,)* $first, $($s,)* $($v),*));
                 let mut out = $crate::mem::output_vec::<$ot>(n)?;
                 let inputs = vec![
                     $crate::ops::forms::host_input(stringify!($first), const { $k.binding($fb) }, $first)
@@ -251,11 +354,12 @@ macro_rules! forms {
                 Ok(out)
             }
 
-            #[doc = concat!("[`Gpu::", stringify!($plain), "`] into `out` (as long as the result). On error `out` is unchanged.")]
+            #[doc = concat!("[`Gpu::", stringify!($plain), "`] into `out` (as long as the result). When the input is rejected `out` is unchanged; after a timeout or a lost device it may hold some of the results (see the crate docs).")]
             pub fn $into(&self, $($u: $ut,)* $first: &[$ft], $($s: &[$st],)* $($v: $vt,)* out: &mut [$ot]) -> $crate::Result<()> {
                 let launch = $launch(self, $($u,)* $($v),*)?;
                 let n = $crate::ops::forms::forms!(@lengths launch, 0, [stringify!($first) => $first.len() $(, stringify!($s) => $s.len())*] $($check)?)?;
                 $crate::error::check_len("out", out.len(), stringify!($first), n)?;
+                $crate::ops::forms::forms!(@cpu_into self, n, stringify!($plain), out, [$($cpu)?], ($($u,)* $first, $($s,)* $($v),*));
                 let inputs = vec![
                     $crate::ops::forms::host_input(stringify!($first), const { $k.binding($fb) }, $first)
                     $(, $crate::ops::forms::host_input(stringify!($s), const { $k.binding($sb) }, $s))*
@@ -284,7 +388,7 @@ macro_rules! forms {
         $(#[$doc:meta])*
         generate $info:ident: $plain:ident, $into:ident, $buf:ident;
         kernel $k:path, launch $launch:ident ($($u:ident: $ut:ty),*);
-        -> $ot:ty => $ob:literal
+        -> $ot:ty => $ob:literal $(; cpu $cpu:path)?
     ) => {
         /// The operation's entry in the registry.
         pub(crate) const $info: $crate::ops::forms::Operation = $crate::ops::forms::Operation {
@@ -300,17 +404,19 @@ macro_rules! forms {
             pub fn $plain(&self, $($u: $ut),*) -> $crate::Result<Vec<$ot>> {
                 let launch = $launch(self, $($u),*)?;
                 let n = launch.items.unwrap_or(0);
+                $crate::ops::forms::forms!(@cpu self, n, stringify!($plain), [$($cpu)?], ($($u),*));
                 let mut out = $crate::mem::output_vec::<$ot>(n)?;
                 let output = $crate::ops::forms::host_output(const { $k.binding($ob) }, &mut out);
                 self.run_form(&$k, &launch, n, Vec::new(), output, false)?;
                 Ok(out)
             }
 
-            #[doc = concat!("[`Gpu::", stringify!($plain), "`] into `out` (as long as the result). On error `out` is unchanged.")]
+            #[doc = concat!("[`Gpu::", stringify!($plain), "`] into `out` (as long as the result). When the input is rejected `out` is unchanged; after a timeout or a lost device it may hold some of the results (see the crate docs).")]
             pub fn $into(&self, $($u: $ut,)* out: &mut [$ot]) -> $crate::Result<()> {
                 let launch = $launch(self, $($u),*)?;
                 let n = launch.items.unwrap_or(0);
                 $crate::error::check_len("out", out.len(), "tracks x times", n)?;
+                $crate::ops::forms::forms!(@cpu_into self, n, stringify!($plain), out, [$($cpu)?], ($($u),*));
                 let output = $crate::ops::forms::host_output(const { $k.binding($ob) }, out);
                 self.run_form(&$k, &launch, n, Vec::new(), output, true)
             }
@@ -323,6 +429,89 @@ macro_rules! forms {
                 $crate::ops::forms::check_owner(self, &[("dst", dst.gpu())])?;
                 let output = $crate::ops::forms::buffer_output(const { $k.binding($ob) }, dst);
                 self.run_form(&$k, &launch, n, Vec::new(), output, false)
+            }
+        }
+    };
+
+    (
+        $(#[$doc:meta])*
+        soa $info:ident: $plain:ident, $into:ident, $in_place:ident, $buf:ident;
+        kernel $k:path, launch $launch:ident ($($u:ident: $ut:ty),*);
+        [$x:literal, $y:literal, $z:literal] -> [$ox:literal, $oy:literal, $oz:literal] $(; cpu $cpu:path)?
+    ) => {
+        /// The operation's entry in the registry.
+        pub(crate) const $info: $crate::ops::forms::Operation = $crate::ops::forms::Operation {
+            name: stringify!($plain),
+            forms: &[stringify!($plain), stringify!($into), stringify!($in_place), stringify!($buf)],
+            streams: &[("xs", "f32"), ("ys", "f32"), ("zs", "f32")],
+            output: "[Vec<f32>; 3]",
+            kernel: &$k,
+        };
+
+        impl $crate::Gpu {
+            $(#[$doc])*
+            pub fn $plain(&self, $($u: $ut,)* xs: &[f32], ys: &[f32], zs: &[f32]) -> $crate::Result<[Vec<f32>; 3]> {
+                let launch = $launch(self, $($u),*)?;
+                let n = $crate::ops::forms::same_lengths(0, &[("xs", xs.len()), ("ys", ys.len()), ("zs", zs.len())])?;
+                $crate::ops::forms::forms!(@cpu self, n, stringify!($plain), [$($cpu)?], ($($u,)* xs, ys, zs));
+                let mut out = [
+                    $crate::mem::output_vec::<f32>(n)?,
+                    $crate::mem::output_vec::<f32>(n)?,
+                    $crate::mem::output_vec::<f32>(n)?,
+                ];
+                let [ox, oy, oz] = &mut out;
+                self.run_form_outputs(&$k, &launch, n, $crate::ops::forms::soa_inputs(&$k, [xs, ys, zs]), vec![
+                    $crate::ops::forms::host_output(const { $k.binding($ox) }, ox),
+                    $crate::ops::forms::host_output(const { $k.binding($oy) }, oy),
+                    $crate::ops::forms::host_output(const { $k.binding($oz) }, oz),
+                ], false)?;
+                Ok(out)
+            }
+
+            #[doc = concat!("[`Gpu::", stringify!($plain), "`] into `out_xs`, `out_ys` and `out_zs` (as long as the inputs). When the input is rejected they are unchanged; after a timeout or a lost device they may hold some of the results (see the crate docs).")]
+            #[allow(clippy::too_many_arguments)]
+            pub fn $into(&self, $($u: $ut,)* xs: &[f32], ys: &[f32], zs: &[f32], out_xs: &mut [f32], out_ys: &mut [f32], out_zs: &mut [f32]) -> $crate::Result<()> {
+                let launch = $launch(self, $($u),*)?;
+                let n = $crate::ops::forms::same_lengths(0, &[("xs", xs.len()), ("ys", ys.len()), ("zs", zs.len())])?;
+                for (name, len) in [("out_xs", out_xs.len()), ("out_ys", out_ys.len()), ("out_zs", out_zs.len())] {
+                    $crate::error::check_len(name, len, "xs", n)?;
+                }
+                $crate::ops::forms::forms!(@cpu_soa_into self, n, stringify!($plain), [out_xs, out_ys, out_zs], [$($cpu)?], ($($u,)* xs, ys, zs));
+                self.run_form_outputs(&$k, &launch, n, $crate::ops::forms::soa_inputs(&$k, [xs, ys, zs]), vec![
+                    $crate::ops::forms::host_output(const { $k.binding($ox) }, out_xs),
+                    $crate::ops::forms::host_output(const { $k.binding($oy) }, out_ys),
+                    $crate::ops::forms::host_output(const { $k.binding($oz) }, out_zs),
+                ], true)
+            }
+
+            #[doc = concat!("[`Gpu::", stringify!($plain), "`] in place of `xs`, `ys` and `zs`. On error they are unchanged.")]
+            pub fn $in_place(&self, $($u: $ut,)* xs: &mut [f32], ys: &mut [f32], zs: &mut [f32]) -> $crate::Result<()> {
+                let [x, y, z] = self.$plain($($u,)* xs, ys, zs)?;
+                xs.copy_from_slice(&x);
+                ys.copy_from_slice(&y);
+                zs.copy_from_slice(&z);
+                Ok(())
+            }
+
+            #[doc = concat!("[`Gpu::", stringify!($plain), "`] on device buffers of this `Gpu`: `dst_xs`, `dst_ys` and `dst_zs` (as long as the inputs) receive the result.")]
+            #[allow(clippy::too_many_arguments)]
+            pub fn $buf(&self, $($u: $ut,)* xs: &$crate::GpuBuffer<'_, f32>, ys: &$crate::GpuBuffer<'_, f32>, zs: &$crate::GpuBuffer<'_, f32>, dst_xs: &mut $crate::GpuBuffer<'_, f32>, dst_ys: &mut $crate::GpuBuffer<'_, f32>, dst_zs: &mut $crate::GpuBuffer<'_, f32>) -> $crate::Result<()> {
+                let launch = $launch(self, $($u),*)?;
+                $crate::ops::forms::check_owner(self, &[("xs", xs.gpu()), ("ys", ys.gpu()), ("zs", zs.gpu()), ("dst_xs", dst_xs.gpu()), ("dst_ys", dst_ys.gpu()), ("dst_zs", dst_zs.gpu())])?;
+                let n = $crate::ops::forms::same_lengths(0, &[("xs", xs.len()), ("ys", ys.len()), ("zs", zs.len())])?;
+                for (name, len) in [("dst_xs", dst_xs.len()), ("dst_ys", dst_ys.len()), ("dst_zs", dst_zs.len())] {
+                    $crate::error::check_len(name, len, "xs", n)?;
+                }
+                let inputs = vec![
+                    $crate::ops::forms::buffer_input("xs", const { $k.binding($x) }, xs),
+                    $crate::ops::forms::buffer_input("ys", const { $k.binding($y) }, ys),
+                    $crate::ops::forms::buffer_input("zs", const { $k.binding($z) }, zs),
+                ];
+                self.run_form_outputs(&$k, &launch, n, inputs, vec![
+                    $crate::ops::forms::buffer_output(const { $k.binding($ox) }, dst_xs),
+                    $crate::ops::forms::buffer_output(const { $k.binding($oy) }, dst_ys),
+                    $crate::ops::forms::buffer_output(const { $k.binding($oz) }, dst_zs),
+                ], false)
             }
         }
     };

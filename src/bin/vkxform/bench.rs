@@ -20,8 +20,10 @@ use vkxform::{cpu, Gpu, RotationTracks, SampleOptions};
 /// Arguments of `vkxform bench`.
 #[derive(Args)]
 pub struct BenchArgs {
-    /// Operations: affine, rotate, rigid, slerp, sample, sample_uneven, copy, all
-    /// (comma-separated; the registered operation's name, e.g. transform_points, works too). `sample` samples 1,000 rotation tracks of 1,000 evenly spaced keys
+    /// Operations: affine, affine_vec4, affine_soa, rotate, rotate_vec4, rotate_soa, rigid,
+    /// slerp, sample, sample_uneven, copy, submit, all (comma-separated; the registered
+    /// operation's name, e.g. transform_points, works too). `submit` times one workgroup of a
+    /// kernel that does nothing: the floor every call pays. `sample` samples 1,000 rotation tracks of 1,000 evenly spaced keys
     /// each at n / 1,000 times (n samples in all), `sample_uneven` the same with unevenly spaced
     /// keys; `copy` copies n points between two device buffers, the device's bandwidth ceiling.
     #[arg(long, default_value = "all")]
@@ -39,14 +41,25 @@ pub struct BenchArgs {
     /// path fails at once).
     #[arg(long)]
     json: Option<std::path::PathBuf>,
+    /// Sweep each operation from 1 item to `--max-n` in decade steps (instead of `--n`), and
+    /// write log-log plots of the time per call and the items per second to `--plots`,
+    /// marking where the device beats glam on one thread and on all cores.
+    #[arg(long)]
+    sweep: bool,
+    /// Largest size of a sweep (sizes that do not fit memory are skipped with a note).
+    #[arg(long, default_value = "100M")]
+    max_n: String,
+    /// Folder for the sweep's SVG plots.
+    #[arg(long, default_value = "target/bench-sweep")]
+    plots: std::path::PathBuf,
 }
 
 /// A benchmark scenario: its name in `--op`, the registered operation it measures (its name
 /// is accepted in `--op` too) and the function that measures it.
-struct Scenario {
-    name: &'static str,
+pub(crate) struct Scenario {
+    pub(crate) name: &'static str,
     operation: &'static str,
-    run: fn(&Gpu, usize, usize, &mut Vec<Row>) -> CliResult,
+    pub(crate) run: fn(&Gpu, usize, usize, &mut Vec<Row>) -> CliResult,
 }
 
 /// Every scenario, in the order `--op all` runs them. `copy` measures no operation but the
@@ -61,6 +74,26 @@ const SCENARIOS: &[Scenario] = &[
         name: "rotate",
         operation: "rotate_vectors",
         run: bench_rotate,
+    },
+    Scenario {
+        name: "affine_vec4",
+        operation: "transform_points_a",
+        run: crate::bench_layouts::affine_vec4,
+    },
+    Scenario {
+        name: "affine_soa",
+        operation: "transform_points_soa",
+        run: crate::bench_layouts::affine_soa,
+    },
+    Scenario {
+        name: "rotate_vec4",
+        operation: "rotate_vectors_a",
+        run: crate::bench_layouts::rotate_vec4,
+    },
+    Scenario {
+        name: "rotate_soa",
+        operation: "rotate_vectors_soa",
+        run: crate::bench_layouts::rotate_soa,
     },
     Scenario {
         name: "rigid",
@@ -86,6 +119,11 @@ const SCENARIOS: &[Scenario] = &[
         name: "copy",
         operation: "",
         run: bench_copy,
+    },
+    Scenario {
+        name: "submit",
+        operation: "",
+        run: bench_submit,
     },
 ];
 
@@ -114,25 +152,45 @@ fn scenarios(op: &str) -> CliResult<Vec<&'static Scenario>> {
 
 /// One measured path.
 #[derive(Serialize, Clone)]
-struct Row {
-    op: String,
-    n: usize,
-    path: &'static str,
-    median_s: f64,
-    min_s: f64,
-    max_s: f64,
-    max_rel_err: Option<f64>,
+pub(crate) struct Row {
+    pub(crate) op: String,
+    pub(crate) n: usize,
+    pub(crate) path: &'static str,
+    pub(crate) median_s: f64,
+    pub(crate) min_s: f64,
+    pub(crate) max_s: f64,
+    pub(crate) max_rel_err: Option<f64>,
     #[serde(skip)]
-    bytes: u64,
+    pub(crate) bytes: u64,
 }
 
 #[derive(Serialize)]
 struct Report {
     device: String,
     driver: String,
+    /// Driver name as the device reports it (e.g. `llvmpipe`).
+    driver_name: String,
+    /// Driver description with its version (e.g. `Mesa 25.0.7 (LLVM 15.0.6)`).
+    driver_version: String,
+    /// How the kernels reached their buffers: `Descriptors` or `DeviceAddress`.
+    access: String,
     cpu: String,
     threads: usize,
+    /// 1-, 5- and 15-minute load averages before and after the run (`/proc/loadavg`), to judge
+    /// how busy the machine was.
+    load_before: Option<[f64; 3]>,
+    load_after: Option<[f64; 3]>,
     results: Vec<Row>,
+    /// With `--sweep`: per operation, the crossover sizes and the slope of the cost above them.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    sweep: Vec<serde_json::Value>,
+}
+
+/// The three load averages of `/proc/loadavg`, where the system has it.
+fn load_average() -> Option<[f64; 3]> {
+    let s = std::fs::read_to_string("/proc/loadavg").ok()?;
+    let mut it = s.split_whitespace().map(|v| v.parse::<f64>());
+    Some([it.next()?.ok()?, it.next()?.ok()?, it.next()?.ok()?])
 }
 
 /// Parses "1M,16M,500K,1000" (decimal suffixes).
@@ -202,7 +260,7 @@ fn available_memory() -> Option<u64> {
 }
 
 /// Refuses a run whose largest operation and size would not fit the available memory.
-fn check_memory(ops: &[&str], sizes: &[usize]) -> CliResult {
+pub(crate) fn check_memory(ops: &[&str], sizes: &[usize]) -> CliResult {
     let Some(avail) = available_memory() else {
         return Ok(());
     };
@@ -226,7 +284,7 @@ fn check_memory(ops: &[&str], sizes: &[usize]) -> CliResult {
 }
 
 /// A host vector of `n` copies of `v`, or an error instead of an abort when memory is short.
-fn host_vec<T: Clone>(n: usize, v: T) -> CliResult<Vec<T>> {
+pub(crate) fn host_vec<T: Clone>(n: usize, v: T) -> CliResult<Vec<T>> {
     let mut out = Vec::new();
     out.try_reserve_exact(n).map_err(|e| {
         format!(
@@ -259,13 +317,13 @@ const ERR_SAMPLES: usize = 1_000_000;
 
 /// The largest `err(i)` (0 when none is larger) over every `(len / cap).max(1)`-th index of
 /// `0..len`: about `cap` items at most.
-fn max_sampled(len: usize, cap: usize, err: impl Fn(usize) -> f64) -> f64 {
+pub(crate) fn max_sampled(len: usize, cap: usize, err: impl Fn(usize) -> f64) -> f64 {
     let step = (len / cap).max(1);
     (0..len).step_by(step).map(err).fold(0.0, f64::max)
 }
 
 /// Largest |got - exact| / sum|terms| over up to ~1M sampled items (a multiple of f32::EPSILON).
-fn affine_rel_err(m: &Mat4, p: &[Vec3], got: &[Vec3]) -> f64 {
+pub(crate) fn affine_rel_err(m: &Mat4, p: &[Vec3], got: &[Vec3]) -> f64 {
     max_sampled(p.len(), ERR_SAMPLES, |i| {
         let exact = cpu::exact::transform_point(m, p[i]);
         let scale = (cpu::bound::point(m, p[i]) / (4.0 * f32::EPSILON)).as_dvec3();
@@ -281,7 +339,7 @@ const PAUSE: std::time::Duration = std::time::Duration::from_millis(20);
 type Path<'a> = (&'static str, Option<f64>, Box<dyn FnMut() -> CliResult + 'a>);
 
 /// The paths of one operation and size, timed together by [`Measured::finish`].
-struct Measured<'a> {
+pub(crate) struct Measured<'a> {
     rows: &'a mut Vec<Row>,
     op: &'static str,
     n: usize,
@@ -291,7 +349,7 @@ struct Measured<'a> {
 }
 
 impl<'a> Measured<'a> {
-    fn new(rows: &'a mut Vec<Row>, op: &'static str, n: usize, bytes: u64, runs: usize) -> Self {
+    pub(crate) fn new(rows: &'a mut Vec<Row>, op: &'static str, n: usize, bytes: u64, runs: usize) -> Self {
         Measured {
             rows,
             op,
@@ -302,22 +360,24 @@ impl<'a> Measured<'a> {
         }
     }
 
-    fn add<F: FnMut() -> CliResult + 'a>(&mut self, path: &'static str, err: Option<f64>, f: F) {
+    pub(crate) fn add<F: FnMut() -> CliResult + 'a>(&mut self, path: &'static str, err: Option<f64>, f: F) {
         self.paths.push((path, err, Box::new(f)));
     }
 
     /// Adds the memcpy ceiling (one thread copying `bytes / 2` bytes: read + write = bytes),
     /// warms every path up once, then runs `runs` interleaved rounds and records each path's
     /// median, min and max.
-    fn finish(mut self) -> CliResult {
+    pub(crate) fn finish(mut self) -> CliResult {
         let len = (self.bytes / 2) as usize;
-        let src = host_vec(len, 1u8)?;
-        let mut dst = host_vec(len, 0u8)?;
-        self.add("memcpy", None, move || {
-            dst.copy_from_slice(&src);
-            std::hint::black_box(&mut dst);
-            Ok(())
-        });
+        if len > 0 {
+            let src = host_vec(len, 1u8)?;
+            let mut dst = host_vec(len, 0u8)?;
+            self.add("memcpy", None, move || {
+                dst.copy_from_slice(&src);
+                std::hint::black_box(&mut dst);
+                Ok(())
+            });
+        }
         for (_, _, f) in &mut self.paths {
             f()?;
         }
@@ -365,10 +425,14 @@ fn bench_affine(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliRes
     let mut out_par = host_vec(n, Vec3::ZERO)?;
     let src = gpu.buffer_from(&p)?;
     let mut dst = gpu.buffer::<Vec3>(n)?;
+    let mut into = host_vec(n, Vec3::ZERO)?;
     let mut ms = Measured::new(rows, "affine", n, 24 * n as u64, runs);
     ms.add("gpu_plain", Some(err), || {
         std::hint::black_box(gpu.transform_points(&m, &p)?);
         Ok(())
+    });
+    ms.add("gpu_into", Some(err), || {
+        Ok(gpu.transform_points_into(&m, &p, &mut into)?)
     });
     ms.add("gpu_resident", Some(err), || {
         Ok(gpu.transform_points_buf(&m, &src, &mut dst)?)
@@ -378,6 +442,11 @@ fn bench_affine(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliRes
             *o = m.transform_point3(*q);
         }
         std::hint::black_box(&mut out);
+        Ok(())
+    });
+    ms.add("glam_1t_alloc", None, || {
+        let v: Vec<Vec3> = p.iter().map(|q| m.transform_point3(*q)).collect();
+        std::hint::black_box(v);
         Ok(())
     });
     ms.add("glam_rayon", None, || {
@@ -396,7 +465,7 @@ fn bench_affine(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliRes
 }
 
 /// Largest |got - exact| / |v| over up to ~1M sampled items.
-fn rotate_rel_err(q: &[Quat], t: Option<&[Vec3]>, p: &[Vec3], got: &[Vec3]) -> f64 {
+pub(crate) fn rotate_rel_err(q: &[Quat], t: Option<&[Vec3]>, p: &[Vec3], got: &[Vec3]) -> f64 {
     max_sampled(p.len(), ERR_SAMPLES, |i| {
         let qi = if q.len() == 1 { q[0] } else { q[i] };
         let mut exact = cpu::quat::exact::rotate(qi, p[i]);
@@ -419,10 +488,14 @@ fn bench_rotate(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliRes
     let mut out_par = host_vec(n, Vec3::ZERO)?;
     let src = gpu.buffer_from(&p)?;
     let mut dst = gpu.buffer::<Vec3>(n)?;
+    let mut into = host_vec(n, Vec3::ZERO)?;
     let mut ms = Measured::new(rows, "rotate", n, 24 * n as u64, runs);
     ms.add("gpu_plain", Some(err), || {
         std::hint::black_box(gpu.rotate_vectors(q, &p)?);
         Ok(())
+    });
+    ms.add("gpu_into", Some(err), || {
+        Ok(gpu.rotate_vectors_into(q, &p, &mut into)?)
     });
     ms.add("gpu_resident", Some(err), || {
         Ok(gpu.rotate_vectors_buf(q, &src, &mut dst)?)
@@ -432,6 +505,11 @@ fn bench_rotate(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliRes
             *o = q * *v;
         }
         std::hint::black_box(&mut out);
+        Ok(())
+    });
+    ms.add("glam_1t_alloc", None, || {
+        let v: Vec<Vec3> = p.iter().map(|v| q * *v).collect();
+        std::hint::black_box(v);
         Ok(())
     });
     ms.add("glam_rayon", None, || {
@@ -463,10 +541,14 @@ fn bench_rigid(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResu
     let mut out_par = host_vec(n, Vec3::ZERO)?;
     let (qb, tb, pb) = (gpu.buffer_from(&q)?, gpu.buffer_from(&t)?, gpu.buffer_from(&p)?);
     let mut dst = gpu.buffer::<Vec3>(n)?;
+    let mut into = host_vec(n, Vec3::ZERO)?;
     let mut ms = Measured::new(rows, "rigid", n, (12 + 16 + 12 + 12) * n as u64, runs);
     ms.add("gpu_plain", Some(err), || {
         std::hint::black_box(gpu.transform_points_rigid_each(&q, &t, &p)?);
         Ok(())
+    });
+    ms.add("gpu_into", Some(err), || {
+        Ok(gpu.transform_points_rigid_each_into(&q, &t, &p, &mut into)?)
     });
     ms.add("gpu_resident", Some(err), || {
         Ok(gpu.transform_points_rigid_each_buf(&qb, &tb, &pb, &mut dst)?)
@@ -476,6 +558,11 @@ fn bench_rigid(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResu
             out[i] = q[i] * p[i] + t[i];
         }
         std::hint::black_box(&mut out);
+        Ok(())
+    });
+    ms.add("glam_1t_alloc", None, || {
+        let v: Vec<Vec3> = (0..n).map(|i| q[i] * p[i] + t[i]).collect();
+        std::hint::black_box(v);
         Ok(())
     });
     ms.add("glam_rayon", None, || {
@@ -527,10 +614,14 @@ fn bench_slerp(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResu
     let mut out_par = host_vec(n, Quat::IDENTITY)?;
     let (ab, bb, tb) = (gpu.buffer_from(&a)?, gpu.buffer_from(&b)?, gpu.buffer_from(&t)?);
     let mut dst = gpu.buffer::<Quat>(n)?;
+    let mut into = host_vec(n, Quat::IDENTITY)?;
     let mut ms = Measured::new(rows, "slerp", n, (16 + 16 + 4 + 16) * n as u64, runs);
     ms.add("gpu_plain", Some(err), || {
         std::hint::black_box(gpu.slerp_each(&a, &b, &t)?);
         Ok(())
+    });
+    ms.add("gpu_into", Some(err), || {
+        Ok(gpu.slerp_each_into(&a, &b, &t, &mut into)?)
     });
     ms.add("gpu_resident", Some(err), || {
         Ok(gpu.slerp_each_buf(&ab, &bb, &tb, &mut dst)?)
@@ -540,6 +631,11 @@ fn bench_slerp(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResu
             out[i] = a[i].slerp(b[i], t[i]);
         }
         std::hint::black_box(&mut out);
+        Ok(())
+    });
+    ms.add("glam_1t_alloc", None, || {
+        let v: Vec<Quat> = (0..n).map(|i| a[i].slerp(b[i], t[i])).collect();
+        std::hint::black_box(v);
         Ok(())
     });
     ms.add("glam_rayon", None, || {
@@ -591,15 +687,25 @@ fn bench_sample(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>, uneven: b
     drop((got, want));
     let uploaded = gpu.upload_tracks(&tracks)?;
     let mut dst = gpu.buffer::<Quat>(n)?;
+    let mut into = host_vec(n, Quat::IDENTITY)?;
+    let mut out = host_vec(n, Quat::IDENTITY)?;
     let mut ms = Measured::new(rows, op, n, 16 * n as u64, runs);
     ms.add("gpu_plain", Some(err), || {
         std::hint::black_box(gpu.sample_tracks(&tracks, &sample_times, opts)?);
         Ok(())
     });
+    ms.add("gpu_into", Some(err), || {
+        Ok(gpu.sample_tracks_into(&tracks, &sample_times, opts, &mut into)?)
+    });
     ms.add("gpu_resident", Some(err), || {
         Ok(gpu.sample_uploaded_tracks_buf(&uploaded, &sample_times, opts, &mut dst)?)
     });
     ms.add("glam_1t", None, || {
+        cpu::sample::sample_tracks_into(&tracks, &sample_times, opts, &mut out)?;
+        std::hint::black_box(&mut out);
+        Ok(())
+    });
+    ms.add("glam_1t_alloc", None, || {
         std::hint::black_box(cpu::sample::sample_tracks(&tracks, &sample_times, opts)?);
         Ok(())
     });
@@ -640,13 +746,28 @@ fn bench_copy(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResul
     ms.finish()
 }
 
+/// The floor of every call: one workgroup of a kernel that does nothing, submitted and
+/// waited for (`n` is ignored: nothing moves). Read every operation's time at small n against it.
+fn bench_submit(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResult {
+    gpu.round_trip()?;
+    let mut ms = Measured::new(rows, "submit", n, 0, runs);
+    ms.add("gpu_resident", None, || Ok(gpu.round_trip()?));
+    ms.finish()
+}
+
 fn print_table(report: &Report) {
     println!("device: {}", report.device);
     println!("driver: {}", report.driver);
     println!("cpu:    {} ({} threads)", report.cpu, report.threads);
+    if let (Some(b), Some(a)) = (report.load_before, report.load_after) {
+        println!(
+            "load:   {:.2} before, {:.2} after (1-minute load average)",
+            b[0], a[0]
+        );
+    }
     println!();
     println!(
-        "| {:<13} | {:>11} | {:<12} | {:>10} | {:>8} | {:>6} | {:>8} | {:>8} | {:>10} |",
+        "| {:<13} | {:>11} | {:<13} | {:>10} | {:>8} | {:>6} | {:>8} | {:>8} | {:>10} |",
         "op", "n", "path", "median ms", "Mpts/s", "GB/s", "vs glam", "% memcpy", "max err"
     );
     println!(
@@ -676,7 +797,7 @@ fn print_table(report: &Report) {
             .map(|e| format!("{e:.2e}"))
             .unwrap_or_else(|| "-".into());
         println!(
-            "| {:<13} | {:>11} | {:<12} | {:>10.2} | {:>8.1} | {:>6.2} | {:>8} | {:>8} | {:>10} |",
+            "| {:<13} | {:>11} | {:<13} | {:>10.2} | {:>8.1} | {:>6.2} | {:>8} | {:>8} | {:>10} |",
             r.op,
             r.n,
             r.path,
@@ -696,10 +817,17 @@ fn print_table(report: &Report) {
 
 /// Runs `vkxform bench`.
 pub fn run(args: &BenchArgs) -> CliResult {
-    let sizes = parse_sizes(&args.n)?;
+    let sizes = if args.sweep {
+        let max = parse_sizes(&args.max_n)?.into_iter().max().unwrap_or(1);
+        crate::sweep::sizes(max)
+    } else {
+        parse_sizes(&args.n)?
+    };
     let ops = scenarios(&args.op)?;
     let names: Vec<&str> = ops.iter().map(|s| s.name).collect();
-    check_memory(&names, &sizes)?;
+    if !args.sweep {
+        check_memory(&names, &sizes)?;
+    }
     let json = match &args.json {
         Some(path) => Some((
             path,
@@ -710,26 +838,34 @@ pub fn run(args: &BenchArgs) -> CliResult {
     let runs = usize::try_from(args.runs).unwrap_or(usize::MAX);
     let gpu = Gpu::with_options(crate::gpu_options(args.device.as_deref())?)?;
     let info = gpu.device_info();
+    let load_before = load_average();
     let bar = ProgressBar::new((ops.len() * sizes.len()) as u64);
     bar.set_style(
         ProgressStyle::with_template("{spinner} [{elapsed}] {bar:30} {pos}/{len} {msg}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     let mut rows = Vec::new();
-    for op in &ops {
-        for &n in &sizes {
-            bar.set_message(format!("{} n={n}", op.name));
-            (op.run)(&gpu, n, runs, &mut rows)?;
-            bar.inc(1);
+    let mut sweep = Vec::new();
+    if args.sweep {
+        let max = sizes.last().copied().unwrap_or(1);
+        sweep = crate::sweep::run(&gpu, &ops, max, runs, &mut rows, &args.plots, &bar)?;
+    } else {
+        for op in &ops {
+            for &n in &sizes {
+                bar.set_message(format!("{} n={n}", op.name));
+                (op.run)(&gpu, n, runs, &mut rows)?;
+                bar.inc(1);
+            }
         }
     }
     bar.finish_and_clear();
     let report = Report {
         device: format!(
-            "{} ({}, {:?} shaders, {} memory)",
+            "{} ({}, {:?} shaders, {:?}, {} memory)",
             info.name,
             info.device_type,
             gpu.shader_variant(),
+            gpu.access_path(),
             if gpu.uses_direct_memory() {
                 "direct"
             } else {
@@ -741,11 +877,30 @@ pub fn run(args: &BenchArgs) -> CliResult {
             info.driver_name.as_deref().unwrap_or("?"),
             info.driver_info.as_deref().unwrap_or("")
         ),
+        driver_name: info.driver_name.clone().unwrap_or_default(),
+        driver_version: info.driver_info.clone().unwrap_or_default(),
+        access: format!("{:?}", gpu.access_path()),
         cpu: cpu_name(),
         threads: rayon::current_num_threads(),
+        load_before,
+        load_after: load_average(),
         results: rows,
+        sweep,
     };
     print_table(&report);
+    for s in &report.sweep {
+        println!(
+            "sweep {}: resident beats glam_1t from n = {}, glam_rayon from n = {}; plain beats glam_1t from n = {}; slope above {:.2}",
+            s["op"].as_str().unwrap_or(""),
+            s["gpu_resident_beats_glam_1t_from"],
+            s["gpu_resident_beats_glam_rayon_from"],
+            s["gpu_plain_beats_glam_1t_from"],
+            s["gpu_resident_slope_above_crossover"].as_f64().unwrap_or(f64::NAN)
+        );
+    }
+    if args.sweep {
+        println!("plots: {}", args.plots.display());
+    }
     if let Some((path, mut file)) = json {
         use std::io::Write as _;
         file.write_all(serde_json::to_string_pretty(&report)?.as_bytes())

@@ -2,8 +2,11 @@
 
 mod apply;
 mod bench;
+mod bench_layouts;
 mod info;
+mod plot;
 mod signals;
+mod sweep;
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use std::process::ExitCode;
