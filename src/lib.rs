@@ -29,6 +29,12 @@
 //! - [`quat`]: rotations, rigid transforms, products, inverses, axis-angle, matrices.
 //! - [`interpolate`], [`sample`] and [`tracks`]: SLERP/NLERP of pairs and sampling of keyframe
 //!   tracks and poses.
+//! - [`coords`]: Cartesian, cylindrical and spherical coordinates (ISO 80000-2).
+//! - [`vectors`]: dot and cross products, normalisation, lengths, projections.
+//! - [`axes`] and the `convert_axes*` operations: axis conventions (glTF, Blender, Unity,
+//!   Unreal, ROS...) and handedness; [`basis`]: change of basis between child and parent.
+//! - [`local_origin`]: f64 points (UTM-sized coordinates) through the f32 device without
+//!   losing millimetres.
 //! - [`GpuBuffer`]: data that stays on the device; every operation has a `_buf` form.
 //!   [`GpuTracks`] keeps keyframe tracks on the device between samplings.
 //! - [`cpu`]: the same operations with glam (one thread and rayon), f64 references and bounds.
@@ -46,6 +52,8 @@
 
 #![warn(missing_docs)]
 
+pub mod axes;
+pub mod basis;
 mod context;
 pub mod cpu;
 mod error;
@@ -58,6 +66,7 @@ mod resident;
 pub mod row_vector;
 pub mod tracks;
 
+pub use axes::{Axes, AxisChange, Handedness};
 pub use context::{
     choose_device, enumerate_devices, parse_size, Choice, DeviceInfo, DeviceSelector, Gpu, GpuOptions,
     HeapInfo, MemoryStats, MemoryStrategy, Severity, ShaderVariant, ValidationMessage, DEFAULT_LOCAL_SIZE,
@@ -65,7 +74,8 @@ pub use context::{
 };
 pub use error::{Error, Result, INSTALL_HINT};
 pub use ops::affine::AFFINE_TOLERANCE;
-pub use ops::{affine, interpolate, quat, sample, Operation, OPERATIONS};
+pub use ops::local_origin::{LocalOrigin, LocalOriginTransform};
+pub use ops::{affine, coords, interpolate, local_origin, quat, sample, vectors, Operation, OPERATIONS};
 pub use resident::{GpuBuffer, GpuTracks};
 pub use tracks::{
     Extrapolation, Interpolation, RotationTracks, SampleOptions, Tracks, TransformTracks, Vec3Tracks,

@@ -112,6 +112,19 @@ impl Tracks<Vec3> {
     }
 }
 
+impl<K: Copy> Tracks<K> {
+    /// The same tracks with every key replaced by `f(key)`, times unchanged. For maps that
+    /// keep the channel's invariants (finite keys; unit quaternions with neighbours in the same
+    /// hemisphere, as an axis conversion does).
+    pub(crate) fn map_keys(&self, f: impl FnMut(&K) -> K) -> Self {
+        Self {
+            offsets: self.offsets.clone(),
+            times: self.times.clone(),
+            keys: self.keys.iter().map(f).collect(),
+        }
+    }
+}
+
 impl<K> Tracks<K> {
     /// Number of tracks.
     pub fn len(&self) -> usize {

@@ -103,6 +103,9 @@ pub mod bound {
     }
 }
 
+pub mod coords;
+pub mod local_origin;
 pub mod quat;
 pub mod sample;
 pub mod slerp;
+pub mod vectors;

@@ -6,10 +6,14 @@
 //! [`OPERATIONS`] lists them all; pipelines, tests and the benchmark walk that list.
 
 pub mod affine;
+pub mod axes;
+pub mod coords;
 pub(crate) mod forms;
 pub mod interpolate;
+pub mod local_origin;
 pub mod quat;
 pub mod sample;
+pub mod vectors;
 
 use crate::exec::spec::KernelSpec;
 pub use forms::Operation;
@@ -36,6 +40,24 @@ pub const OPERATIONS: &[Operation] = &[
     sample::SAMPLE_UPLOADED_TRACKS,
     sample::SAMPLE_UPLOADED_POSES,
     sample::SAMPLE_TRACKS_AT,
+    coords::CARTESIAN_TO_CYLINDRICAL,
+    coords::CYLINDRICAL_TO_CARTESIAN,
+    coords::CARTESIAN_TO_SPHERICAL,
+    coords::SPHERICAL_TO_CARTESIAN,
+    vectors::DOT_EACH,
+    vectors::CROSS_EACH,
+    vectors::NORMALIZE_EACH,
+    vectors::NORMALIZE_OR_ZERO_EACH,
+    vectors::LENGTH_EACH,
+    vectors::PROJECTION_LENGTH_EACH,
+    axes::CONVERT_AXES,
+    axes::CONVERT_AXES_QUATS,
+    axes::CONVERT_AXES_MAT4,
+    local_origin::TRANSFORM_POINTS_F64,
+    local_origin::TRANSFORM_POINTS_F64_EACH,
+    local_origin::ROTATE_VECTORS_F64,
+    local_origin::ROTATE_VECTORS_F64_EACH,
+    local_origin::TRANSFORM_POINTS_RIGID_F64_EACH,
 ];
 
 /// Every kernel the operations use, once each.
