@@ -345,37 +345,52 @@ impl AxisChange {
 
     /// P c for a point, a vector or a normal (all convert alike).
     pub fn convert_vec3(&self, c: Vec3) -> Vec3 {
-        let s = self.signs();
-        Vec3::new(
-            s[0] * c[self.perm[0] as usize],
-            s[1] * c[self.perm[1] as usize],
-            s[2] * c[self.perm[2] as usize],
-        )
+        let k = |i: usize| negated(self.negate[i], c[self.perm[i] as usize]);
+        Vec3::new(k(0), k(1), k(2))
     }
 
     /// P c in f64.
     pub fn convert_dvec3(&self, c: DVec3) -> DVec3 {
-        let s = self.signs().map(f64::from);
-        DVec3::new(
-            s[0] * c[self.perm[0] as usize],
-            s[1] * c[self.perm[1] as usize],
-            s[2] * c[self.perm[2] as usize],
-        )
+        let k = |i: usize| {
+            let x = c[self.perm[i] as usize];
+            if self.negate[i] {
+                -x
+            } else {
+                x
+            }
+        };
+        DVec3::new(k(0), k(1), k(2))
     }
 
     /// The same rotation in the other convention: (det P · P v, w) for q = (v, w). Its matrix
     /// is P R P^T.
     pub fn convert_quat(&self, q: Quat) -> Quat {
-        let v = self.convert_vec3(Vec3::new(q.x, q.y, q.z)) * self.determinant();
+        let v = self.convert_vec3(Vec3::new(q.x, q.y, q.z));
+        let v = if self.flips_handedness() { -v } else { v };
         Quat::from_xyzw(v.x, v.y, v.z, q.w)
     }
 
     /// P M P^-1 for any 4x4 matrix in the column-vector convention: the same transform,
     /// taking and giving coordinates of the other convention.
     pub fn convert_mat4(&self, m: &Mat4) -> Mat4 {
-        let p = self.to_mat4();
-        // Exact: every entry of the result is one entry of m, possibly negated.
-        p * *m * p.transpose()
+        // Entry (r, c) is s_r s_c m[perm_r][perm_c] (perm and signs extended by 3 and +1): a
+        // move and a sign, exact for every value, where a product with P would turn -0 into
+        // +0 and infinities into NaN.
+        let p = [
+            self.perm[0] as usize,
+            self.perm[1] as usize,
+            self.perm[2] as usize,
+            3,
+        ];
+        let n = [self.negate[0], self.negate[1], self.negate[2], false];
+        let cols = m.to_cols_array_2d();
+        let mut out = [[0.0f32; 4]; 4];
+        for (c, col) in out.iter_mut().enumerate() {
+            for (r, x) in col.iter_mut().enumerate() {
+                *x = negated(n[r] != n[c], cols[p[c]][p[r]]);
+            }
+        }
+        Mat4::from_cols_array_2d(&out)
     }
 
     /// A scale vector in the other convention: P diag(s) P^T = diag(s permuted), no signs.
@@ -422,6 +437,15 @@ impl AxisChange {
             self.convert_scale_tracks(tracks.scales()),
         )
         .unwrap_or_else(|_| unreachable!("the channels keep their track counts"))
+    }
+}
+
+/// `-x` where `negate` (a sign-bit flip, exact for NaN too), else `x`.
+fn negated(negate: bool, x: f32) -> f32 {
+    if negate {
+        -x
+    } else {
+        x
     }
 }
 

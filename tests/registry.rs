@@ -4,12 +4,14 @@
 mod common;
 
 use common::*;
-use glam::{Mat3, Mat4, Quat, Vec3, Vec4};
+use glam::{DMat4, DQuat, DVec3, Mat3, Mat4, Quat, Vec3, Vec4};
 use rand::Rng;
 use std::collections::BTreeSet;
-use vkxform::cpu::{quat as cq, sample as cs, slerp as csl};
+use vkxform::cpu::{
+    coords as cc, local_origin as clo, quat as cq, sample as cs, slerp as csl, vectors as cv,
+};
 use vkxform::{
-    cpu, Error, Gpu, GpuOptions, MemoryStrategy, RotationTracks, SampleOptions, ShaderVariant,
+    cpu, Axes, Error, Gpu, GpuOptions, MemoryStrategy, RotationTracks, SampleOptions, ShaderVariant,
     TransformTracks, Vec3Tracks, OPERATIONS,
 };
 
@@ -65,6 +67,26 @@ macro_rules! forms {
         $buf.unwrap();
         assert!($dst.read().unwrap() == plain, "{}_buf differs", $name);
         seen.insert(concat!($name, "_buf"));
+        plain
+    }};
+}
+
+/// Runs the plain, `_into` and `_in_place` forms of an operation without a `_buf` form (the
+/// f64 path, which works on host slices), checks they agree and returns the result.
+macro_rules! host_forms {
+    ($seen:expr, $name:literal, plain: $plain:expr, into: |$o:ident| $into:expr,
+     in_place: ($t:ident = $init:expr) => $ip:expr) => {{
+        let seen = $seen.entry($name).or_default();
+        let plain = $plain.unwrap();
+        seen.insert($name);
+        let mut $o = vec![Default::default(); plain.len()];
+        $into.unwrap();
+        assert!($o == plain, "{}_into differs from {}", $name, $name);
+        seen.insert(concat!($name, "_into"));
+        let mut $t = $init;
+        $ip.unwrap();
+        assert!($t == plain, "{}_in_place differs", $name);
+        seen.insert(concat!($name, "_in_place"));
         plain
     }};
 }
@@ -266,6 +288,177 @@ fn all_operations(gpu: &Gpu, seen: &mut Seen) {
         into: |o| gpu.sample_tracks_at_into(&rt, &track, &time, opts, &mut o),
         buf: |dst| gpu.sample_tracks_at_buf(&rt, &btrack, &btime, opts, &mut dst));
     assert!(quat_rel(&got, &cs::sample_tracks_at(&rt, &track, &time, opts).unwrap()) < 2e-6);
+    coordinate_cases(gpu, seen, &p, &bp);
+    vector_cases(gpu, seen, &p, &bp);
+    axes_cases(gpu, seen, &p, &bp, &qs, &bqs, &ms, &bms);
+    f64_cases(gpu, seen, &p, &qs);
+}
+
+/// Angles compare on the circle; lengths relative to the larger magnitude.
+fn angle_rel(a: &[Vec3], b: &[Vec3]) -> f32 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| {
+            let d = (*x - *y).abs();
+            let phi = d.z.min(std::f32::consts::TAU - d.z);
+            (d.x / x.x.abs().max(1.0)).max(d.y).max(phi)
+        })
+        .fold(0.0, f32::max)
+}
+
+fn coordinate_cases(gpu: &Gpu, seen: &mut Seen, p: &[Vec3], bp: &vkxform::GpuBuffer<'_, Vec3>) {
+    let got = forms!(seen, "cartesian_to_spherical", gpu, plain: gpu.cartesian_to_spherical(p),
+        into: |o| gpu.cartesian_to_spherical_into(p, &mut o),
+        in_place: (d = p.to_vec()) => gpu.cartesian_to_spherical_in_place(&mut d),
+        buf: |dst| gpu.cartesian_to_spherical_buf(bp, &mut dst));
+    assert!(angle_rel(&got, &cc::cartesian_to_spherical(p)) < 1e-6);
+    let bs = gpu.buffer_from(&got).unwrap();
+    let back = forms!(seen, "spherical_to_cartesian", gpu, plain: gpu.spherical_to_cartesian(&got),
+        into: |o| gpu.spherical_to_cartesian_into(&got, &mut o),
+        in_place: (d = got.clone()) => gpu.spherical_to_cartesian_in_place(&mut d),
+        buf: |dst| gpu.spherical_to_cartesian_buf(&bs, &mut dst));
+    assert!(max_rel(floats(&back), floats(p)) < 1e-5);
+    let got = forms!(seen, "cartesian_to_cylindrical", gpu, plain: gpu.cartesian_to_cylindrical(p),
+        into: |o| gpu.cartesian_to_cylindrical_into(p, &mut o),
+        in_place: (d = p.to_vec()) => gpu.cartesian_to_cylindrical_in_place(&mut d),
+        buf: |dst| gpu.cartesian_to_cylindrical_buf(bp, &mut dst));
+    let want = cc::cartesian_to_cylindrical(p);
+    assert!(got
+        .iter()
+        .zip(&want)
+        .all(|(a, b)| (a.x - b.x).abs() <= 1e-5 * b.x.max(1.0) && (a.y - b.y).abs() < 1e-6 && a.z == b.z));
+    let bc = gpu.buffer_from(&got).unwrap();
+    let back = forms!(seen, "cylindrical_to_cartesian", gpu, plain: gpu.cylindrical_to_cartesian(&got),
+        into: |o| gpu.cylindrical_to_cartesian_into(&got, &mut o),
+        in_place: (d = got.clone()) => gpu.cylindrical_to_cartesian_in_place(&mut d),
+        buf: |dst| gpu.cylindrical_to_cartesian_buf(&bc, &mut dst));
+    assert!(max_rel(floats(&back), floats(p)) < 1e-5);
+}
+
+fn vector_cases(gpu: &Gpu, seen: &mut Seen, p: &[Vec3], bp: &vkxform::GpuBuffer<'_, Vec3>) {
+    let q: Vec<Vec3> = p.iter().map(|v| Vec3::new(v.y, -v.z, v.x + 1.0)).collect();
+    let bq = gpu.buffer_from(&q).unwrap();
+    let got: Vec<f32> = forms!(seen, "dot_each", gpu, plain: gpu.dot_each(p, &q),
+        into: |o| gpu.dot_each_into(p, &q, &mut o),
+        buf: |dst| gpu.dot_each_buf(bp, &bq, &mut dst));
+    assert!(max_rel(&got, &cv::dot_each(p, &q).unwrap()) < 1e-4);
+    let got = forms!(seen, "cross_each", gpu, plain: gpu.cross_each(p, &q),
+        into: |o| gpu.cross_each_into(p, &q, &mut o),
+        in_place: (d = p.to_vec()) => gpu.cross_each_in_place(&mut d, &q),
+        buf: |dst| gpu.cross_each_buf(bp, &bq, &mut dst));
+    assert!(max_rel(floats(&got), floats(&cv::cross_each(p, &q).unwrap())) < 1e-4);
+    let got = forms!(seen, "normalize_each", gpu, plain: gpu.normalize_each(p),
+        into: |o| gpu.normalize_each_into(p, &mut o),
+        in_place: (d = p.to_vec()) => gpu.normalize_each_in_place(&mut d),
+        buf: |dst| gpu.normalize_each_buf(bp, &mut dst));
+    assert!(max_rel(floats(&got), floats(&cv::normalize_each(p).unwrap())) < 1e-6);
+    let got = forms!(seen, "normalize_or_zero_each", gpu, plain: gpu.normalize_or_zero_each(p),
+        into: |o| gpu.normalize_or_zero_each_into(p, &mut o),
+        in_place: (d = p.to_vec()) => gpu.normalize_or_zero_each_in_place(&mut d),
+        buf: |dst| gpu.normalize_or_zero_each_buf(bp, &mut dst));
+    assert!(max_rel(floats(&got), floats(&cv::normalize_or_zero_each(p))) < 1e-6);
+    let got: Vec<f32> = forms!(seen, "length_each", gpu, plain: gpu.length_each(p),
+        into: |o| gpu.length_each_into(p, &mut o),
+        buf: |dst| gpu.length_each_buf(bp, &mut dst));
+    assert!(max_rel(&got, &cv::length_each(p)) < 1e-6);
+    let got: Vec<f32> = forms!(seen, "projection_length_each", gpu, plain: gpu.projection_length_each(p, &q),
+        into: |o| gpu.projection_length_each_into(p, &q, &mut o),
+        buf: |dst| gpu.projection_length_each_buf(bp, &bq, &mut dst));
+    assert!(max_rel(&got, &cv::projection_length_each(p, &q).unwrap()) < 1e-4);
+}
+
+#[allow(clippy::too_many_arguments)]
+fn axes_cases(
+    gpu: &Gpu,
+    seen: &mut Seen,
+    p: &[Vec3],
+    bp: &vkxform::GpuBuffer<'_, Vec3>,
+    qs: &[Quat],
+    bqs: &vkxform::GpuBuffer<'_, Quat>,
+    ms: &[Mat4],
+    bms: &vkxform::GpuBuffer<'_, Mat4>,
+) {
+    let c = Axes::RIGHT_Y_UP.to(&Axes::LEFT_Z_UP);
+    let got = forms!(seen, "convert_axes", gpu, plain: gpu.convert_axes(&c, p),
+        into: |o| gpu.convert_axes_into(&c, p, &mut o),
+        in_place: (d = p.to_vec()) => gpu.convert_axes_in_place(&c, &mut d),
+        buf: |dst| gpu.convert_axes_buf(&c, bp, &mut dst));
+    assert!(got.iter().zip(p).all(|(g, v)| *g == c.convert_vec3(*v)));
+    let got = forms!(seen, "convert_axes_quats", gpu, plain: gpu.convert_axes_quats(&c, qs),
+        into: |o| gpu.convert_axes_quats_into(&c, qs, &mut o),
+        in_place: (d = qs.to_vec()) => gpu.convert_axes_quats_in_place(&c, &mut d),
+        buf: |dst| gpu.convert_axes_quats_buf(&c, bqs, &mut dst));
+    assert!(got.iter().zip(qs).all(|(g, q)| *g == c.convert_quat(*q)));
+    let got = forms!(seen, "convert_axes_mat4", gpu, plain: gpu.convert_axes_mat4(&c, ms),
+        into: |o| gpu.convert_axes_mat4_into(&c, ms, &mut o),
+        in_place: (d = ms.to_vec()) => gpu.convert_axes_mat4_in_place(&c, &mut d),
+        buf: |dst| gpu.convert_axes_mat4_buf(&c, bms, &mut dst));
+    assert!(got.iter().zip(ms).all(|(g, m)| *g == c.convert_mat4(m)));
+}
+
+/// The origin the f64 path picks for `p` (one block: the bounding box's centre).
+fn block_origin(p: &[DVec3]) -> DVec3 {
+    let (lo, hi) = p
+        .iter()
+        .fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), q| {
+            (lo.min(*q), hi.max(*q))
+        });
+    (lo + hi) * 0.5
+}
+
+/// Largest |got - want| / bound of the f64 path under per-point matrices `m`.
+fn f64_err(m: impl Fn(usize) -> DMat4, p: &[DVec3], got: &[DVec3]) -> f64 {
+    let o = block_origin(p);
+    (0..p.len())
+        .map(|i| {
+            let mi = m(i);
+            let want = clo::transform_point(&mi, p[i]);
+            ((got[i] - want).abs() / clo::bound(&mi, p[i] - o, o)).max_element()
+        })
+        .fold(0.0, f64::max)
+}
+
+/// Largest |got - want| / bound of the f64 rotation forms.
+fn f64_rot_err(q: impl Fn(usize) -> DQuat, t: &[DVec3], p: &[DVec3], got: &[DVec3]) -> f64 {
+    let o = block_origin(p);
+    (0..p.len())
+        .map(|i| {
+            let ti = t.get(i).copied().unwrap_or(DVec3::ZERO);
+            let want = clo::rotate(q(i), p[i], ti);
+            (got[i] - want).abs().max_element() / clo::rotation_bound(p[i] - o, o, ti)
+        })
+        .fold(0.0, f64::max)
+}
+
+fn f64_cases(gpu: &Gpu, seen: &mut Seen, p: &[Vec3], qs: &[Quat]) {
+    let base = DVec3::new(637_000.0, 5_200_000.0, 100.0);
+    let dp: Vec<DVec3> = p.iter().map(|v| base + v.as_dvec3()).collect();
+    let m = DMat4::from_rotation_translation(DQuat::from_rotation_z(0.4), DVec3::new(-637_000.0, 12.5, 3.0));
+    let got = host_forms!(seen, "transform_points_f64", plain: gpu.transform_points_f64(&m, &dp),
+        into: |o| gpu.transform_points_f64_into(&m, &dp, &mut o),
+        in_place: (d = dp.clone()) => gpu.transform_points_f64_in_place(&m, &mut d));
+    assert!(f64_err(|_| m, &dp, &got) <= 1.0);
+    let ms: Vec<DMat4> = (0..dp.len())
+        .map(|i| m * DMat4::from_rotation_x(i as f64 * 1e-3))
+        .collect();
+    let got = host_forms!(seen, "transform_points_f64_each", plain: gpu.transform_points_f64_each(&ms, &dp),
+        into: |o| gpu.transform_points_f64_each_into(&ms, &dp, &mut o),
+        in_place: (d = dp.clone()) => gpu.transform_points_f64_each_in_place(&ms, &mut d));
+    assert!(f64_err(|i| ms[i], &dp, &got) <= 1.0);
+    let dq = qs[0].as_dquat();
+    let got = host_forms!(seen, "rotate_vectors_f64", plain: gpu.rotate_vectors_f64(dq, &dp),
+        into: |o| gpu.rotate_vectors_f64_into(dq, &dp, &mut o),
+        in_place: (d = dp.clone()) => gpu.rotate_vectors_f64_in_place(dq, &mut d));
+    assert!(f64_rot_err(|_| dq, &[], &dp, &got) <= 1.0);
+    let dqs: Vec<DQuat> = qs.iter().map(|q| q.as_dquat()).collect();
+    let got = host_forms!(seen, "rotate_vectors_f64_each", plain: gpu.rotate_vectors_f64_each(&dqs, &dp),
+        into: |o| gpu.rotate_vectors_f64_each_into(&dqs, &dp, &mut o),
+        in_place: (d = dp.clone()) => gpu.rotate_vectors_f64_each_in_place(&dqs, &mut d));
+    assert!(f64_rot_err(|i| dqs[i], &[], &dp, &got) <= 1.0);
+    let got = host_forms!(seen, "transform_points_rigid_f64_each", plain: gpu.transform_points_rigid_f64_each(&dqs, &dp, &dp),
+        into: |o| gpu.transform_points_rigid_f64_each_into(&dqs, &dp, &dp, &mut o),
+        in_place: (d = dp.clone()) => gpu.transform_points_rigid_f64_each_in_place(&dqs, &dp, &mut d));
+    assert!(f64_rot_err(|i| dqs[i], &dp, &dp, &got) <= 1.0);
 }
 
 /// A bad element in the imported head and in the copied tail, named alike by every form.
@@ -328,6 +521,21 @@ fn bad_elements(gpu: &Gpu) {
             into: |o| gpu.nlerp_each_into(&qs, &qb, &t, &mut o),
             in_place: (d = qs.clone()) => gpu.nlerp_each_in_place(&mut d, &qb, &t),
             buf: |dst| gpu.nlerp_each_buf(&bqs, &bqb, &bt, &mut dst));
+        let mut v = p.clone();
+        v[at] = Vec3::ZERO;
+        let bv = gpu.buffer_from(&v).unwrap();
+        bad!(("v", Some(at)), "normalize_each", gpu, plain: gpu.normalize_each(&v),
+            into: |o| gpu.normalize_each_into(&v, &mut o),
+            in_place: (d = v.clone()) => gpu.normalize_each_in_place(&mut d),
+            buf: |dst| gpu.normalize_each_buf(&bv, &mut dst));
+        bad!(("u", Some(at)), "projection_length_each", gpu, plain: gpu.projection_length_each(&p, &v),
+            into: |o: Vec<f32>| gpu.projection_length_each_into(&p, &v, &mut o),
+            buf: |dst| gpu.projection_length_each_buf(&bp, &bv, &mut dst));
+        let c = Axes::RIGHT_Z_UP.to(&Axes::LEFT_Y_UP);
+        bad!(("q", Some(at)), "convert_axes_quats", gpu, plain: gpu.convert_axes_quats(&c, &qs),
+            into: |o| gpu.convert_axes_quats_into(&c, &qs, &mut o),
+            in_place: (d = qs.clone()) => gpu.convert_axes_quats_in_place(&c, &mut d),
+            buf: |dst| gpu.convert_axes_quats_buf(&c, &bqs, &mut dst));
         let (rt, _) = tracks(9, 5, 4);
         let mut track = vec![1u32; N];
         track[at] = 5;

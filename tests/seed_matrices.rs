@@ -5,7 +5,7 @@ mod common;
 
 use common::*;
 use glam::{Mat4, Vec3};
-use vkxform::{cpu, row_vector};
+use vkxform::{basis, cpu, row_vector};
 
 fn t_matrix(tx: f32, ty: f32, tz: f32) -> [[f32; 4]; 4] {
     [
@@ -55,16 +55,6 @@ fn rz_matrix(gamma: f32) -> [[f32; 4]; 4] {
     ]
 }
 
-/// M_{C->P} = [i_C 0; j_C 0; k_C 0; t_C 1].
-fn child_to_parent(i: Vec3, j: Vec3, k: Vec3, t: Vec3) -> [[f32; 4]; 4] {
-    [
-        [i.x, i.y, i.z, 0.0],
-        [j.x, j.y, j.z, 0.0],
-        [k.x, k.y, k.z, 0.0],
-        [t.x, t.y, t.z, 1.0],
-    ]
-}
-
 /// Each of the text's matrices with the glam constructor that must equal it byte for byte.
 fn cases() -> Vec<(&'static str, [[f32; 4]; 4], Mat4)> {
     let (i, j, k) = (
@@ -87,10 +77,16 @@ fn cases() -> Vec<(&'static str, [[f32; 4]; 4], Mat4)> {
         ("Rx", rx_matrix(0.7), Mat4::from_rotation_x(0.7)),
         ("Ry", ry_matrix(-1.1), Mat4::from_rotation_y(-1.1)),
         ("Rz", rz_matrix(2.3), Mat4::from_rotation_z(2.3)),
+        // M_C->P = [i_C 0; j_C 0; k_C 0; t_C 1], as the text prints it, against the library's.
         (
             "M_C->P",
-            child_to_parent(i, j, k, t),
-            Mat4::from_cols(i.extend(0.0), j.extend(0.0), k.extend(0.0), t.extend(1.0)),
+            [
+                [i.x, i.y, i.z, 0.0],
+                [j.x, j.y, j.z, 0.0],
+                [k.x, k.y, k.z, 0.0],
+                [t.x, t.y, t.z, 1.0],
+            ],
+            basis::child_to_parent(i, j, k, t),
         ),
     ]
 }

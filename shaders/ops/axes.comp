@@ -2,7 +2,8 @@
 // Axis conversions by a signed permutation P: component k of the result is sign[k] times
 // component perm[k] of the input. Points, vectors and normals: P c. Quaternions: the host pushes
 // det P * sign, so the vector part becomes det P * P v and w stays. Matrices: P M P^T, every entry
-// one entry of M with both signs applied. Exact for every value (NaN, infinity, -0 included);
+// one entry of M with both signs applied. Exact for every value (NaN, infinity, -0 included:
+// negation flips the sign bit);
 // zero or non-finite quaternions are reported (check 0).
 #extension GL_GOOGLE_include_directive : require
 #include "common.glsl"
@@ -17,8 +18,14 @@ layout(push_constant) uniform Push {
 // 0: xyz items, 1: quaternions, 2: 4x4 matrices.
 layout(constant_id = 1) const uint KIND = 0u;
 
+// x negated where s < 0: a sign-bit flip (OpFNegate), so even a NaN's sign is exact, where a
+// product with -1 leaves it to the hardware.
+float signed(float s, float x) {
+    return s < 0.0 ? -x : x;
+}
+
 vec3 permute(vec3 v) {
-    return vec3(pc.sign.x * v[pc.perm.x], pc.sign.y * v[pc.perm.y], pc.sign.z * v[pc.perm.z]);
+    return vec3(signed(pc.sign.x, v[pc.perm.x]), signed(pc.sign.y, v[pc.perm.y]), signed(pc.sign.z, v[pc.perm.z]));
 }
 
 vec4 permute_quat(uint i, vec4 q) {
@@ -33,7 +40,8 @@ vec4 permute_column(mat4 m, uint c) {
     uvec4 p = uvec4(pc.perm.xyz, 3u);
     vec4 s = vec4(pc.sign.xyz, 1.0);
     vec4 col = m[p[c]];
-    return s[c] * vec4(s.x * col[p.x], s.y * col[p.y], s.z * col[p.z], col.w);
+    return vec4(signed(s[c] * s.x, col[p.x]), signed(s[c] * s.y, col[p.y]), signed(s[c] * s.z, col[p.z]),
+                signed(s[c], col.w));
 }
 
 #ifdef VARIANT_WIDE

@@ -28,3 +28,12 @@ pub fn bound(m: &DMat4, d: DVec3, o: DVec3) -> DVec3 {
     let origin = c0 * o.x.abs() + c1 * o.y.abs() + c2 * o.z.abs() + m.w_axis.truncate().abs();
     offset * (4.0 * f64::from(f32::EPSILON)) + origin * (4.0 * f64::EPSILON) + DVec3::splat(1e-30)
 }
+
+/// Per-component bound of a result of the f64 rotation forms (`rotate_vectors_f64*`,
+/// `transform_points_rigid_f64_each`) for a point at offset `d` from its block's origin `o`,
+/// translated by `t`: the device's quaternion rotation (`16 eps |d|`,
+/// [`crate::cpu::quat::bound::rotate`]) plus the offset's and the quaternion's rounding to f32,
+/// plus the f64 rounding of q o q^-1 + t.
+pub fn rotation_bound(d: DVec3, o: DVec3, t: DVec3) -> f64 {
+    18.0 * f64::from(f32::EPSILON) * d.length() + 8.0 * f64::EPSILON * (o.length() + t.length()) + 1e-30
+}

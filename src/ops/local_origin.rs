@@ -12,8 +12,9 @@
 //! 3. the host adds the f64-transformed origin back: p'_i = L d_i + M o.
 //!
 //! The error is relative to the offsets, not to |p|: per component about
-//! `4 eps sum_j |L_kj| |d_j|` ([`crate::cpu::local_origin::bound`]), where eps = 2^-23 and
-//! d the distance from the block's origin. For a block spanning 200 m (|d| up to 100 m per
+//! `4 eps sum_j |L_kj| |d_j|` for the matrix forms ([`crate::cpu::local_origin::bound`]) and
+//! `18 eps |d|` for the rotations ([`crate::cpu::local_origin::rotation_bound`]), where
+//! eps = 2^-23 and d is the offset from the block's origin. For a block spanning 200 m (|d| up to 100 m per
 //! axis) under a rotation that is below 0.09 mm whatever the coordinates' size; measured below
 //! 0.03 mm at x ~ 6.4e5 and y ~ 1e7 (`tests/local_origin.rs`). The translation, however
 //! large, is exact to f64.
