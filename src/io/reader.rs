@@ -56,6 +56,8 @@ pub(crate) trait FormatReader: Send {
     fn positions(&self) -> &CoordBuf;
     /// Writes the chunk just read in the input's own format.
     fn write_chunk(&mut self, out: &mut Writer) -> Result<(), FormatError>;
+    /// Writes faces with their vertex order reversed (formats with faces).
+    fn set_reverse_faces(&mut self, _on: bool) {}
 }
 
 /// An open point file: its header read, its items handed out in chunks of bounded size.
@@ -121,6 +123,17 @@ impl Reader {
     /// What the header says.
     pub fn info(&self) -> &FileInfo {
         self.fmt.info()
+    }
+
+    /// With `on`, a same-format [`transcode`] writes every PLY face with its vertex order
+    /// reversed, so that faces keep pointing outward under a transform that flips handedness
+    /// (det < 0). The `face` element's `vertex_indices` (or `vertex_index`) list is reversed,
+    /// and so is every other list of the face whose length is a whole multiple of the corner
+    /// count (per-corner data such as `texcoord`), corner by corner; the rest of each record
+    /// stays byte for byte. Other elements (e.g. `tristrips`) keep their order. No effect on
+    /// formats without faces.
+    pub fn reverse_faces(&mut self, on: bool) {
+        self.fmt.set_reverse_faces(on);
     }
 
     /// The next chunk, or `None` after the last one (the whole input then has been read and

@@ -1,15 +1,16 @@
 //! `vkxform apply`: transform every point of a PLY, NPY or xyz32 file on the GPU.
 //!
-//! The transform options are composed, in command-line order, into one affine glam `Mat4`
-//! (column-vector convention, p' = M p: applying A then B is `B * A`). IN is opened once and
-//! streamed through [`io::transcode`] in chunks; each chunk's positions (and PLY normals) are
-//! transformed on the device, a PLY camera pose on the CPU, and the output is written to a
-//! temporary file that replaces OUT only on success.
+//! The transform options are composed, in command-line order and in f64, into one affine
+//! glam `DMat4` (column-vector convention, p' = M p: applying A then B is `B * A`). IN is
+//! opened once and streamed through [`io::transcode`] in chunks; each chunk goes through
+//! [`ChunkTransform`] (f32 chunks on the device, double chunks through the f64 local-origin
+//! path), and the output is written to a temporary file that replaces OUT only on success.
 
+use crate::coords::{parse_axes, parse_origin, ChunkTransform, Conversion};
 use crate::signals::Stop;
 use crate::CliResult;
 use clap::{ArgMatches, Args};
-use glam::{Mat4, Quat, Vec3, Vec4};
+use glam::{DMat4, DQuat, DVec3, DVec4};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressState, ProgressStyle};
 use std::error::Error;
 use std::io::IsTerminal;
@@ -17,7 +18,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 use vkxform::io::{self, Arithmetic, Chunk, ChunkKind, Coords, Format, PlyEncoding, Precision};
 use vkxform::io::{ReadOptions, Reader, TranscodeError, WriteOptions, Writer};
-use vkxform::Gpu;
+use vkxform::{Gpu, Handedness};
 
 /// Shown after the options by `vkxform apply --help`.
 const AFTER_HELP: &str = "\
@@ -39,6 +40,30 @@ applying A then B is M = B * A.
     0, 0, 0, 1. --row-major applies to every --matrix, wherever it is given.
 The matrix must be affine (its bottom row 0, 0, 0, 1 within 1e-6) and finite.
 
+--axes FROM:TO converts between axis conventions, in its place among the transforms. Each
+side is a preset or a signed list of the reference axes (right-handed, y up, assets facing
++z: glTF's frame) that the convention's x, y and z point along:
+  gltf, opengl, maya         right-handed, y up     x,y,z
+  blender, 3dsmax, ros, enu  right-handed, z up     x,-z,y
+  unity, directx             left-handed, y up      -x,y,z
+  unreal                     left-handed, z up      z,-x,y
+  ned                        x north, y east, z down  -z,x,-y
+e.g. `--axes blender:gltf` maps Blender's (x, y, z) to glTF's (x, z, -y).
+
+Faces: when the composed matrix flips handedness (det < 0: a mirror, a negative scale, a
+conversion between a left- and a right-handed convention), the vertex order of every PLY
+face is reversed (vertex_indices, and per-corner lists such as texcoord, corner by corner),
+so that faces keep pointing outward; the summary says so on stderr. Other elements (e.g.
+tristrips) are kept as they are.
+
+Coordinates: --from-spherical / --from-cylindrical read IN's three columns as (r, theta,
+phi) / (rho, phi, z) and convert them to x, y, z before the transforms; --to-spherical /
+--to-cylindrical write the result's columns that way, after the transforms. Angles are
+radians, ISO 80000-2: theta from +z in [0, pi], phi from +x toward +y in (-pi, pi]; the
+origin is (0, 0, 0) and the z axis has phi = 0. Elevation (latitude) is pi/2 - theta.
+Files with normals or camera poses cannot change coordinates (the normals would no longer
+mean anything): those are refused.
+
 Formats, chosen by extension: .ply (ASCII, binary little- or big-endian), .npy ((N, 3)
 float arrays, C or Fortran order) and .xyz32 (raw little-endian f32 x, y, z). When IN and
 OUT have the same format everything else in the file is kept (PLY: header, extra
@@ -50,9 +75,16 @@ rotation part; one whose pose fields are not all there is left unchanged, with a
 IN or OUT may be `-`: standard input or output, in the format --format names (default:
 the other side's). Streams work for PLY and C-order NPY; xyz32 input and Fortran-order NPY
 need a file. IN may be a FIFO; it is read once.
-The arithmetic is f32: double-precision files (PLY double, NPY f8) are read into f32,
-transformed and written back as double, so they keep about 7 significant digits, and
-values beyond the f32 range (magnitude above about 3.4e38) are rejected.
+Precision: float files are transformed in f32 on the device. Double files (PLY double, NPY
+f8) go through the f64 path: each block of points is taken relative to a local origin in
+f64, only the offsets go through the device in f32, and the origin is added back in f64, so
+the error follows the offsets, not the coordinates: UTM coordinates (x ~ 637,000 m) keep
+their millimetres (below 0.05 mm for tiles of a few hundred metres), and a translation
+however large is exact. --origin auto (the default: the centre of each block's bounding
+box), --origin X,Y,Z (one origin for everything, e.g. the survey's centre) or --origin none
+(the points go through f32 as they are; only the translation stays f64). Giving --origin
+for a float file sends it through the f64 path too, rounding the result to f32 once.
+Conversions of double files (--to-spherical...) run on the host in f64.
 PLY normals (nx, ny, nz) are unit vectors: they are transformed by the inverse transpose
 of the matrix's upper 3x3 and then renormalised to unit length (zero normals stay zero),
 so with normals the transform must be invertible.
@@ -139,6 +171,36 @@ pub struct ApplyArgs {
         help_heading = "Transforms"
     )]
     quat: Vec<String>,
+    /// Convert between axis conventions: presets (gltf, blender, unity, unreal, ros, ...) or
+    /// signed lists such as x,-z,y (see below).
+    #[arg(
+        long,
+        value_name = "FROM:TO",
+        allow_hyphen_values = true,
+        help_heading = "Transforms"
+    )]
+    axes: Vec<String>,
+    /// Read IN's columns as spherical (r, theta, phi), converted to x, y, z first.
+    #[arg(long, help_heading = "Coordinates", conflicts_with = "from_cylindrical")]
+    from_spherical: bool,
+    /// Read IN's columns as cylindrical (rho, phi, z), converted to x, y, z first.
+    #[arg(long, help_heading = "Coordinates")]
+    from_cylindrical: bool,
+    /// Write OUT's columns as spherical (r, theta, phi), after the transforms.
+    #[arg(long, help_heading = "Coordinates", conflicts_with = "to_cylindrical")]
+    to_spherical: bool,
+    /// Write OUT's columns as cylindrical (rho, phi, z), after the transforms.
+    #[arg(long, help_heading = "Coordinates")]
+    to_cylindrical: bool,
+    /// Local origin of the f64 path for double files: auto (each block's centre, the
+    /// default), X,Y,Z, or none.
+    #[arg(
+        long,
+        value_name = "auto|X,Y,Z|none",
+        allow_hyphen_values = true,
+        help_heading = "Coordinates"
+    )]
+    origin: Option<String>,
     /// Device selector (index or name substring) instead of VKXFORM_DEVICE.
     #[arg(long, value_name = "SEL")]
     device: Option<String>,
@@ -160,16 +222,18 @@ enum Kind {
     RotateAxis,
     Angle,
     Quat,
+    Axes,
 }
 
 impl Kind {
-    const ALL: [Kind; 6] = [
+    const ALL: [Kind; 7] = [
         Kind::Matrix,
         Kind::Translate,
         Kind::Scale,
         Kind::RotateAxis,
         Kind::Angle,
         Kind::Quat,
+        Kind::Axes,
     ];
 
     /// The clap argument id.
@@ -181,6 +245,7 @@ impl Kind {
             Kind::RotateAxis => "rotate_axis",
             Kind::Angle => "angle",
             Kind::Quat => "quat",
+            Kind::Axes => "axes",
         }
     }
 
@@ -193,6 +258,7 @@ impl Kind {
             Kind::RotateAxis => "--rotate-axis",
             Kind::Angle => "--angle",
             Kind::Quat => "--quat",
+            Kind::Axes => "--axes",
         }
     }
 }
@@ -212,8 +278,9 @@ fn ordered_ops(matches: &ArgMatches) -> Vec<(Kind, String)> {
     ops.into_iter().map(|(_, k, v)| (k, v)).collect()
 }
 
-/// Parses a comma-separated list of finite f32 numbers whose length is one of `counts`.
-fn numbers(flag: &str, value: &str, counts: &[usize], what: &str) -> Result<Vec<f32>, String> {
+/// Parses a comma-separated list of finite numbers within the f32 range whose length is one
+/// of `counts`, kept in f64 (the transform is composed in f64).
+fn numbers(flag: &str, value: &str, counts: &[usize], what: &str) -> Result<Vec<f64>, String> {
     if value.starts_with("--") {
         // The values accept a leading `-` (negative numbers), so a forgotten value takes the
         // next option as its value.
@@ -237,29 +304,28 @@ fn numbers(flag: &str, value: &str, counts: &[usize], what: &str) -> Result<Vec<
             if !v.is_finite() {
                 return Err(format!("{flag} `{value}`: number {n} `{p}` is not finite"));
             }
-            let f = v as f32;
-            if !f.is_finite() {
+            if !(v as f32).is_finite() {
                 return Err(format!(
                     "{flag} `{value}`: number {n} `{p}` is outside the f32 range"
                 ));
             }
-            Ok(f)
+            Ok(v)
         })
         .collect()
 }
 
 /// Parses a `--matrix` value into glam's column-vector matrix, checking that it is affine.
-fn parse_matrix(value: &str, row_major: bool) -> Result<Mat4, String> {
+fn parse_matrix(value: &str, row_major: bool) -> Result<DMat4, String> {
     let v = numbers("--matrix", value, &[16], "16 comma-separated numbers")?;
-    let mut a = [0f32; 16];
+    let mut a = [0f64; 16];
     a.copy_from_slice(&v);
     let m = if row_major {
-        Mat4::from_cols_array(&a).transpose()
+        DMat4::from_cols_array(&a).transpose()
     } else {
-        Mat4::from_cols_array(&a)
+        DMat4::from_cols_array(&a)
     };
     let bottom = m.row(3);
-    if !bottom.abs_diff_eq(Vec4::W, vkxform::AFFINE_TOLERANCE) {
+    if !bottom.abs_diff_eq(DVec4::W, f64::from(vkxform::AFFINE_TOLERANCE)) {
         let (which, form) = if row_major {
             ("numbers 13, 14, 15, 16", "with --row-major, the last row")
         } else {
@@ -275,7 +341,7 @@ fn parse_matrix(value: &str, row_major: bool) -> Result<Mat4, String> {
         ));
     }
     // Within tolerance: make the bottom row exact so that composing cannot drift.
-    Ok(Mat4::from_cols(
+    Ok(DMat4::from_cols(
         m.x_axis.truncate().extend(0.0),
         m.y_axis.truncate().extend(0.0),
         m.z_axis.truncate().extend(0.0),
@@ -284,30 +350,27 @@ fn parse_matrix(value: &str, row_major: bool) -> Result<Mat4, String> {
 }
 
 /// A unit vector from x,y,z (`flag` names the option in errors).
-fn unit_axis(flag: &str, value: &str) -> Result<Vec3, String> {
+fn unit_axis(flag: &str, value: &str) -> Result<DVec3, String> {
     let v = numbers(flag, value, &[3], "3 comma-separated numbers x,y,z")?;
-    let d = [f64::from(v[0]), f64::from(v[1]), f64::from(v[2])];
-    let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-    if len == 0.0 {
+    let d = DVec3::new(v[0], v[1], v[2]);
+    if d == DVec3::ZERO {
         return Err(format!("{flag} `{value}`: the axis is zero"));
     }
-    Ok(Vec3::new(
-        (d[0] / len) as f32,
-        (d[1] / len) as f32,
-        (d[2] / len) as f32,
-    ))
+    Ok(d.normalize())
 }
 
-/// Composes the transform options, in command-line order, into one affine matrix.
-fn compose(ops: &[(Kind, String)], row_major: bool) -> Result<Mat4, String> {
-    if ops.is_empty() {
+/// Composes the transform options, in command-line order, into one affine matrix in f64.
+/// No option is an error unless `conversions` (a change of coordinates alone is a job).
+fn compose(ops: &[(Kind, String)], row_major: bool, conversions: bool) -> Result<DMat4, String> {
+    if ops.is_empty() && !conversions {
         return Err(
             "no transform given: expected at least one of --matrix, --translate, --scale, \
-                    --rotate-axis with --angle, --quat"
+                    --rotate-axis with --angle, --quat, --axes, or a coordinate conversion \
+                    (--to-spherical...)"
                 .to_string(),
         );
     }
-    let mut m = Mat4::IDENTITY;
+    let mut m = DMat4::IDENTITY;
     let mut i = 0;
     while i < ops.len() {
         let (kind, value) = (ops[i].0, ops[i].1.as_str());
@@ -315,7 +378,7 @@ fn compose(ops: &[(Kind, String)], row_major: bool) -> Result<Mat4, String> {
             Kind::Matrix => parse_matrix(value, row_major)?,
             Kind::Translate => {
                 let v = numbers(kind.flag(), value, &[3], "3 comma-separated numbers x,y,z")?;
-                Mat4::from_translation(Vec3::new(v[0], v[1], v[2]))
+                DMat4::from_translation(DVec3::new(v[0], v[1], v[2]))
             }
             Kind::Scale => {
                 let v = numbers(
@@ -325,11 +388,11 @@ fn compose(ops: &[(Kind, String)], row_major: bool) -> Result<Mat4, String> {
                     "3 comma-separated numbers x,y,z or one number",
                 )?;
                 let s = if v.len() == 1 {
-                    Vec3::splat(v[0])
+                    DVec3::splat(v[0])
                 } else {
-                    Vec3::new(v[0], v[1], v[2])
+                    DVec3::new(v[0], v[1], v[2])
                 };
-                Mat4::from_scale(s)
+                DMat4::from_scale(s)
             }
             Kind::RotateAxis => {
                 let axis = unit_axis(kind.flag(), value)?;
@@ -341,7 +404,7 @@ fn compose(ops: &[(Kind, String)], row_major: bool) -> Result<Mat4, String> {
                 };
                 let deg = numbers("--angle", angle, &[1], "one number (degrees)")?[0];
                 i += 1;
-                Mat4::from_axis_angle(axis, f64::from(deg).to_radians() as f32)
+                DMat4::from_axis_angle(axis, deg.to_radians())
             }
             Kind::Angle => {
                 return Err(format!(
@@ -351,27 +414,21 @@ fn compose(ops: &[(Kind, String)], row_major: bool) -> Result<Mat4, String> {
             }
             Kind::Quat => {
                 let v = numbers(kind.flag(), value, &[4], "4 comma-separated numbers x,y,z,w")?;
-                let d: Vec<f64> = v.iter().map(|&x| f64::from(x)).collect();
-                let len = d.iter().map(|x| x * x).sum::<f64>().sqrt();
-                if len == 0.0 {
+                let q = DQuat::from_xyzw(v[0], v[1], v[2], v[3]);
+                if q.length_squared() == 0.0 {
                     return Err(format!(
                         "--quat `{value}`: the quaternion is zero, expected a rotation \
                          (any non-zero length; it is normalised)"
                     ));
                 }
-                let q = Quat::from_xyzw(
-                    (d[0] / len) as f32,
-                    (d[1] / len) as f32,
-                    (d[2] / len) as f32,
-                    (d[3] / len) as f32,
-                );
-                Mat4::from_quat(q)
+                DMat4::from_quat(q.normalize())
             }
+            Kind::Axes => parse_axes(value)?.to_dmat4(),
         };
         m = step * m;
         i += 1;
     }
-    if !m.is_finite() {
+    if !m.is_finite() || !m.as_mat4().is_finite() {
         return Err("the composed transform overflows f32 (an entry is infinite or NaN)".to_string());
     }
     Ok(m)
@@ -386,18 +443,6 @@ fn format_name(info: &io::FileInfo) -> &'static str {
         (Format::Npy, _) => "NPY",
         (Format::Xyz32, _) => "xyz32",
         _ => "point file",
-    }
-}
-
-/// Scales every non-zero vector to unit length.
-fn renormalise(normals: &mut [[f32; 3]]) {
-    for n in normals {
-        let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
-        if len > 0.0 {
-            for c in n.iter_mut() {
-                *c /= len;
-            }
-        }
     }
 }
 
@@ -450,30 +495,89 @@ fn open_writer(args: &ApplyArgs, format: Format) -> CliResult<Writer> {
     Ok(Writer::create(&args.output, WriteOptions { force: args.force })?)
 }
 
-/// Moves camera poses: the viewpoint as a point, the axes by the rotation part of `m`.
-fn move_cameras(m: &Mat4, positions: &mut [[f32; 3]], axes: &mut [[f32; 3]]) {
-    let (_, rotation, _) = m.to_scale_rotation_translation();
-    for p in positions {
-        *p = m.transform_point3(Vec3::from_array(*p)).to_array();
+/// The coordinate conversions asked for: (before the transforms, after them).
+fn conversions(args: &ApplyArgs) -> (Option<Conversion>, Option<Conversion>) {
+    let from = if args.from_spherical {
+        Some(Conversion::FromSpherical)
+    } else {
+        args.from_cylindrical.then_some(Conversion::FromCylindrical)
+    };
+    let to = if args.to_spherical {
+        Some(Conversion::ToSpherical)
+    } else {
+        args.to_cylindrical.then_some(Conversion::ToCylindrical)
+    };
+    (from, to)
+}
+
+/// Refuses a change of coordinates of a file whose normals or camera poses would be written.
+fn check_conversions(args: &ApplyArgs, header: &io::FileInfo, out_format: Format) -> CliResult {
+    let (from, to) = conversions(args);
+    let Some(c) = from.or(to) else { return Ok(()) };
+    let has_camera = header
+        .ply
+        .as_ref()
+        .is_some_and(|p| p.elements.iter().any(|e| e.name == "camera"));
+    if header.format == out_format && (header.has_normals || has_camera) {
+        let what = if header.has_normals {
+            "normals (nx, ny, nz)"
+        } else {
+            "a camera pose"
+        };
+        return Err(format!(
+            "{}: {} changes the coordinates of the points, but the file has {what}, which \
+             would no longer match them; write another format (only positions are kept) or \
+             remove them",
+            args.input.display(),
+            c.flag()
+        )
+        .into());
     }
-    for a in axes {
-        *a = (rotation * Vec3::from_array(*a)).to_array();
+    Ok(())
+}
+
+/// PLY elements whose winding the transform reverses (`face`) and keeps (others with a
+/// `vertex_indices` list, e.g. `tristrips`).
+fn winding_elements(header: &io::FileInfo) -> (u64, Vec<String>) {
+    let Some(ply) = header.ply.as_ref() else {
+        return (0, Vec::new());
+    };
+    let mut faces = 0;
+    let mut kept = Vec::new();
+    for e in &ply.elements {
+        let corners = e
+            .properties
+            .iter()
+            .any(|p| p.name == "vertex_indices" || p.name == "vertex_index");
+        if corners && e.name == "face" {
+            faces += e.count;
+        } else if corners {
+            kept.push(e.name.clone());
+        }
     }
+    (faces, kept)
 }
 
 /// Runs `vkxform apply`; `matches` are the subcommand's, for the order of the options.
 pub fn run(args: &ApplyArgs, matches: &ArgMatches) -> CliResult {
-    let m = compose(&ordered_ops(matches), args.row_major)?;
+    let (from, to) = conversions(args);
+    let m = compose(
+        &ordered_ops(matches),
+        args.row_major,
+        from.is_some() || to.is_some(),
+    )?;
+    let origin = args.origin.as_deref().map(parse_origin).transpose()?;
     let in_format = format_of(&args.input, args.format.as_deref(), &args.output)?;
     let out_format = format_of(&args.output, args.format.as_deref(), &args.input)?;
     let stop = Stop::install()?;
     let read = ReadOptions {
         chunk_points: usize::try_from(args.chunk).unwrap_or(usize::MAX),
-        arithmetic: Arithmetic::F32,
+        // Doubles stay doubles: they go through the f64 path.
+        arithmetic: Arithmetic::AsStored,
         cancel: Some(stop.flag.clone()),
     };
     // IN is opened once (a FIFO could not be opened twice); header errors come before Vulkan.
-    let reader = if is_dash(&args.input) {
+    let mut reader = if is_dash(&args.input) {
         Reader::stdin(in_format, read)?
     } else {
         Reader::open(&args.input, read)?
@@ -482,36 +586,53 @@ pub fn run(args: &ApplyArgs, matches: &ArgMatches) -> CliResult {
     for w in &header.warnings {
         eprintln!("vkxform: warning: {w}");
     }
+    check_conversions(args, &header, out_format)?;
     if header.has_normals && header.format == out_format {
-        vkxform::affine::normal_matrix(&m).map_err(|e| {
+        vkxform::affine::normal_matrix(&m.as_mat4()).map_err(|e| {
             format!(
                 "{}: the file has normals, but the transform cannot map them: {e}",
                 args.input.display()
             )
         })?;
     }
+    // A mirroring transform turns faces inside out unless their winding is reversed.
+    let flips = vkxform::axes::handedness(&m.as_mat4()) == Some(Handedness::Left);
+    let (faces, kept) = winding_elements(&header);
+    let rewind = flips && header.format == out_format && faces > 0;
+    reader.reverse_faces(rewind);
+    for name in kept.iter().filter(|_| flips && header.format == out_format) {
+        eprintln!(
+            "vkxform: warning: the transform flips handedness, but element `{name}` keeps its \
+             vertex order (only `face` is re-wound)"
+        );
+    }
     let mut writer = open_writer(args, out_format)?;
     io::check_distinct(&reader, &writer)?;
 
     let gpu = Gpu::with_options(crate::gpu_options(args.device.as_deref())?)?;
+    let mut chunks = ChunkTransform::new(&gpu, m, from, to, origin)?;
 
     let bar = progress_bar(header.points, args.quiet);
     let start = Instant::now();
     let transform = |chunk: Chunk<'_>| -> Result<(), Box<dyn Error + Send + Sync>> {
-        // F32 arithmetic: every chunk is f32.
-        let Coords::F32(pos) = chunk.positions else {
-            return Err("internal error: an f64 chunk in f32 arithmetic".into());
-        };
-        if chunk.kind == ChunkKind::Camera {
-            if let Some(Coords::F32(axes)) = chunk.axes {
-                move_cameras(&m, pos, axes);
+        match (chunk.kind, chunk.positions) {
+            (ChunkKind::Camera, Coords::F32(pos)) => {
+                if let Some(Coords::F32(axes)) = chunk.axes {
+                    chunks.cameras_f32(pos, axes);
+                }
             }
-            return Ok(());
+            (ChunkKind::Camera, Coords::F64(pos)) => {
+                if let Some(Coords::F64(axes)) = chunk.axes {
+                    chunks.cameras_f64(bytemuck::cast_slice_mut(pos), bytemuck::cast_slice_mut(axes));
+                }
+            }
+            (_, Coords::F32(pos)) => chunks.points_f32(pos)?,
+            (_, Coords::F64(pos)) => chunks.points_f64(bytemuck::cast_slice_mut::<[f64; 3], DVec3>(pos))?,
         }
-        gpu.transform_points_in_place(&m, bytemuck::cast_slice_mut::<[f32; 3], Vec3>(pos))?;
-        if let Some(Coords::F32(n)) = chunk.normals {
-            gpu.transform_normals_in_place(&m, bytemuck::cast_slice_mut::<[f32; 3], Vec3>(n))?;
-            renormalise(n);
+        match chunk.normals {
+            Some(Coords::F32(n)) => chunks.normals_f32(n)?,
+            Some(Coords::F64(n)) => chunks.normals_f64(bytemuck::cast_slice_mut(n))?,
+            None => {}
         }
         // Empty when validation is off.
         let errors = gpu.validation_errors();
@@ -539,6 +660,12 @@ pub fn run(args: &ApplyArgs, matches: &ArgMatches) -> CliResult {
             TranscodeError::Cancelled => Box::new(stop.interrupted()),
         }
     })?;
+    if rewind {
+        eprintln!(
+            "vkxform: the transform flips handedness (det < 0): the vertex order of {faces} \
+             face(s) was reversed so that they keep pointing outward"
+        );
+    }
     let precision = match written.precision {
         Precision::F32 => "f32",
         Precision::F64 => "f64",
@@ -569,10 +696,34 @@ mod tests {
 
     #[test]
     fn order_is_kept() {
-        let a = compose(&ops(&[(Kind::Translate, "1,0,0"), (Kind::Scale, "2")]), false).unwrap();
-        let b = compose(&ops(&[(Kind::Scale, "2"), (Kind::Translate, "1,0,0")]), false).unwrap();
-        assert_eq!(a.transform_point3(Vec3::ZERO), Vec3::new(2.0, 0.0, 0.0));
-        assert_eq!(b.transform_point3(Vec3::ZERO), Vec3::new(1.0, 0.0, 0.0));
+        let a = compose(
+            &ops(&[(Kind::Translate, "1,0,0"), (Kind::Scale, "2")]),
+            false,
+            false,
+        )
+        .unwrap();
+        let b = compose(
+            &ops(&[(Kind::Scale, "2"), (Kind::Translate, "1,0,0")]),
+            false,
+            false,
+        )
+        .unwrap();
+        assert_eq!(a.transform_point3(DVec3::ZERO), DVec3::new(2.0, 0.0, 0.0));
+        assert_eq!(b.transform_point3(DVec3::ZERO), DVec3::new(1.0, 0.0, 0.0));
+        // --axes composes in its place: a mirror, then the translation in the new axes.
+        let c = compose(
+            &ops(&[(Kind::Axes, "gltf:unity"), (Kind::Translate, "1,0,0")]),
+            false,
+            false,
+        )
+        .unwrap();
+        assert_eq!(
+            c.transform_point3(DVec3::new(3.0, 2.0, 1.0)),
+            DVec3::new(-2.0, 2.0, 1.0)
+        );
+        // Composed in f64: a UTM-sized translation stays exact.
+        let t = compose(&ops(&[(Kind::Translate, "-637000.123,0,0")]), false, false).unwrap();
+        assert_eq!(t.w_axis.x, -637_000.123);
     }
 
     #[test]
@@ -582,7 +733,7 @@ mod tests {
         let a = parse_matrix(cols, false).unwrap();
         let b = parse_matrix(rows, true).unwrap();
         assert_eq!(a, b);
-        assert_eq!(a, Mat4::from_translation(Vec3::new(5.0, 6.0, 7.0)));
+        assert_eq!(a, DMat4::from_translation(DVec3::new(5.0, 6.0, 7.0)));
         assert!(parse_matrix(rows, false).unwrap_err().contains("not affine"));
         assert!(parse_matrix(cols, true).unwrap_err().contains("not affine"));
     }
@@ -595,21 +746,22 @@ mod tests {
         assert!(e.contains("f32 range"), "{e}");
         let e = numbers("--scale", "nan", &[1], "1").unwrap_err();
         assert!(e.contains("not finite"), "{e}");
-        let e = compose(&ops(&[(Kind::Angle, "90")]), false).unwrap_err();
+        let e = compose(&ops(&[(Kind::Angle, "90")]), false, false).unwrap_err();
         assert!(e.contains("--angle"), "{e}");
-        let e = compose(&ops(&[(Kind::RotateAxis, "0,0,1")]), false).unwrap_err();
+        let e = compose(&ops(&[(Kind::RotateAxis, "0,0,1")]), false, false).unwrap_err();
         assert!(e.contains("--angle"), "{e}");
-        let e = compose(&ops(&[(Kind::RotateAxis, "0,0,0"), (Kind::Angle, "9")]), false).unwrap_err();
+        let e = compose(
+            &ops(&[(Kind::RotateAxis, "0,0,0"), (Kind::Angle, "9")]),
+            false,
+            false,
+        )
+        .unwrap_err();
         assert!(e.contains("zero"), "{e}");
-        let e = compose(&ops(&[(Kind::Quat, "0,0,0,0")]), false).unwrap_err();
+        let e = compose(&ops(&[(Kind::Quat, "0,0,0,0")]), false, false).unwrap_err();
         assert!(e.contains("zero"), "{e}");
-        assert!(compose(&[], false).unwrap_err().contains("no transform"));
-    }
-
-    #[test]
-    fn renormalise_keeps_zero() {
-        let mut n = [[0.0, 3.0, 4.0], [0.0, 0.0, 0.0]];
-        renormalise(&mut n);
-        assert_eq!(n, [[0.0, 0.6, 0.8], [0.0, 0.0, 0.0]]);
+        let e = compose(&ops(&[(Kind::Axes, "gltf")]), false, false).unwrap_err();
+        assert!(e.contains("--axes") && e.contains("FROM:TO"), "{e}");
+        assert!(compose(&[], false, false).unwrap_err().contains("no transform"));
+        assert_eq!(compose(&[], false, true), Ok(DMat4::IDENTITY));
     }
 }

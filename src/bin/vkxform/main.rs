@@ -2,6 +2,7 @@
 
 mod apply;
 mod bench;
+mod coords;
 mod info;
 mod signals;
 

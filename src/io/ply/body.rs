@@ -3,6 +3,7 @@
 
 use super::ascii::{check_ascii_record, tokenize};
 use super::header::trim_eol;
+use super::winding::{corner_list, reverse_ascii, reverse_binary};
 use super::{decode_int, fixed_layout, precision_of, Plan, PlyEncoding, PlyHeader};
 use super::{PropertyKind, ScalarType};
 use crate::io::chunk::{decode_num, encode_num, format_num, parse_num, range_error, write_range_error};
@@ -44,6 +45,8 @@ pub(crate) struct PlySource {
     nrm: CoordBuf,
     axes: CoordBuf,
     text: String,
+    /// Whether faces are written with their vertex order reversed (see `winding`).
+    reverse_faces: bool,
 }
 
 impl PlySource {
@@ -70,6 +73,7 @@ impl PlySource {
             nrm: CoordBuf::new(Precision::F32),
             axes: CoordBuf::new(Precision::F32),
             text: String::new(),
+            reverse_faces: false,
         }
     }
 
@@ -133,6 +137,8 @@ impl PlySource {
         let mut line = Vec::new();
         let mut toks = Vec::new();
         let mut prop_tok = Vec::new();
+        let mut rewound = Vec::new();
+        let corners = self.corners(ei);
         for i in 0..self.hdr.info.elements[ei].count {
             line.clear();
             self.next_line(inp, &mut line, ei, i)?;
@@ -140,20 +146,38 @@ impl PlySource {
             let el = &self.hdr.info.elements[ei];
             check_ascii_record(&inp.path, self.line, el, i, &line, &toks, &mut prop_tok)?;
             if let Some(o) = out.as_deref_mut() {
-                o.write_all(&line)?;
+                match corners {
+                    Some(c) => {
+                        rewound.clear();
+                        reverse_ascii(el, c, &line, &toks, &prop_tok, &mut rewound);
+                        o.write_all(&rewound)?;
+                    }
+                    None => o.write_all(&line)?,
+                }
             }
         }
         Ok(())
     }
 
     fn copy_binary_element(
-        &self,
+        &mut self,
         inp: &mut Input,
         ei: usize,
         mut out: Option<&mut Output>,
     ) -> Result<(), FormatError> {
-        let el = &self.hdr.info.elements[ei];
         let be = self.big_endian();
+        if let (Some(c), Some(o)) = (self.corners(ei), out.as_deref_mut()) {
+            // Whole records, re-wound: the chunk buffers are free between chunks.
+            for i in 0..self.hdr.info.elements[ei].count {
+                self.raw.clear();
+                self.read_variable_record(inp, ei, i, be)?;
+                reverse_binary(&self.hdr.info.elements[ei], c, &mut self.raw, &self.prop_tok, be);
+                o.write_all(&self.raw)?;
+            }
+            self.raw.clear();
+            return Ok(());
+        }
+        let el = &self.hdr.info.elements[ei];
         if let Some((size, _)) = &self.fixed[ei] {
             let size = *size as u64;
             let start = inp.pos;
@@ -194,6 +218,14 @@ impl PlySource {
             }
         }
         Ok(())
+    }
+
+    /// The corner list of element `ei` when its faces are written re-wound.
+    fn corners(&self, ei: usize) -> Option<usize> {
+        if !self.reverse_faces {
+            return None;
+        }
+        corner_list(&self.hdr.info.elements[ei])
     }
 
     /// Starts a chunk of element `ei`.
@@ -425,6 +457,10 @@ impl PlySource {
 impl FormatReader for PlySource {
     fn info(&self) -> &FileInfo {
         &self.info
+    }
+
+    fn set_reverse_faces(&mut self, on: bool) {
+        self.reverse_faces = on;
     }
 
     fn begin(&mut self, out: &mut Output) -> Result<(), FormatError> {

@@ -4,6 +4,7 @@
 mod ascii;
 mod body;
 mod header;
+mod winding;
 
 pub(crate) use body::PlySource;
 pub(crate) use header::read_header;
