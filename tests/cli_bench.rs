@@ -47,6 +47,7 @@ fn json_has_every_op_and_path_with_errors_within_bounds() {
         ("slerp", [1000, 2003]),
         ("sample", [1000, 2000]),
         ("sample_uneven", [1000, 2000]),
+        ("spherical", [1000, 2003]),
         ("copy", [1000, 2003]),
     ] {
         for n in sizes {
@@ -75,7 +76,7 @@ fn json_has_every_op_and_path_with_errors_within_bounds() {
             }
         }
     }
-    assert_eq!(results.len(), 6 * 2 * PATHS.len() + 2 * (PATHS.len() - 1), "{v}");
+    assert_eq!(results.len(), 7 * 2 * PATHS.len() + 2 * (PATHS.len() - 1), "{v}");
 }
 
 #[test]

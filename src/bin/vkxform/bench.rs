@@ -20,7 +20,7 @@ use vkxform::{cpu, Gpu, RotationTracks, SampleOptions};
 /// Arguments of `vkxform bench`.
 #[derive(Args)]
 pub struct BenchArgs {
-    /// Operations: affine, rotate, rigid, slerp, sample, sample_uneven, copy, all
+    /// Operations: affine, rotate, rigid, slerp, sample, sample_uneven, spherical, copy, all
     /// (comma-separated; the registered operation's name, e.g. transform_points, works too). `sample` samples 1,000 rotation tracks of 1,000 evenly spaced keys
     /// each at n / 1,000 times (n samples in all), `sample_uneven` the same with unevenly spaced
     /// keys; `copy` copies n points between two device buffers, the device's bandwidth ceiling.
@@ -83,6 +83,11 @@ const SCENARIOS: &[Scenario] = &[
         run: |g, n, r, rows| bench_sample(g, n, r, rows, true),
     },
     Scenario {
+        name: "spherical",
+        operation: "cartesian_to_spherical",
+        run: crate::bench_spherical::bench_spherical,
+    },
+    Scenario {
         name: "copy",
         operation: "",
         run: bench_copy,
@@ -114,7 +119,7 @@ fn scenarios(op: &str) -> CliResult<Vec<&'static Scenario>> {
 
 /// One measured path.
 #[derive(Serialize, Clone)]
-struct Row {
+pub(crate) struct Row {
     op: String,
     n: usize,
     path: &'static str,
@@ -226,7 +231,7 @@ fn check_memory(ops: &[&str], sizes: &[usize]) -> CliResult {
 }
 
 /// A host vector of `n` copies of `v`, or an error instead of an abort when memory is short.
-fn host_vec<T: Clone>(n: usize, v: T) -> CliResult<Vec<T>> {
+pub(crate) fn host_vec<T: Clone>(n: usize, v: T) -> CliResult<Vec<T>> {
     let mut out = Vec::new();
     out.try_reserve_exact(n).map_err(|e| {
         format!(
@@ -255,11 +260,11 @@ pub fn points(n: usize, seed: u64, scale: f32) -> CliResult<Vec<Vec3>> {
 }
 
 /// Items the error checks of the element-wise operations sample (about; every item below it).
-const ERR_SAMPLES: usize = 1_000_000;
+pub(crate) const ERR_SAMPLES: usize = 1_000_000;
 
 /// The largest `err(i)` (0 when none is larger) over every `(len / cap).max(1)`-th index of
 /// `0..len`: about `cap` items at most.
-fn max_sampled(len: usize, cap: usize, err: impl Fn(usize) -> f64) -> f64 {
+pub(crate) fn max_sampled(len: usize, cap: usize, err: impl Fn(usize) -> f64) -> f64 {
     let step = (len / cap).max(1);
     (0..len).step_by(step).map(err).fold(0.0, f64::max)
 }
@@ -281,7 +286,7 @@ const PAUSE: std::time::Duration = std::time::Duration::from_millis(20);
 type Path<'a> = (&'static str, Option<f64>, Box<dyn FnMut() -> CliResult + 'a>);
 
 /// The paths of one operation and size, timed together by [`Measured::finish`].
-struct Measured<'a> {
+pub(crate) struct Measured<'a> {
     rows: &'a mut Vec<Row>,
     op: &'static str,
     n: usize,
@@ -291,7 +296,7 @@ struct Measured<'a> {
 }
 
 impl<'a> Measured<'a> {
-    fn new(rows: &'a mut Vec<Row>, op: &'static str, n: usize, bytes: u64, runs: usize) -> Self {
+    pub(crate) fn new(rows: &'a mut Vec<Row>, op: &'static str, n: usize, bytes: u64, runs: usize) -> Self {
         Measured {
             rows,
             op,
@@ -302,14 +307,14 @@ impl<'a> Measured<'a> {
         }
     }
 
-    fn add<F: FnMut() -> CliResult + 'a>(&mut self, path: &'static str, err: Option<f64>, f: F) {
+    pub(crate) fn add<F: FnMut() -> CliResult + 'a>(&mut self, path: &'static str, err: Option<f64>, f: F) {
         self.paths.push((path, err, Box::new(f)));
     }
 
     /// Adds the memcpy ceiling (one thread copying `bytes / 2` bytes: read + write = bytes),
     /// warms every path up once, then runs `runs` interleaved rounds and records each path's
     /// median, min and max.
-    fn finish(mut self) -> CliResult {
+    pub(crate) fn finish(mut self) -> CliResult {
         let len = (self.bytes / 2) as usize;
         let src = host_vec(len, 1u8)?;
         let mut dst = host_vec(len, 0u8)?;
@@ -691,7 +696,7 @@ fn print_table(report: &Report) {
     println!();
     println!("vs glam: glam 1-thread time / this time (higher is faster). % memcpy: share of a 1-thread memcpy of the same bytes.");
     println!("copy: n points copied between two device buffers (gpu_resident) or two host slices: the bandwidth ceiling.");
-    println!("max err: largest |GPU - f64| relative to the operand size (sum|terms| for affine, |v| (+ |t|) for rotations), over sampled items; f32 epsilon is 1.19e-7.");
+    println!("max err: largest |GPU - f64| relative to the operand size (sum|terms| for affine, |v| (+ |t|) for rotations; for spherical the larger of the angle error in rad and the relative error of r), over sampled items; f32 epsilon is 1.19e-7.");
 }
 
 /// Runs `vkxform bench`.

@@ -2,6 +2,7 @@
 
 mod apply;
 mod bench;
+mod bench_spherical;
 mod coords;
 mod info;
 mod signals;
