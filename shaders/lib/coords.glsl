@@ -3,10 +3,14 @@
 #include "math.glsl"
 
 // Accurate atan and atan2 for the coordinate conversions. GLSL's built-ins have no precision
-// requirement worth the name (lavapipe's atan is off by 3.3e-6). These keep every angle within
-// about 0.6 ulp of the exact value of the f32 inputs: angles near pi are held as a hi + lo pair
-// until the last addition, so that the only large error is the final rounding (1.2e-7 at pi).
-// `precise` keeps compilers from reassociating or fusing the compensated sums.
+// requirement worth the name (lavapipe's atan is off by 3.3e-6), and Vulkan lets division and
+// sqrt be off by a few ulp. These carry every intermediate value as an unevaluated pair
+// hi + lo and correct each division and square root by its exact residual (Dekker's
+// TwoProduct, Knuth's TwoSum), so that an angle is within about 0.5 ulp of the exact value of
+// the f32 inputs, plus 1e-8 rad (1.3e-7 rad at pi), on any device whose +, - and * round to
+// nearest. `precise` keeps compilers from reassociating or fusing the compensated sums.
+// The same algorithm, line by line, is vkxform::cpu::coords (tested there on millions of
+// inputs).
 
 // pi and pi/2 as a float plus the float nearest to the remainder.
 const float COORDS_PI_HI = 3.14159274101257324219;
@@ -22,25 +26,68 @@ vec2 two_sum(float a, float b) {
     return vec2(s, e);
 }
 
-// atan(t) for t in [0, 1] as hi + lo (musl's atanf: reduction about 0.5 and 1, an odd
-// minimax polynomial, atan of the reduction point split in two floats).
-vec2 atan01_pair(float t) {
-    bool r0 = t >= 0.4375;
-    bool r1 = t >= 0.6875;
-    // 2t - 1 and t - 1 are exact in these ranges (Sterbenz), so the reduced argument has only
-    // the rounding of the denominator and of the division.
-    float num = r1 ? t - 1.0 : (r0 ? 2.0 * t - 1.0 : t);
-    float den = r1 ? t + 1.0 : (r0 ? 2.0 + t : 1.0);
-    float x = num / den;
-    float z = x * x;
+// Dekker's split: a = hi + lo with hi holding the top 12 bits.
+vec2 split12(float a) {
+    precise float c = 4097.0 * a;
+    precise float hi = c - (c - a);
+    precise float lo = a - hi;
+    return vec2(hi, lo);
+}
+
+// a * b as hi + lo exactly (Dekker's TwoProduct: no fused multiply-add needed).
+vec2 two_prod(float a, float b) {
+    precise float p = a * b;
+    vec2 as_ = split12(a);
+    vec2 bs = split12(b);
+    precise float e = ((as_.x * bs.x - p) + as_.x * bs.y + as_.y * bs.x) + as_.y * bs.y;
+    return vec2(p, e);
+}
+
+// a / b for pairs, to about 2^-44 relative whatever the accuracy of the device's division.
+vec2 div_pair(vec2 a, vec2 b) {
+    float q = a.x / b.x;
+    vec2 p = two_prod(q, b.x);
+    precise float r = ((a.x - p.x) - p.y) + a.y - q * b.y;
+    return two_sum(q, r / b.x);
+}
+
+// sqrt of a pair, corrected by its exact residual.
+vec2 sqrt_pair(vec2 x) {
+    float s = sqrt(max(x.x, 0.0));
+    vec2 p = two_prod(s, s);
+    precise float r = ((x.x - p.x) - p.y) + x.y;
+    vec2 out_ = two_sum(s, r / (2.0 * s));
+    return x.x > 0.0 ? out_ : (x.x == 0.0 ? vec2(0.0) : vec2(x.x));
+}
+
+// a + b for pairs.
+vec2 add_pair(vec2 a, vec2 b) {
+    vec2 s = two_sum(a.x, b.x);
+    precise float lo = s.y + a.y + b.y;
+    return two_sum(s.x, lo);
+}
+
+// atan(t) for t = t.x + t.y in [0, ~1] as a pair (musl's atanf reduction about 0.5 and 1 and
+// its odd minimax polynomial, every rounding but the polynomial's small terms carried).
+vec2 atan01_pair(vec2 t) {
+    bool r0 = t.x >= 0.4375;
+    bool r1 = t.x >= 0.6875;
+    // 2t - 1 and t - 1 are exact in these ranges (Sterbenz); the denominators are pairs.
+    vec2 num = r1 ? vec2(t.x - 1.0, t.y) : (r0 ? vec2(2.0 * t.x - 1.0, 2.0 * t.y) : t);
+    vec2 d1 = two_sum(t.x, 1.0);
+    vec2 d0 = two_sum(2.0, t.x);
+    vec2 den = r1 ? vec2(d1.x, d1.y + t.y) : (r0 ? vec2(d0.x, d0.y + t.y) : vec2(1.0, 0.0));
+    vec2 x = div_pair(num, den);
+    float z = x.x * x.x;
     float w = z * z;
     float s1 = z * (3.3333328366e-01 + w * (1.4253635705e-01 + w * 6.1687607318e-02));
     float s2 = w * (-1.9999158382e-01 + w * -1.0648017377e-01);
     float hi = r1 ? 7.8539812565e-01 : (r0 ? 4.6364760399e-01 : 0.0);
     float lo = r1 ? 3.7748947079e-08 : (r0 ? 5.0121582440e-09 : 0.0);
-    precise float poly = x - x * (s1 + s2);
-    vec2 s = two_sum(hi, poly);
-    return vec2(s.x, s.y + lo);
+    // atan(x.x + x.y) = atan(x.x) + x.y / (1 + x.x^2).
+    vec2 s = two_sum(hi, x.x);
+    precise float tail = s.y + (lo + (x.y / (1.0 + z) - x.x * (s1 + s2)));
+    return vec2(s.x, tail);
 }
 
 // hi + lo of c - (a.x + a.y) with c = c_hi + c_lo.
@@ -63,23 +110,48 @@ float with_sign_of(float a, float s) {
     return uintBitsToFloat((floatBitsToUint(a) & 0x7fffffffu) | (floatBitsToUint(s) & 0x80000000u));
 }
 
+// The power of two that brings a largest |component| m into [1, 2) (or near it): exact to
+// apply, and the pair arithmetic then neither overflows nor loses its error terms to
+// denormals, which many devices flush to zero.
+float pair_scale(float m) {
+    uint e = (floatBitsToUint(m) >> 23) & 0xffu;
+    return uintBitsToFloat(uint(max(254 - int(e), 1)) << 23);
+}
+
+bool coords_finite(float x) {
+    return (floatBitsToUint(x) & 0x7f800000u) != 0x7f800000u;
+}
+
+// atan2 of pairs y, x: finite, scaled by pair_scale of the larger, not both zero.
+float atan2_core(vec2 y, vec2 x) {
+    vec2 ax = sign_bit(x.x) ? -x : x;
+    vec2 ay = sign_bit(y.x) ? -y : y;
+    bool swap = ay.x > ax.x || (ay.x == ax.x && ay.y > ax.y);
+    vec2 z = atan01_pair(div_pair(swap ? ax : ay, swap ? ay : ax));
+    if (swap) {
+        z = minus_pair(COORDS_PIO2_HI, COORDS_PIO2_LO, z);
+    }
+    if (sign_bit(x.x)) {
+        z = minus_pair(COORDS_PI_HI, COORDS_PI_LO, z);
+    }
+    return with_sign_of(z.x + z.y, y.x);
+}
+
 // atan2(y, x) in [-pi, pi] with C's rules for zeros and infinities: atan2(+-0, +0) = +-0,
 // atan2(+-0, -0) = +-pi, the sign of the result is the sign of y; NaN in, NaN out.
 float atan2_accurate(float y, float x) {
     float ax = abs(x);
     float ay = abs(y);
-    float big = max(ax, ay);
-    float small = min(ax, ay);
-    // inf / inf is 1 (atan2(inf, inf) = pi/4), 0 / 0 is 0.
-    float t = big == 0.0 ? 0.0 : (isinf(big) ? (isinf(small) ? 1.0 : 0.0) : small / big);
-    vec2 z = atan01_pair(t);
-    if (ay > ax) {
-        z = minus_pair(COORDS_PIO2_HI, COORDS_PIO2_LO, z);
-    }
-    if (sign_bit(x)) {
-        z = minus_pair(COORDS_PI_HI, COORDS_PI_LO, z);
-    }
-    float r = with_sign_of(z.x + z.y, y);
+    float m = max(ax, ay);
+    // Two infinities have the ratio 1, one infinity the ratio 0.
+    float t = isinf(min(ax, ay)) ? 1.0 : 0.0;
+    vec2 yy = ay >= ax ? vec2(1.0, t) : vec2(t, 1.0);
+    float s = pair_scale(m);
+    bool inf = isinf(m);
+    float r = atan2_core(vec2(inf ? with_sign_of(yy.x, y) : y * s, 0.0),
+                         vec2(inf ? with_sign_of(yy.y, x) : x * s, 0.0));
+    float zero = with_sign_of(sign_bit(x) ? COORDS_PI_HI : 0.0, y);
+    r = m == 0.0 ? zero : r;
     return (coords_is_nan(x) || coords_is_nan(y)) ? x + y : r;
 }
 
@@ -113,9 +185,28 @@ float azimuth(float y, float x) {
     return (x == 0.0 && y == 0.0) ? 0.0 : phi;
 }
 
+// rho and r of p as pairs in units of 1 / s (s = pair_scale of the largest |component|), and
+// p * s; `ok` is false at the origin and for non-finite components, which take the plain
+// formulas.
+void radii(vec3 p, out float s, out vec2 rho, out vec2 r, out vec3 q, out bool ok) {
+    float m = max(max(abs(p.x), abs(p.y)), abs(p.z));
+    ok = m > 0.0 && coords_finite(p.x) && coords_finite(p.y) && coords_finite(p.z);
+    s = pair_scale(ok ? m : 1.0);
+    q = p * s;
+    vec2 rho2 = add_pair(two_prod(q.x, q.x), two_prod(q.y, q.y));
+    rho = sqrt_pair(rho2);
+    r = sqrt_pair(add_pair(rho2, two_prod(q.z, q.z)));
+}
+
 // (rho, phi, z) of p.
 vec3 cartesian_to_cylindrical(vec3 p) {
-    return vec3(length_accurate(p.xy), azimuth(p.y, p.x), p.z);
+    float s;
+    vec2 rho, r;
+    vec3 q;
+    bool ok;
+    radii(p, s, rho, r, q, ok);
+    float rho_out = ok ? (rho.x + rho.y) / s : length_accurate(p.xy);
+    return vec3(rho_out, azimuth(p.y, p.x), p.z);
 }
 
 // sin_cos with sin(-0) = -0, as IEEE has it, so that a y of -0 survives a round trip.
@@ -131,12 +222,19 @@ vec3 cylindrical_to_cartesian(vec3 c) {
 }
 
 // (r, theta, phi) of p, ISO 80000-2: theta from +z in [0, pi], phi as `azimuth`; the origin
-// gives (0, 0, 0). theta is atan2(rho, z), accurate near the poles where acos(z / r) is not.
+// gives (0, 0, 0). theta is atan2(rho, z), accurate near the poles where acos(z / r) is not,
+// with rho carried as a pair.
 vec3 cartesian_to_spherical(vec3 p) {
-    float r = length_accurate(p);
-    float rho = length_accurate(p.xy);
-    float theta = r == 0.0 ? 0.0 : atan2_accurate(rho, p.z);
-    return vec3(r, theta, azimuth(p.y, p.x));
+    float s;
+    vec2 rho, r;
+    vec3 q;
+    bool ok;
+    radii(p, s, rho, r, q, ok);
+    float r_plain = length_accurate(p);
+    float r_out = ok ? (r.x + r.y) / s : r_plain;
+    float theta = ok ? atan2_core(rho, vec2(q.z, 0.0))
+                     : (r_plain == 0.0 ? 0.0 : atan2_accurate(length_accurate(p.xy), p.z));
+    return vec3(r_out, theta, azimuth(p.y, p.x));
 }
 
 // p of (r, theta, phi).

@@ -12,33 +12,86 @@ const PI_LO: f32 = f32::from_bits(0xb3bb_bd2e);
 const PIO2_HI: f32 = std::f32::consts::FRAC_PI_2;
 const PIO2_LO: f32 = f32::from_bits(0xb33b_bd2e);
 
+/// A value held as an unevaluated sum hi + lo of two floats.
+type Pair = (f32, f32);
+
 /// a + b as (sum, exact error) (Knuth's TwoSum).
-fn two_sum(a: f32, b: f32) -> (f32, f32) {
+fn two_sum(a: f32, b: f32) -> Pair {
     let s = a + b;
     let bb = s - a;
     (s, (a - (s - bb)) + (b - bb))
 }
 
-/// atan(t) for t in [0, 1] as hi + lo (musl's atanf reduction and polynomial).
-fn atan01_pair(t: f32) -> (f32, f32) {
-    let r0 = t >= 0.4375;
-    let r1 = t >= 0.6875;
+/// Dekker's split: a = hi + lo with hi holding the top 12 bits.
+fn split(a: f32) -> Pair {
+    let c = 4097.0 * a;
+    let hi = c - (c - a);
+    (hi, a - hi)
+}
+
+/// a * b as (product, exact error) (Dekker's TwoProduct: no fused multiply-add needed).
+fn two_prod(a: f32, b: f32) -> Pair {
+    let p = a * b;
+    let (ah, al) = split(a);
+    let (bh, bl) = split(b);
+    (p, ((ah * bh - p) + ah * bl + al * bh) + al * bl)
+}
+
+/// a / b for pairs, to about 2^-44 relative: the residual a - q b is exact, so the result
+/// does not depend on how accurate the device's division is.
+fn div_pair(a: Pair, b: Pair) -> Pair {
+    let q = a.0 / b.0;
+    let (p, pe) = two_prod(q, b.0);
+    let r = ((a.0 - p) - pe) + a.1 - q * b.1;
+    two_sum(q, r / b.0)
+}
+
+/// sqrt of a pair, corrected by its exact residual (independent of the device's sqrt).
+fn sqrt_pair(x: Pair) -> Pair {
+    if x.0 == 0.0 {
+        return (0.0, 0.0);
+    }
+    let s = x.0.sqrt();
+    let (p, pe) = two_prod(s, s);
+    let r = ((x.0 - p) - pe) + x.1;
+    two_sum(s, r / (2.0 * s))
+}
+
+/// a + b for pairs.
+fn add_pair(a: Pair, b: Pair) -> Pair {
+    let (s, e) = two_sum(a.0, b.0);
+    two_sum(s, e + a.1 + b.1)
+}
+
+/// x^2 + y^2 as a pair.
+fn sum_squares(x: f32, y: f32) -> Pair {
+    add_pair(two_prod(x, x), two_prod(y, y))
+}
+
+/// atan(t) for t = t.0 + t.1 in [0, ~1] as a pair (musl's atanf reduction about 0.5 and 1
+/// and its odd minimax polynomial, every rounding but the polynomial's small terms carried).
+fn atan01_pair(t: Pair) -> Pair {
+    let r0 = t.0 >= 0.4375;
+    let r1 = t.0 >= 0.6875;
+    // 2t - 1 and t - 1 are exact in these ranges (Sterbenz); the denominators are pairs.
     let num = if r1 {
-        t - 1.0
+        (t.0 - 1.0, t.1)
     } else if r0 {
-        2.0 * t - 1.0
+        (2.0 * t.0 - 1.0, 2.0 * t.1)
     } else {
         t
     };
     let den = if r1 {
-        t + 1.0
+        let (s, e) = two_sum(t.0, 1.0);
+        (s, e + t.1)
     } else if r0 {
-        2.0 + t
+        let (s, e) = two_sum(2.0, t.0);
+        (s, e + t.1)
     } else {
-        1.0
+        (1.0, 0.0)
     };
-    let x = num / den;
-    let z = x * x;
+    let x = div_pair(num, den);
+    let z = x.0 * x.0;
     let w = z * z;
     let s1 = z * (3.333_332_8e-1 + w * (1.425_363_6e-1 + w * 6.168_760_7e-2));
     let s2 = w * (-1.999_915_8e-1 + w * -1.064_801_7e-1);
@@ -56,46 +109,63 @@ fn atan01_pair(t: f32) -> (f32, f32) {
     } else {
         0.0
     };
-    let poly = x - x * (s1 + s2);
-    let (s, e) = two_sum(hi, poly);
-    (s, e + lo)
+    // atan(x.0 + x.1) = atan(x.0) + x.1 / (1 + x.0^2).
+    let (s, e) = two_sum(hi, x.0);
+    (s, e + (lo + (x.1 / (1.0 + z) - x.0 * (s1 + s2))))
 }
 
-/// c_hi + c_lo - (a.0 + a.1) as hi + lo.
-fn minus_pair(c_hi: f32, c_lo: f32, a: (f32, f32)) -> (f32, f32) {
+/// c_hi + c_lo - (a.0 + a.1) as a pair.
+fn minus_pair(c_hi: f32, c_lo: f32, a: Pair) -> Pair {
     let (s, e) = two_sum(c_hi, -a.0);
     two_sum(s, e + (c_lo - a.1))
 }
 
-/// atan2(y, x) in f32 as the shaders compute it: within about 0.6 ulp (1.6e-7 rad at |pi|) of
-/// the exact value, C's rules for zeros and infinities, NaN in, NaN out.
-pub fn atan2_f32(y: f32, x: f32) -> f32 {
-    let (ax, ay) = (x.abs(), y.abs());
-    let (big, small) = (ax.max(ay), ax.min(ay));
-    let t = if big == 0.0 {
-        0.0
-    } else if big.is_infinite() {
-        if small.is_infinite() {
-            1.0
-        } else {
-            0.0
-        }
-    } else {
-        small / big
-    };
-    let mut z = atan01_pair(t);
-    if ay > ax {
+/// The power of two that brings a largest |component| `m` into [1, 2) (or near it): exact
+/// to apply, and the pair arithmetic then neither overflows nor loses its error terms to
+/// denormals, which many devices flush to zero.
+fn pair_scale(m: f32) -> f32 {
+    let e = (m.to_bits() >> 23) & 0xff;
+    f32::from_bits((254 - e).max(1) << 23)
+}
+
+/// atan2 of pairs y, x: finite, scaled by [`pair_scale`] of the larger, not both zero.
+fn atan2_core(y: Pair, x: Pair) -> f32 {
+    let neg = |p: Pair| (-p.0, -p.1);
+    let ax = if x.0.is_sign_negative() { neg(x) } else { x };
+    let ay = if y.0.is_sign_negative() { neg(y) } else { y };
+    let swap = ay.0 > ax.0 || (ay.0 == ax.0 && ay.1 > ax.1);
+    let (small, big) = if swap { (ax, ay) } else { (ay, ax) };
+    let mut z = atan01_pair(div_pair(small, big));
+    if swap {
         z = minus_pair(PIO2_HI, PIO2_LO, z);
     }
-    if x.is_sign_negative() {
+    if x.0.is_sign_negative() {
         z = minus_pair(PI_HI, PI_LO, z);
     }
-    let r = (z.0 + z.1).abs().copysign(y);
+    (z.0 + z.1).abs().copysign(y.0)
+}
+
+/// atan2(y, x) in f32 as the shaders compute it: within about 0.5 ulp of the exact value
+/// plus 1e-8 rad (1.3e-7 at |pi|), C's rules for zeros and infinities, NaN in, NaN out.
+pub fn atan2_f32(y: f32, x: f32) -> f32 {
     if x.is_nan() || y.is_nan() {
-        x + y
-    } else {
-        r
+        return x + y;
     }
+    let (ax, ay) = (x.abs(), y.abs());
+    let m = ax.max(ay);
+    if m == 0.0 {
+        // atan2(+-0, +0) = +-0, atan2(+-0, -0) = +-pi.
+        let r = if x.is_sign_negative() { PI_HI } else { 0.0 };
+        return r.copysign(y);
+    }
+    if m.is_infinite() {
+        // The ratio of the smaller to the larger is 0, or 1 for two infinities.
+        let t = if ax.min(ay).is_finite() { 0.0 } else { 1.0 };
+        let (yy, xx): Pair = if ay >= ax { (1.0, t) } else { (t, 1.0) };
+        return atan2_core((yy.copysign(y), 0.0), (xx.copysign(x), 0.0));
+    }
+    let s = pair_scale(m);
+    atan2_core((y * s, 0.0), (x * s, 0.0))
 }
 
 /// The azimuth of the conventions in f32: atan2 in (-pi, pi] as floats, +0 on the z axis.
@@ -128,9 +198,26 @@ fn length(v: Vec3) -> f32 {
     }
 }
 
+/// rho and r of `p` as pairs, in units of `1 / s` (`s` from [`pair_scale`]), or `None` for a
+/// point at the origin or with a non-finite component.
+fn radii(p: Vec3) -> Option<(f32, Pair, Pair, Vec3)> {
+    let m = p.abs().max_element();
+    if m == 0.0 || !p.is_finite() {
+        return None;
+    }
+    let s = pair_scale(m);
+    let q = p * s;
+    let rho = sum_squares(q.x, q.y);
+    let r = add_pair(rho, two_prod(q.z, q.z));
+    Some((s, sqrt_pair(rho), sqrt_pair(r), q))
+}
+
 /// (rho, phi, z) of p.
 pub fn to_cylindrical(p: Vec3) -> Vec3 {
-    Vec3::new(length(Vec3::new(p.x, p.y, 0.0)), azimuth_f32(p.y, p.x), p.z)
+    match radii(p) {
+        Some((s, rho, _, _)) => Vec3::new((rho.0 + rho.1) / s, azimuth_f32(p.y, p.x), p.z),
+        None => Vec3::new(length(Vec3::new(p.x, p.y, 0.0)), azimuth_f32(p.y, p.x), p.z),
+    }
 }
 
 /// p of (rho, phi, z).
@@ -141,10 +228,19 @@ pub fn from_cylindrical(c: Vec3) -> Vec3 {
 
 /// (r, theta, phi) of p, ISO 80000-2.
 pub fn to_spherical(p: Vec3) -> Vec3 {
-    let r = length(p);
-    let rho = length(Vec3::new(p.x, p.y, 0.0));
-    let theta = if r == 0.0 { 0.0 } else { atan2_f32(rho, p.z) };
-    Vec3::new(r, theta, azimuth_f32(p.y, p.x))
+    match radii(p) {
+        Some((s, rho, r, q)) => Vec3::new(
+            (r.0 + r.1) / s,
+            atan2_core(rho, (q.z, 0.0)),
+            azimuth_f32(p.y, p.x),
+        ),
+        None => {
+            let r = length(p);
+            let rho = length(Vec3::new(p.x, p.y, 0.0));
+            let theta = if r == 0.0 { 0.0 } else { atan2_f32(rho, p.z) };
+            Vec3::new(r, theta, azimuth_f32(p.y, p.x))
+        }
+    }
 }
 
 /// p of (r, theta, phi).
@@ -242,7 +338,7 @@ pub mod exact {
 
 /// Error bounds of the f32 conversions against [`exact`].
 pub mod bound {
-    /// Angles (theta, phi) away from the z axis: 2e-7 rad.
+    /// Angles (theta, phi): 2e-7 rad (measured 1.24e-7).
     pub const ANGLE: f64 = 2e-7;
 
     /// Distance of two angles on the circle (so that +pi and the float -pi are close).
@@ -282,7 +378,7 @@ mod tests {
             let want = f64::from(y).atan2(f64::from(x));
             worst = worst.max((got - want).abs());
         }
-        assert!(worst < 1.7e-7, "atan2 worst error {worst:e}");
+        assert!(worst < 1.3e-7, "atan2 worst error {worst:e}");
         for (y, x, want) in [
             (0.0f32, 1.0f32, 0.0f32),
             (-0.0, 1.0, -0.0),

@@ -19,10 +19,14 @@
 //!   ranges, go through the formulas as they are (sin and cos are periodic). sin and cos are
 //!   accurate to ~1e-7 for |angle| < 8192 rad. NaN propagates; nothing is rejected.
 //!
-//! Accuracy, measured against f64 conversions of the same f32 inputs: angles within 2e-7 rad
-//! away from the z axis and the origin (the angles lose meaning there: phi of a point at
-//! distance d from the axis moves by eps/d); lengths within 2 ulp; a round trip within 1e-6
-//! of |p|. The shaders use their own atan2 (GLSL's `atan` on lavapipe is off by 3.3e-6).
+//! Accuracy, against f64 conversions of the same f32 inputs: angles within 2e-7 rad
+//! (measured 1.24e-7: half an ulp of pi plus 5e-9), r and rho within 2 ulp, a round trip
+//! within 1e-6 of |p| (measured 2.3e-7). The shaders use their own atan2 (GLSL's `atan` on
+//! lavapipe is off by 3.3e-6), computed in pairs of floats with every division and square
+//! root corrected by its exact residual, so the accuracy does not depend on the device's
+//! division or sqrt (Vulkan allows a few ulp); it needs +, - and * that round to nearest, as
+//! every common device has. Near the z axis phi stays accurate for the given x and y, but it
+//! is the direction of a vector that is tiny against z, so it carries little meaning there.
 
 use crate::context::Gpu;
 use crate::error::Result;

@@ -24,11 +24,14 @@
 //! `_in_place` forms therefore stream: a reader of large files (PLY, LAS) hands each chunk to
 //! [`LocalOriginTransform::apply_in_place`] and never holds a second copy. The `_into` forms
 //! write `out` only when the whole call succeeded (through a temporary). Bad input (a bad
-//! matrix or quaternion, lengths that differ) is found before anything is written; an
-//! `_in_place` call that fails on the device (a timeout, a lost device) after its first
-//! block leaves the blocks before it transformed.
+//! matrix or quaternion, lengths that differ) is found before anything is written. Two
+//! failures are found only when their block comes: a point whose offset from its block's
+//! origin is beyond the f32 range (|d| > 3.4e38; an error naming the point) and a failure on
+//! the device (a timeout, a lost device); an `_in_place` call then leaves the blocks before
+//! it transformed.
 //!
 //! Points with NaN or infinity propagate as in f32 (they are ignored when choosing an origin).
+//! A point far beyond the f32 range is fine where its block's origin is near it.
 
 use crate::affine::AFFINE_TOLERANCE;
 use crate::context::Gpu;
@@ -205,8 +208,10 @@ type DeviceStep<'s, 'g> =
 impl Gpu {
     /// Runs the blocks of a call: origin, offsets, the device step, and `term(i, o)` (the f64
     /// image of the origin for item i) added back. Reads `input`, or `out` itself when `None`.
+    #[allow(clippy::too_many_arguments)]
     fn run_blocks<'g>(
         &'g self,
+        argument: &'static str,
         input: Option<&[DVec3]>,
         out: &mut [DVec3],
         origin: LocalOrigin,
@@ -229,6 +234,21 @@ impl Gpu {
                 None => &out[start..end],
             };
             let o = origin_of(origin, points.iter().copied());
+            // A finite point whose offset f32 cannot hold would come back infinite.
+            if let Some(k) = points
+                .iter()
+                .position(|p| p.is_finite() && !(*p - o).as_vec3().is_finite())
+            {
+                return Err(Error::invalid(
+                    argument,
+                    Some(start + k),
+                    format!(
+                        "{} lies {} from its block's local origin {o}, beyond the f32 range the device computes in",
+                        points[k],
+                        points[k] - o
+                    ),
+                ));
+            }
             s.write(|k| (points[k] - o).as_vec3())?;
             device(start..end, &s.src, &mut s.dst)?;
             let results = s.results()?;
@@ -243,14 +263,23 @@ impl Gpu {
     /// `run_blocks` into a temporary, copied to `out` only on success.
     fn run_blocks_into<'g>(
         &'g self,
+        argument: &'static str,
         input: &[DVec3],
         out: &mut [DVec3],
         device: &mut DeviceStep<'_, 'g>,
         term: &dyn Fn(usize, DVec3) -> DVec3,
     ) -> Result<()> {
-        check_len("out", out.len(), "points", input.len())?;
+        check_len("out", out.len(), argument, input.len())?;
         let mut tmp = crate::mem::output_vec::<DVec3>(input.len())?;
-        self.run_blocks(Some(input), &mut tmp, LocalOrigin::Auto, &mut None, device, term)?;
+        self.run_blocks(
+            argument,
+            Some(input),
+            &mut tmp,
+            LocalOrigin::Auto,
+            &mut None,
+            device,
+            term,
+        )?;
         out.copy_from_slice(&tmp);
         Ok(())
     }
@@ -292,6 +321,7 @@ impl<'g> LocalOriginTransform<'g> {
             gpu.transform_vectors_buf(&l, src, dst)
         };
         gpu.run_blocks(
+            "points",
             None,
             points,
             self.origin,
@@ -310,6 +340,7 @@ impl<'g> LocalOriginTransform<'g> {
             gpu.transform_vectors_buf(&l, src, dst)
         };
         gpu.run_blocks(
+            "points",
             Some(points),
             out,
             self.origin,
@@ -395,14 +426,14 @@ impl Gpu {
         out: &mut [DVec3],
     ) -> Result<()> {
         self.each_matrices(ms, points.len(), |gpu, device, term| {
-            gpu.run_blocks_into(points, out, device, term)
+            gpu.run_blocks_into("points", points, out, device, term)
         })
     }
 
     /// [`Gpu::transform_points_f64_each`] in place of `points`.
     pub fn transform_points_f64_each_in_place(&self, ms: &[DMat4], points: &mut [DVec3]) -> Result<()> {
         self.each_matrices(ms, points.len(), |gpu, device, term| {
-            gpu.run_blocks(None, points, LocalOrigin::Auto, &mut None, device, term)
+            gpu.run_blocks("points", None, points, LocalOrigin::Auto, &mut None, device, term)
         })
     }
 
@@ -446,7 +477,7 @@ impl Gpu {
         let mut device = |_: Range<usize>, src: &GpuBuffer<'_, Vec3>, dst: &mut GpuBuffer<'_, Vec3>| {
             self.rotate_vectors_buf(q32, src, dst)
         };
-        self.run_blocks_into(v, out, &mut device, &|_, o| q64 * o)
+        self.run_blocks_into("v", v, out, &mut device, &|_, o| q64 * o)
     }
 
     /// [`Gpu::rotate_vectors_f64`] in place of `v`.
@@ -455,9 +486,15 @@ impl Gpu {
         let mut device = |_: Range<usize>, src: &GpuBuffer<'_, Vec3>, dst: &mut GpuBuffer<'_, Vec3>| {
             self.rotate_vectors_buf(q32, src, dst)
         };
-        self.run_blocks(None, v, LocalOrigin::Auto, &mut None, &mut device, &|_, o| {
-            q64 * o
-        })
+        self.run_blocks(
+            "v",
+            None,
+            v,
+            LocalOrigin::Auto,
+            &mut None,
+            &mut device,
+            &|_, o| q64 * o,
+        )
     }
 
     /// v'_i = q_i v_i q_i^-1 for f64 vectors, one quaternion each; the host adds q_i o q_i^-1
@@ -471,14 +508,14 @@ impl Gpu {
     /// [`Gpu::rotate_vectors_f64_each`] into `out`; on error `out` is unchanged.
     pub fn rotate_vectors_f64_each_into(&self, qs: &[DQuat], v: &[DVec3], out: &mut [DVec3]) -> Result<()> {
         self.each_rotation(qs, "qs", None, v.len(), |gpu, device, term| {
-            gpu.run_blocks_into(v, out, device, term)
+            gpu.run_blocks_into("v", v, out, device, term)
         })
     }
 
     /// [`Gpu::rotate_vectors_f64_each`] in place of `v`.
     pub fn rotate_vectors_f64_each_in_place(&self, qs: &[DQuat], v: &mut [DVec3]) -> Result<()> {
         self.each_rotation(qs, "qs", None, v.len(), |gpu, device, term| {
-            gpu.run_blocks(None, v, LocalOrigin::Auto, &mut None, device, term)
+            gpu.run_blocks("v", None, v, LocalOrigin::Auto, &mut None, device, term)
         })
     }
 
@@ -507,7 +544,7 @@ impl Gpu {
     ) -> Result<()> {
         check_len("trans", trans.len(), "p", p.len())?;
         self.each_rotation(rot, "rot", Some(trans), p.len(), |gpu, device, term| {
-            gpu.run_blocks_into(p, out, device, term)
+            gpu.run_blocks_into("p", p, out, device, term)
         })
     }
 
@@ -520,7 +557,7 @@ impl Gpu {
     ) -> Result<()> {
         check_len("trans", trans.len(), "p", p.len())?;
         self.each_rotation(rot, "rot", Some(trans), p.len(), |gpu, device, term| {
-            gpu.run_blocks(None, p, LocalOrigin::Auto, &mut None, device, term)
+            gpu.run_blocks("p", None, p, LocalOrigin::Auto, &mut None, device, term)
         })
     }
 
