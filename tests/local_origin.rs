@@ -315,7 +315,9 @@ fn bad_input_is_named_and_changes_nothing() {
     let e = gpu.transform_points_f64(&DMat4::IDENTITY, &far).unwrap_err();
     assert_eq!(named(e), ("points".into(), Some(3)));
     let alone = [DVec3::new(1e300, -2e300, 5.0)];
-    let moved = gpu.transform_points_f64(&DMat4::from_translation(DVec3::X), &alone).unwrap();
+    let moved = gpu
+        .transform_points_f64(&DMat4::from_translation(DVec3::X), &alone)
+        .unwrap();
     assert_eq!(moved[0], alone[0] + DVec3::X);
     // Tiny and huge quaternions are fine; NaN points propagate without moving the origin.
     let tiny = DQuat::from_xyzw(0.0, 0.0, 1e-200, 1e-200);
