@@ -331,12 +331,24 @@ fn bits(x: f64) -> u64 {
 
 /// Transcodes `bytes` with the identity into memory.
 fn identity(name: &str, format: Format, bytes: Vec<u8>, chunk: usize) -> Result<Vec<u8>, FormatError> {
+    transcoded(name, format, bytes, chunk, false)
+}
+
+/// Transcodes `bytes` with the identity into memory, faces re-wound where `rewind`.
+fn transcoded(
+    name: &str,
+    format: Format,
+    bytes: Vec<u8>,
+    chunk: usize,
+    rewind: bool,
+) -> Result<Vec<u8>, FormatError> {
     let options = ReadOptions {
         chunk_points: chunk,
         arithmetic: Arithmetic::AsStored,
         cancel: None,
     };
-    let reader = Reader::from_bytes(Path::new(name), format, bytes, options)?;
+    let mut reader = Reader::from_bytes(Path::new(name), format, bytes, options)?;
+    reader.reverse_faces(rewind);
     let mut w = Writer::memory(format);
     match io::transcode(reader, &mut w, |_| Ok::<(), Infallible>(()), |_, _| {}) {
         Ok(_) => Ok(w.into_bytes()),
@@ -353,11 +365,15 @@ fn case(seed: &Seed, bytes: &[u8], chunk: usize) -> Outcome {
                 let again = identity(seed.name, seed.format, out.clone(), chunk).expect("output reads back");
                 assert!(again == out, "ASCII output is not a fixed point");
                 let a = coordinates(seed.name, seed.format, bytes.to_vec()).expect("input reads");
-                let b = coordinates(seed.name, seed.format, out).expect("output reads");
+                let b = coordinates(seed.name, seed.format, out.clone()).expect("output reads");
                 assert!(a == b, "ASCII output has other values than the input");
             } else {
                 assert!(out == bytes, "binary output differs from the input");
             }
+            // Faces re-wound twice are the faces as they were.
+            let once = transcoded(seed.name, seed.format, bytes.to_vec(), chunk, true).expect("re-winds");
+            let twice = transcoded(seed.name, seed.format, once, chunk, true).expect("re-winds back");
+            assert!(twice == out, "faces re-wound twice differ from the input");
             Outcome::Ok
         }
         Err(e) => {

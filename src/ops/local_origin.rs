@@ -33,14 +33,14 @@
 //! Points with NaN or infinity propagate as in f32 (they are ignored when choosing an origin).
 //! A point far beyond the f32 range is fine where its block's origin is near it.
 
-use crate::affine::AFFINE_TOLERANCE;
+use crate::affine::check_affine;
 use crate::context::Gpu;
 use crate::error::{check_len, Error, Result};
 use crate::ops::affine::{AFFINE, AFFINE_EACH};
 use crate::ops::forms::Operation;
 use crate::ops::quat::{unit_quat, BAD_QUAT, ROTATE, ROTATE_EACH};
 use crate::resident::GpuBuffer;
-use glam::{DMat4, DQuat, DVec3, DVec4, Mat4, Quat, Vec3};
+use glam::{DMat4, DQuat, DVec3, DVec4, Mat4, Quat, Vec3, Vec4};
 use std::ops::Range;
 
 /// Most points one block holds; each block gets its own origin under [`LocalOrigin::Auto`].
@@ -102,28 +102,23 @@ pub fn linear_f32(m: &DMat4, argument: &str, index: Option<usize>) -> Result<Mat
             "matrix has a NaN or infinite entry",
         ));
     }
-    let r = m.row(3);
-    if !r.abs_diff_eq(DVec4::W, f64::from(AFFINE_TOLERANCE)) {
-        return Err(Error::invalid(
-            argument,
-            index,
-            format!("matrix is not affine: bottom row (column-vector form) is {r}, expected (0, 0, 0, 1)"),
-        ));
-    }
-    let l = Mat4::from_cols(
-        m.x_axis.as_vec4().truncate().extend(0.0),
-        m.y_axis.as_vec4().truncate().extend(0.0),
-        m.z_axis.as_vec4().truncate().extend(0.0),
-        glam::Vec4::W,
+    // The f32 matrix without the translation (which may be beyond f32) but with the bottom
+    // row, for the affine check of the f32 operations.
+    let f = Mat4::from_cols(
+        m.x_axis.as_vec4(),
+        m.y_axis.as_vec4(),
+        m.z_axis.as_vec4(),
+        Vec4::new(0.0, 0.0, 0.0, m.w_axis.w as f32),
     );
-    if !l.is_finite() {
+    if !f.is_finite() {
         return Err(Error::invalid(
             argument,
             index,
             "the matrix's linear part overflows f32",
         ));
     }
-    Ok(l)
+    check_affine(&f, argument, index)?;
+    Ok(crate::ops::affine::linear_part(&f))
 }
 
 /// M o for an affine M (w = 1).
