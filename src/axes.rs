@@ -271,6 +271,34 @@ impl AxisChange {
         AxisChange { perm, negate: neg }
     }
 
+    /// The signed permutation that the linear part (upper 3x3) of `m` is, if it is one
+    /// exactly: every entry 0, 1 or -1, one non-zero per row and column. A translation, an
+    /// axis change or a composition of those gives `Some`.
+    pub fn from_dmat4(m: &DMat4) -> Option<AxisChange> {
+        let mut perm = [0u8; 3];
+        let mut negate = [false; 3];
+        let cols = [m.x_axis, m.y_axis, m.z_axis];
+        for (r, (p, n)) in perm.iter_mut().zip(&mut negate).enumerate() {
+            let mut found = None;
+            for (c, col) in cols.iter().enumerate() {
+                match col[r] {
+                    0.0 => {}
+                    v if v.abs() == 1.0 && found.is_none() => found = Some((c, v < 0.0)),
+                    _ => return None,
+                }
+            }
+            let (c, neg) = found?;
+            (*p, *n) = (c as u8, neg);
+        }
+        let mut seen = [false; 3];
+        for p in perm {
+            if std::mem::replace(&mut seen[p as usize], true) {
+                return None;
+            }
+        }
+        Some(AxisChange { perm, negate })
+    }
+
     /// Result component `k` is `signs()[k]` times input component `permutation()[k]`.
     pub fn permutation(&self) -> [usize; 3] {
         self.perm.map(usize::from)
@@ -528,8 +556,25 @@ mod tests {
                 }
                 let v = Vec3::new(1.5, -2.25, 3.0);
                 assert_eq!(c.convert_vec3(v), c.to_mat3() * v);
+                assert_eq!(AxisChange::from_dmat4(&c.to_dmat4()), Some(c));
             }
         }
+    }
+
+    #[test]
+    fn only_signed_permutations_are_axis_changes() {
+        let t = DMat4::from_translation(DVec3::new(1e7, 2.0, 3.0));
+        assert_eq!(AxisChange::from_dmat4(&t), Some(AxisChange::IDENTITY));
+        assert_eq!(
+            AxisChange::from_dmat4(&DMat4::from_scale(DVec3::new(1.0, 2.0, 1.0))),
+            None
+        );
+        assert_eq!(AxisChange::from_dmat4(&DMat4::from_rotation_z(0.1)), None);
+        let mut twice = DMat4::ZERO;
+        twice.x_axis.x = 1.0;
+        twice.y_axis.x = 1.0;
+        twice.z_axis.z = 1.0;
+        assert_eq!(AxisChange::from_dmat4(&twice), None);
     }
 
     #[test]

@@ -39,7 +39,8 @@
 //!   [`GpuTracks`] keeps keyframe tracks on the device between samplings.
 //! - [`cpu`]: the same operations with glam (one thread and rayon), f64 references and bounds.
 //! - [`OPERATIONS`]: every operation and its forms (`op`, `op_into`, `op_in_place` where an
-//!   argument has the output's type, `op_buf`), all generated from one declaration each.
+//!   argument has the output's type, `op_buf`), all generated from one declaration each; the
+//!   f64 operations of [`local_origin`] work on host slices and have no `_buf` form.
 //!
 //! Input of any size streams through a bounded working set ([`GpuOptions::memory_budget`]),
 //! within the device's binding and dispatch limits. Large slices are read and written in place

@@ -267,6 +267,19 @@ fn utm_doubles_keep_millimetres() {
             .fold(0.0, f64::max);
         assert!(worst < 5e-5, "--origin {origin:?}: {:.4} mm", worst * 1e3);
     }
+    // A translation and an axis change are exact.
+    let (out, _) = apply_ok(
+        d.path(),
+        "utm.ply",
+        "out.ply",
+        &["--translate", "-637000.125,-9876000.5,0", "--axes", "enu:unity"],
+    );
+    let c = vkxform::Axes::RIGHT_Z_UP.to(&vkxform::Axes::LEFT_Y_UP);
+    let shift = DVec3::new(-637_000.125, -9_876_000.5, 0.0);
+    assert!(read_f64(&out)
+        .iter()
+        .zip(&pts)
+        .all(|(g, p)| *g == c.convert_dvec3(*p + shift)));
     // Without a local origin the points go through f32 as they are.
     let (out, _) = apply_ok(
         d.path(),

@@ -312,13 +312,12 @@ fn bad_input_is_named_and_changes_nothing() {
     let mut far = p[..10].to_vec();
     far[3] = DVec3::new(1e39, 0.0, 0.0);
     far[7] = DVec3::new(-1e39, 0.0, 0.0);
-    let e = gpu.transform_points_f64(&DMat4::IDENTITY, &far).unwrap_err();
+    let turn = DMat4::from_rotation_z(0.1);
+    let e = gpu.transform_points_f64(&turn, &far).unwrap_err();
     assert_eq!(named(e), ("points".into(), Some(3)));
     let alone = [DVec3::new(1e300, -2e300, 5.0)];
-    let moved = gpu
-        .transform_points_f64(&DMat4::from_translation(DVec3::X), &alone)
-        .unwrap();
-    assert_eq!(moved[0], alone[0] + DVec3::X);
+    let moved = gpu.transform_points_f64(&turn, &alone).unwrap();
+    assert!((moved[0] - transform_point(&turn, alone[0])).abs().max_element() <= 1e-15 * 2e300);
     // Tiny and huge quaternions are fine; NaN points propagate without moving the origin.
     let tiny = DQuat::from_xyzw(0.0, 0.0, 1e-200, 1e-200);
     let r = gpu.rotate_vectors_f64(tiny, &p[..5]).unwrap();
@@ -334,6 +333,16 @@ fn bad_input_is_named_and_changes_nothing() {
         let got = gpu.transform_points_f64(&m, &p[..len]).unwrap();
         check(&format!("{len} points"), &m, &p[..len], &got);
     }
+    // A translation and an axis change are signed permutations plus a translation: exact.
+    let change = vkxform::Axes::RIGHT_Z_UP.to(&vkxform::Axes::LEFT_Y_UP);
+    let shift_axes = change.to_dmat4() * DMat4::from_translation(DVec3::new(-637_000.125, -5_200_000.5, 3.0));
+    let got = gpu.transform_points_f64(&shift_axes, &p).unwrap();
+    assert!(
+        got.iter()
+            .zip(&p)
+            .all(|(g, q)| *g == transform_point(&shift_axes, *q)),
+        "not exact"
+    );
     // Points near the origin with a UTM-sized translation and no local origin: the
     // translation is exact in f64.
     let local = tile(6, 1000, DVec3::ZERO);

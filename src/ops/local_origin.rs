@@ -30,10 +30,14 @@
 //! the device (a timeout, a lost device); an `_in_place` call then leaves the blocks before
 //! it transformed.
 //!
+//! A transform whose linear part is a signed permutation (a translation, an axis change,
+//! both) is applied on the host in f64 instead, exactly: the device could only add rounding.
+//!
 //! Points with NaN or infinity propagate as in f32 (they are ignored when choosing an origin).
 //! A point far beyond the f32 range is fine where its block's origin is near it.
 
 use crate::affine::check_affine;
+use crate::axes::AxisChange;
 use crate::context::Gpu;
 use crate::error::{check_len, Error, Result};
 use crate::ops::affine::{AFFINE, AFFINE_EACH};
@@ -143,14 +147,6 @@ impl<'g> Scratch<'g> {
         })
     }
 
-    /// Buffers of exactly `len` items (the last block of a call may be shorter).
-    fn fit(&mut self, gpu: &'g Gpu, len: usize) -> Result<()> {
-        if self.src.len() != len {
-            *self = Scratch::new(gpu, len)?;
-        }
-        Ok(())
-    }
-
     /// Writes the offsets `f(k)` of the block's items into the source buffer.
     fn write(&mut self, f: impl Fn(usize) -> Vec3) -> Result<()> {
         if let Some(s) = self.src.as_mut_slice() {
@@ -172,6 +168,30 @@ impl<'g> Scratch<'g> {
         self.host.resize(self.dst.len(), Vec3::ZERO);
         self.dst.read_into(&mut self.host)?;
         Ok(&self.host)
+    }
+}
+
+/// The scratch buffers of a transform: one set for whole blocks and one for the last,
+/// shorter block of a call, kept between calls, so that a reader's chunks of any size do not
+/// allocate (and zero) new device buffers each time.
+#[derive(Default)]
+struct ScratchCache<'g> {
+    full: Option<Scratch<'g>>,
+    tail: Option<Scratch<'g>>,
+}
+
+impl<'g> ScratchCache<'g> {
+    /// Buffers of exactly `len` items.
+    fn get(&mut self, gpu: &'g Gpu, len: usize) -> Result<&mut Scratch<'g>> {
+        let slot = if len == BLOCK_POINTS {
+            &mut self.full
+        } else {
+            &mut self.tail
+        };
+        if let Some(s) = slot.take().filter(|s| s.src.len() == len) {
+            return Ok(slot.insert(s));
+        }
+        Ok(slot.insert(Scratch::new(gpu, len)?))
     }
 }
 
@@ -210,7 +230,7 @@ impl Gpu {
         input: Option<&[DVec3]>,
         out: &mut [DVec3],
         origin: LocalOrigin,
-        scratch: &mut Option<Scratch<'g>>,
+        scratch: &mut ScratchCache<'g>,
         device: &mut DeviceStep<'_, 'g>,
         term: &dyn Fn(usize, DVec3) -> DVec3,
     ) -> Result<()> {
@@ -218,12 +238,7 @@ impl Gpu {
         let mut start = 0;
         while start < n {
             let end = (start + BLOCK_POINTS).min(n);
-            let len = end - start;
-            match scratch {
-                Some(s) => s.fit(self, len)?,
-                None => *scratch = Some(Scratch::new(self, len)?),
-            }
-            let Some(s) = scratch.as_mut() else { break };
+            let s = scratch.get(self, end - start)?;
             let points: &[DVec3] = match input {
                 Some(p) => &p[start..end],
                 None => &out[start..end],
@@ -271,7 +286,7 @@ impl Gpu {
             Some(input),
             &mut tmp,
             LocalOrigin::Auto,
-            &mut None,
+            &mut ScratchCache::default(),
             device,
             term,
         )?;
@@ -287,8 +302,10 @@ pub struct LocalOriginTransform<'g> {
     gpu: &'g Gpu,
     m: DMat4,
     linear: Mat4,
+    /// The linear part when it is a signed permutation: applied on the host, exactly.
+    exact: Option<AxisChange>,
     origin: LocalOrigin,
-    scratch: Option<Scratch<'g>>,
+    scratch: ScratchCache<'g>,
 }
 
 impl<'g> LocalOriginTransform<'g> {
@@ -299,8 +316,9 @@ impl<'g> LocalOriginTransform<'g> {
             gpu,
             m: *m,
             linear: linear_f32(m, "m", None)?,
+            exact: AxisChange::from_dmat4(m),
             origin,
-            scratch: None,
+            scratch: ScratchCache::default(),
         })
     }
 
@@ -311,6 +329,11 @@ impl<'g> LocalOriginTransform<'g> {
 
     /// p' = M p for every point, in place, block by block (see the module doc).
     pub fn apply_in_place(&mut self, points: &mut [DVec3]) -> Result<()> {
+        if let Some(p) = self.exact {
+            let t = self.m.w_axis.truncate();
+            points.iter_mut().for_each(|q| *q = p.convert_dvec3(*q) + t);
+            return Ok(());
+        }
         let (gpu, m, l) = (self.gpu, self.m, self.linear);
         let mut device = |_: Range<usize>, src: &GpuBuffer<'g, Vec3>, dst: &mut GpuBuffer<'g, Vec3>| {
             gpu.transform_vectors_buf(&l, src, dst)
@@ -330,6 +353,13 @@ impl<'g> LocalOriginTransform<'g> {
     /// written; see [`Gpu::transform_points_f64_into`] for the form that leaves it unchanged.
     pub fn apply_into(&mut self, points: &[DVec3], out: &mut [DVec3]) -> Result<()> {
         check_len("out", out.len(), "points", points.len())?;
+        if let Some(p) = self.exact {
+            let t = self.m.w_axis.truncate();
+            out.iter_mut()
+                .zip(points)
+                .for_each(|(o, q)| *o = p.convert_dvec3(*q) + t);
+            return Ok(());
+        }
         let (gpu, m, l) = (self.gpu, self.m, self.linear);
         let mut device = |_: Range<usize>, src: &GpuBuffer<'g, Vec3>, dst: &mut GpuBuffer<'g, Vec3>| {
             gpu.transform_vectors_buf(&l, src, dst)
@@ -428,7 +458,15 @@ impl Gpu {
     /// [`Gpu::transform_points_f64_each`] in place of `points`.
     pub fn transform_points_f64_each_in_place(&self, ms: &[DMat4], points: &mut [DVec3]) -> Result<()> {
         self.each_matrices(ms, points.len(), |gpu, device, term| {
-            gpu.run_blocks("points", None, points, LocalOrigin::Auto, &mut None, device, term)
+            gpu.run_blocks(
+                "points",
+                None,
+                points,
+                LocalOrigin::Auto,
+                &mut ScratchCache::default(),
+                device,
+                term,
+            )
         })
     }
 
@@ -486,7 +524,7 @@ impl Gpu {
             None,
             v,
             LocalOrigin::Auto,
-            &mut None,
+            &mut ScratchCache::default(),
             &mut device,
             &|_, o| q64 * o,
         )
@@ -510,7 +548,15 @@ impl Gpu {
     /// [`Gpu::rotate_vectors_f64_each`] in place of `v`.
     pub fn rotate_vectors_f64_each_in_place(&self, qs: &[DQuat], v: &mut [DVec3]) -> Result<()> {
         self.each_rotation(qs, "qs", None, v.len(), |gpu, device, term| {
-            gpu.run_blocks("v", None, v, LocalOrigin::Auto, &mut None, device, term)
+            gpu.run_blocks(
+                "v",
+                None,
+                v,
+                LocalOrigin::Auto,
+                &mut ScratchCache::default(),
+                device,
+                term,
+            )
         })
     }
 
@@ -552,7 +598,15 @@ impl Gpu {
     ) -> Result<()> {
         check_len("trans", trans.len(), "p", p.len())?;
         self.each_rotation(rot, "rot", Some(trans), p.len(), |gpu, device, term| {
-            gpu.run_blocks("p", None, p, LocalOrigin::Auto, &mut None, device, term)
+            gpu.run_blocks(
+                "p",
+                None,
+                p,
+                LocalOrigin::Auto,
+                &mut ScratchCache::default(),
+                device,
+                term,
+            )
         })
     }
 
