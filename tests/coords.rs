@@ -103,7 +103,7 @@ fn spherical_matches_f64_and_round_trips() {
             gpu.shader_variant()
         );
         // The f32 port of the shader's algorithm agrees with it.
-        let cpu = cc::cartesian_to_spherical(&p);
+        let cpu = cc::cartesian_to_spherical(&p).unwrap();
         for (i, (a, b)) in cpu.iter().zip(&s).enumerate() {
             let d = (a.y - b.y)
                 .abs()

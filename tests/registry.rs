@@ -4,14 +4,14 @@
 mod common;
 
 use common::*;
-use glam::{DMat4, DQuat, DVec3, Mat3, Mat4, Quat, Vec3, Vec4};
+use glam::{DMat4, DQuat, DVec3, Mat3, Mat4, Quat, Vec3, Vec3A, Vec4};
 use rand::Rng;
 use std::collections::BTreeSet;
 use vkxform::cpu::{
-    coords as cc, local_origin as clo, quat as cq, sample as cs, slerp as csl, vectors as cv,
+    coords as cc, layouts as cl, local_origin as clo, quat as cq, sample as cs, slerp as csl, vectors as cv,
 };
 use vkxform::{
-    cpu, Axes, Error, Gpu, GpuOptions, MemoryStrategy, RotationTracks, SampleOptions, ShaderVariant,
+    cpu, AccessPath, Axes, Error, Gpu, GpuOptions, MemoryStrategy, RotationTracks, SampleOptions, ShaderVariant,
     TransformTracks, Vec3Tracks, OPERATIONS,
 };
 
@@ -87,6 +87,45 @@ macro_rules! host_forms {
         $ip.unwrap();
         assert!($t == plain, "{}_in_place differs", $name);
         seen.insert(concat!($name, "_in_place"));
+        plain
+    }};
+}
+
+/// The forms of a structure-of-arrays operation, checked to agree bit for bit.
+macro_rules! soa_forms {
+    ($seen:expr, $name:literal, $gpu:expr, $u:expr, $op:ident, $into:ident, $in_place:ident, $buf:ident, $cols:expr) => {{
+        let seen = $seen.entry($name).or_default();
+        let [xs, ys, zs] = $cols;
+        let plain = $gpu.$op($u, xs, ys, zs).unwrap();
+        seen.insert($name);
+        let n = xs.len();
+        let (mut a, mut b, mut c) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        $gpu.$into($u, xs, ys, zs, &mut a, &mut b, &mut c).unwrap();
+        assert!(
+            [&a, &b, &c] == [&plain[0], &plain[1], &plain[2]],
+            "{}_into differs",
+            $name
+        );
+        seen.insert(concat!($name, "_into"));
+        let (mut a, mut b, mut c) = (xs.to_vec(), ys.to_vec(), zs.to_vec());
+        $gpu.$in_place($u, &mut a, &mut b, &mut c).unwrap();
+        assert!(
+            [&a, &b, &c] == [&plain[0], &plain[1], &plain[2]],
+            "{}_in_place differs",
+            $name
+        );
+        seen.insert(concat!($name, "_in_place"));
+        let up = |v: &[f32]| $gpu.buffer_from(v).unwrap();
+        let (bx, by, bz) = (up(xs), up(ys), up(zs));
+        let (mut da, mut db, mut dc) = (
+            $gpu.buffer(n).unwrap(),
+            $gpu.buffer(n).unwrap(),
+            $gpu.buffer(n).unwrap(),
+        );
+        $gpu.$buf($u, &bx, &by, &bz, &mut da, &mut db, &mut dc).unwrap();
+        let got = [da.read().unwrap(), db.read().unwrap(), dc.read().unwrap()];
+        assert!(got == plain, "{}_buf differs", $name);
+        seen.insert(concat!($name, "_buf"));
         plain
     }};
 }
@@ -247,6 +286,113 @@ fn all_operations(gpu: &Gpu, seen: &mut Seen) {
         buf: |dst| gpu.quats_to_mat3_buf(&bqs, &mut dst));
     assert!(max_rel(floats(&got), floats(&cq::quats_to_mat3(&qs).unwrap())) < 1e-5);
 
+    // The fourth floats differ, so that keeping them is checked.
+    let pa: Vec<Vec3A> = p
+        .iter()
+        .enumerate()
+        .map(|(i, v)| bytemuck::cast([v.x, v.y, v.z, i as f32]))
+        .collect();
+    let w = |v: &[Vec3A]| -> Vec<f32> {
+        v.iter()
+            .map(|p| bytemuck::cast::<Vec3A, [f32; 4]>(*p)[3])
+            .collect()
+    };
+    let bpa = gpu.buffer_from(&pa).unwrap();
+    let xyz = |v: &[Vec3A]| -> Vec<f32> { v.iter().flat_map(|p| p.to_array()).collect() };
+    macro_rules! vec4_case {
+        ($name:literal, $u:expr, $op:ident, $into:ident, $in_place:ident, $buf:ident, $cpu:path) => {{
+            let got = forms!(seen, $name, gpu, plain: gpu.$op($u, &pa),
+                into: |o| gpu.$into($u, &pa, &mut o),
+                in_place: (d = pa.clone()) => gpu.$in_place($u, &mut d),
+                buf: |dst| gpu.$buf($u, &bpa, &mut dst));
+            assert!(max_rel(&xyz(&got), &xyz(&$cpu($u, &pa).unwrap())) < 1e-5, $name);
+            assert_eq!(w(&got), w(&pa), "{}: the fourth floats", $name);
+        }};
+    }
+    vec4_case!(
+        "transform_points_a",
+        &m,
+        transform_points_a,
+        transform_points_a_into,
+        transform_points_a_in_place,
+        transform_points_a_buf,
+        cl::transform_points_a
+    );
+    vec4_case!(
+        "transform_vectors_a",
+        &m,
+        transform_vectors_a,
+        transform_vectors_a_into,
+        transform_vectors_a_in_place,
+        transform_vectors_a_buf,
+        cl::transform_vectors_a
+    );
+    vec4_case!(
+        "transform_normals_a",
+        &m,
+        transform_normals_a,
+        transform_normals_a_into,
+        transform_normals_a_in_place,
+        transform_normals_a_buf,
+        cl::transform_normals_a
+    );
+    vec4_case!(
+        "rotate_vectors_a",
+        q,
+        rotate_vectors_a,
+        rotate_vectors_a_into,
+        rotate_vectors_a_in_place,
+        rotate_vectors_a_buf,
+        cl::rotate_vectors_a
+    );
+    let cols: [Vec<f32>; 3] = [0, 1, 2].map(|k| p.iter().map(|v| v[k]).collect());
+    let colr = [&cols[0][..], &cols[1][..], &cols[2][..]];
+    macro_rules! soa_case {
+        ($name:literal, $u:expr, $op:ident, $into:ident, $in_place:ident, $buf:ident, $cpu:path) => {{
+            let got = soa_forms!(seen, $name, gpu, $u, $op, $into, $in_place, $buf, colr);
+            let want = $cpu($u, colr[0], colr[1], colr[2]).unwrap();
+            for k in 0..3 {
+                assert!(max_rel(&got[k], &want[k]) < 1e-5, $name);
+            }
+        }};
+    }
+    soa_case!(
+        "transform_points_soa",
+        &m,
+        transform_points_soa,
+        transform_points_soa_into,
+        transform_points_soa_in_place,
+        transform_points_soa_buf,
+        cl::transform_points_soa
+    );
+    soa_case!(
+        "transform_vectors_soa",
+        &m,
+        transform_vectors_soa,
+        transform_vectors_soa_into,
+        transform_vectors_soa_in_place,
+        transform_vectors_soa_buf,
+        cl::transform_vectors_soa
+    );
+    soa_case!(
+        "transform_normals_soa",
+        &m,
+        transform_normals_soa,
+        transform_normals_soa_into,
+        transform_normals_soa_in_place,
+        transform_normals_soa_buf,
+        cl::transform_normals_soa
+    );
+    soa_case!(
+        "rotate_vectors_soa",
+        q,
+        rotate_vectors_soa,
+        rotate_vectors_soa_into,
+        rotate_vectors_soa_in_place,
+        rotate_vectors_soa_buf,
+        cl::rotate_vectors_soa
+    );
+
     let got = forms!(seen, "slerp_each", gpu, plain: gpu.slerp_each(&qs, &qb, &t),
         into: |o| gpu.slerp_each_into(&qs, &qb, &t, &mut o),
         in_place: (d = qs.clone()) => gpu.slerp_each_in_place(&mut d, &qb, &t),
@@ -311,7 +457,7 @@ fn coordinate_cases(gpu: &Gpu, seen: &mut Seen, p: &[Vec3], bp: &vkxform::GpuBuf
         into: |o| gpu.cartesian_to_spherical_into(p, &mut o),
         in_place: (d = p.to_vec()) => gpu.cartesian_to_spherical_in_place(&mut d),
         buf: |dst| gpu.cartesian_to_spherical_buf(bp, &mut dst));
-    assert!(angle_rel(&got, &cc::cartesian_to_spherical(p)) < 1e-6);
+    assert!(angle_rel(&got, &cc::cartesian_to_spherical(p).unwrap()) < 1e-6);
     let bs = gpu.buffer_from(&got).unwrap();
     let back = forms!(seen, "spherical_to_cartesian", gpu, plain: gpu.spherical_to_cartesian(&got),
         into: |o| gpu.spherical_to_cartesian_into(&got, &mut o),
@@ -322,7 +468,7 @@ fn coordinate_cases(gpu: &Gpu, seen: &mut Seen, p: &[Vec3], bp: &vkxform::GpuBuf
         into: |o| gpu.cartesian_to_cylindrical_into(p, &mut o),
         in_place: (d = p.to_vec()) => gpu.cartesian_to_cylindrical_in_place(&mut d),
         buf: |dst| gpu.cartesian_to_cylindrical_buf(bp, &mut dst));
-    let want = cc::cartesian_to_cylindrical(p);
+    let want = cc::cartesian_to_cylindrical(p).unwrap();
     assert!(got
         .iter()
         .zip(&want)
@@ -356,11 +502,11 @@ fn vector_cases(gpu: &Gpu, seen: &mut Seen, p: &[Vec3], bp: &vkxform::GpuBuffer<
         into: |o| gpu.normalize_or_zero_each_into(p, &mut o),
         in_place: (d = p.to_vec()) => gpu.normalize_or_zero_each_in_place(&mut d),
         buf: |dst| gpu.normalize_or_zero_each_buf(bp, &mut dst));
-    assert!(max_rel(floats(&got), floats(&cv::normalize_or_zero_each(p))) < 1e-6);
+    assert!(max_rel(floats(&got), floats(&cv::normalize_or_zero_each(p).unwrap())) < 1e-6);
     let got: Vec<f32> = forms!(seen, "length_each", gpu, plain: gpu.length_each(p),
         into: |o| gpu.length_each_into(p, &mut o),
         buf: |dst| gpu.length_each_buf(bp, &mut dst));
-    assert!(max_rel(&got, &cv::length_each(p)) < 1e-6);
+    assert!(max_rel(&got, &cv::length_each(p).unwrap()) < 1e-6);
     let got: Vec<f32> = forms!(seen, "projection_length_each", gpu, plain: gpu.projection_length_each(p, &q),
         into: |o| gpu.projection_length_each_into(p, &q, &mut o),
         buf: |dst| gpu.projection_length_each_buf(bp, &bq, &mut dst));
@@ -554,12 +700,26 @@ fn every_operation_in_every_form_on_every_path() {
         return;
     }
     let mut seen = Seen::new();
-    for memory in [MemoryStrategy::Auto, MemoryStrategy::Staging] {
+    let device = gpu().unwrap().device_info().clone();
+    let mut accesses = vec![AccessPath::Descriptors];
+    if device.buffer_device_address {
+        accesses.push(AccessPath::DeviceAddress);
+    } else {
+        eprintln!(
+            "{}: no bufferDeviceAddress; only descriptors are tested",
+            device.name
+        );
+    }
+    for (memory, access) in [MemoryStrategy::Auto, MemoryStrategy::Staging]
+        .into_iter()
+        .flat_map(|m| accesses.iter().map(move |a| (m, *a)))
+    {
         for variant in [ShaderVariant::Wide, ShaderVariant::Lane] {
             for zero_copy in [true, false] {
                 let gpu = gpu_with(GpuOptions {
                     memory,
                     variant,
+                    access,
                     zero_copy,
                     zero_copy_min_bytes: 0,
                     // Small enough that the larger cases run in several chunks.
@@ -567,7 +727,8 @@ fn every_operation_in_every_form_on_every_path() {
                     ..test_options()
                 })
                 .unwrap();
-                let what = format!("{memory:?} {variant:?} zero_copy={zero_copy}");
+                let what = format!("{memory:?} {variant:?} {access:?} zero_copy={zero_copy}");
+                assert_eq!(gpu.access_path(), access);
                 eprintln!("{what}");
                 all_operations(&gpu, &mut seen);
                 bad_elements(&gpu);

@@ -1,6 +1,7 @@
 #ifndef VKXFORM_COORDS_GLSL
 #define VKXFORM_COORDS_GLSL
 #include "math.glsl"
+#include "quat.glsl"
 
 // Accurate atan and atan2 for the coordinate conversions. GLSL's built-ins have no precision
 // requirement worth the name (lavapipe's atan is off by 3.3e-6), and Vulkan lets division and
@@ -26,21 +27,10 @@ vec2 two_sum(float a, float b) {
     return vec2(s, e);
 }
 
-// Dekker's split: a = hi + lo with hi holding the top 12 bits.
-vec2 split12(float a) {
-    precise float c = 4097.0 * a;
-    precise float hi = c - (c - a);
-    precise float lo = a - hi;
-    return vec2(hi, lo);
-}
-
-// a * b as hi + lo exactly (Dekker's TwoProduct: no fused multiply-add needed).
+// a * b as hi + lo exactly (Dekker's product, math.glsl: no fused multiply-add needed).
 vec2 two_prod(float a, float b) {
     precise float p = a * b;
-    vec2 as_ = split12(a);
-    vec2 bs = split12(b);
-    precise float e = ((as_.x * bs.x - p) + as_.x * bs.y + as_.y * bs.x) + as_.y * bs.y;
-    return vec2(p, e);
+    return vec2(p, product_error(a, b, p));
 }
 
 // a / b for pairs, to about 2^-44 relative whatever the accuracy of the device's division.
@@ -110,19 +100,23 @@ float with_sign_of(float a, float s) {
     return uintBitsToFloat((floatBitsToUint(a) & 0x7fffffffu) | (floatBitsToUint(s) & 0x80000000u));
 }
 
-// The power of two that brings a largest |component| m into [1, 2) (or near it): exact to
-// apply, and the pair arithmetic then neither overflows nor loses its error terms to
-// denormals, which many devices flush to zero.
-float pair_scale(float m) {
-    uint e = (floatBitsToUint(m) >> 23) & 0xffu;
-    return uintBitsToFloat(uint(max(254 - int(e), 1)) << 23);
+// x, or a zero of its sign where x is subnormal. Many devices flush subnormals to zero and
+// others do not; the angle of a vector whose components are subnormal would depend on which,
+// so every conversion to angles and every direction treats them as zero, on every device and
+// in the CPU references alike.
+float flush_subnormal(float x) {
+    return abs(x) < 1.17549435e-38 ? with_sign_of(0.0, x) : x;
+}
+
+vec3 flush_subnormal(vec3 v) {
+    return vec3(flush_subnormal(v.x), flush_subnormal(v.y), flush_subnormal(v.z));
 }
 
 bool coords_finite(float x) {
     return (floatBitsToUint(x) & 0x7f800000u) != 0x7f800000u;
 }
 
-// atan2 of pairs y, x: finite, scaled by pair_scale of the larger, not both zero.
+// atan2 of pairs y, x: finite, scaled by pow2_inverse of the larger, not both zero.
 float atan2_core(vec2 y, vec2 x) {
     vec2 ax = sign_bit(x.x) ? -x : x;
     vec2 ay = sign_bit(y.x) ? -y : y;
@@ -140,13 +134,15 @@ float atan2_core(vec2 y, vec2 x) {
 // atan2(y, x) in [-pi, pi] with C's rules for zeros and infinities: atan2(+-0, +0) = +-0,
 // atan2(+-0, -0) = +-pi, the sign of the result is the sign of y; NaN in, NaN out.
 float atan2_accurate(float y, float x) {
+    y = flush_subnormal(y);
+    x = flush_subnormal(x);
     float ax = abs(x);
     float ay = abs(y);
     float m = max(ax, ay);
     // Two infinities have the ratio 1, one infinity the ratio 0.
     float t = isinf(min(ax, ay)) ? 1.0 : 0.0;
     vec2 yy = ay >= ax ? vec2(1.0, t) : vec2(t, 1.0);
-    float s = pair_scale(m);
+    float s = pow2_inverse(m);
     bool inf = isinf(m);
     float r = atan2_core(vec2(inf ? with_sign_of(yy.x, y) : y * s, 0.0),
                          vec2(inf ? with_sign_of(yy.y, x) : x * s, 0.0));
@@ -161,14 +157,17 @@ float atan_accurate(float x) {
 }
 
 // sqrt(x^2 + y^2 + z^2) without overflow or underflow in the squares: scaled by the largest
-// |component| when the plain sum of squares is out of the safe range.
+// |component| when the plain sum of squares is out of the safe range. NaN in any component
+// gives NaN, else an infinity gives infinity.
 float length_accurate(vec3 v) {
     float m = max(max(abs(v.x), abs(v.y)), abs(v.z));
     float d = dot(v, v);
     bool safe = m > 1e-18 && m < 1e18;
     vec3 s = v / (m == 0.0 ? 1.0 : m);
     float scaled = m * sqrt(dot(s, s));
-    return safe ? sqrt(d) : (isinf(m) ? m : scaled);
+    float r = safe ? sqrt(d) : (isinf(m) ? m : scaled);
+    bool nan = coords_is_nan(v.x) || coords_is_nan(v.y) || coords_is_nan(v.z);
+    return nan ? uintBitsToFloat(0x7fc00000u) : r;
 }
 
 float length_accurate(vec2 v) {
@@ -185,28 +184,30 @@ float azimuth(float y, float x) {
     return (x == 0.0 && y == 0.0) ? 0.0 : phi;
 }
 
-// rho and r of p as pairs in units of 1 / s (s = pair_scale of the largest |component|), and
+// rho and r of p as pairs in units of 1 / s (s = pow2_inverse of the largest |component|), and
 // p * s; `ok` is false at the origin and for non-finite components, which take the plain
 // formulas.
 void radii(vec3 p, out float s, out vec2 rho, out vec2 r, out vec3 q, out bool ok) {
     float m = max(max(abs(p.x), abs(p.y)), abs(p.z));
     ok = m > 0.0 && coords_finite(p.x) && coords_finite(p.y) && coords_finite(p.z);
-    s = pair_scale(ok ? m : 1.0);
+    s = pow2_inverse(ok ? m : 1.0);
     q = p * s;
     vec2 rho2 = add_pair(two_prod(q.x, q.x), two_prod(q.y, q.y));
     rho = sqrt_pair(rho2);
     r = sqrt_pair(add_pair(rho2, two_prod(q.z, q.z)));
 }
 
-// (rho, phi, z) of p.
+// (rho, phi, z) of p (subnormal x and y count as zero; z is copied).
 vec3 cartesian_to_cylindrical(vec3 p) {
+    float z = p.z;
+    p = flush_subnormal(p);
     float s;
     vec2 rho, r;
     vec3 q;
     bool ok;
     radii(p, s, rho, r, q, ok);
     float rho_out = ok ? (rho.x + rho.y) / s : length_accurate(p.xy);
-    return vec3(rho_out, azimuth(p.y, p.x), p.z);
+    return vec3(rho_out, azimuth(p.y, p.x), z);
 }
 
 // sin_cos with sin(-0) = -0, as IEEE has it, so that a y of -0 survives a round trip.
@@ -222,9 +223,10 @@ vec3 cylindrical_to_cartesian(vec3 c) {
 }
 
 // (r, theta, phi) of p, ISO 80000-2: theta from +z in [0, pi], phi as `azimuth`; the origin
-// gives (0, 0, 0). theta is atan2(rho, z), accurate near the poles where acos(z / r) is not,
+// gives (0, 0, 0); subnormal components count as zero. theta is atan2(rho, z), accurate near the poles where acos(z / r) is not,
 // with rho carried as a pair.
 vec3 cartesian_to_spherical(vec3 p) {
+    p = flush_subnormal(p);
     float s;
     vec2 rho, r;
     vec3 q;

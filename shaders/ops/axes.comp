@@ -47,8 +47,8 @@ vec4 permute_column(mat4 m, uint c) {
 #ifdef VARIANT_WIDE
 // Four items per invocation in whole vec4s: 3 (xyz items), 4 (quaternions) or 16 (matrices);
 // the last unit clamped (see affine).
-layout(std430, set = 0, binding = 1) readonly buffer Src { vec4 src[]; };
-layout(std430, set = 0, binding = 2) writeonly buffer Dst { vec4 dst[]; };
+#pragma vkxform buffer 1 readonly vec4 src
+#pragma vkxform buffer 2 writeonly vec4 dst
 
 void main() {
     uint last = (pc.count + 3u) / 4u - 1u;
@@ -76,8 +76,8 @@ void main() {
     }
 }
 #else
-layout(std430, set = 0, binding = 1) readonly buffer Src { float src[]; };
-layout(std430, set = 0, binding = 2) writeonly buffer Dst { float dst[]; };
+#pragma vkxform buffer 1 readonly float src
+#pragma vkxform buffer 2 writeonly float dst
 
 vec4 load4(uint f) {
     return vec4(src[f], src[f + 1u], src[f + 2u], src[f + 3u]);

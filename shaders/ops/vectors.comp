@@ -32,6 +32,11 @@ vec3 unit_of(vec3 v) {
 // Result of item i as a vec4: xyz for vector results, x for scalar ones.
 vec4 apply(uint i, vec3 a, vec3 b) {
     bool live = i < pc.count;
+    // Directions and lengths take subnormal components as zero on every device (coords.glsl).
+    if (OP >= 2u) {
+        a = flush_subnormal(a);
+        b = flush_subnormal(b);
+    }
     if (OP == 0u) {
         return vec4(dot(a, b));
     } else if (OP == 1u) {
@@ -57,9 +62,9 @@ vec4 apply(uint i, vec3 a, vec3 b) {
 #ifdef VARIANT_WIDE
 // Four items per invocation: three vec4 loads per input, one (scalar results) or three vec4
 // stores, the last unit clamped (see affine).
-layout(std430, set = 0, binding = 1) readonly buffer A { vec4 a[]; };
-layout(std430, set = 0, binding = 2) readonly buffer B { vec4 b[]; };
-layout(std430, set = 0, binding = 3) writeonly buffer Dst { vec4 dst[]; };
+#pragma vkxform buffer 1 readonly vec4 a
+#pragma vkxform buffer 2 readonly vec4 b
+#pragma vkxform buffer 3 writeonly vec4 dst
 
 void main() {
     uint last = (pc.count + 3u) / 4u - 1u;
@@ -84,9 +89,9 @@ void main() {
     }
 }
 #else
-layout(std430, set = 0, binding = 1) readonly buffer A { float a[]; };
-layout(std430, set = 0, binding = 2) readonly buffer B { float b[]; };
-layout(std430, set = 0, binding = 3) writeonly buffer Dst { float dst[]; };
+#pragma vkxform buffer 1 readonly float a
+#pragma vkxform buffer 2 readonly float b
+#pragma vkxform buffer 3 writeonly float dst
 
 void main() {
     uint i = unit_index(pc.base);

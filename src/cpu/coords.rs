@@ -2,6 +2,8 @@
 //! f32 (a line-by-line port of `shaders/lib/coords.glsl`, so that the shader's algorithm can
 //! be checked on millions of inputs on the CPU), on all cores, and in f64.
 
+use crate::cpu::slerp::pow2_inverse;
+use crate::cpu::trig::product_error;
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 
@@ -22,19 +24,10 @@ fn two_sum(a: f32, b: f32) -> Pair {
     (s, (a - (s - bb)) + (b - bb))
 }
 
-/// Dekker's split: a = hi + lo with hi holding the top 12 bits.
-fn split(a: f32) -> Pair {
-    let c = 4097.0 * a;
-    let hi = c - (c - a);
-    (hi, a - hi)
-}
-
-/// a * b as (product, exact error) (Dekker's TwoProduct: no fused multiply-add needed).
+/// a * b as (product, exact error) (Dekker's product of [`crate::cpu::trig`]).
 fn two_prod(a: f32, b: f32) -> Pair {
     let p = a * b;
-    let (ah, al) = split(a);
-    let (bh, bl) = split(b);
-    (p, ((ah * bh - p) + ah * bl + al * bh) + al * bl)
+    (p, product_error(a, b, p))
 }
 
 /// a / b for pairs, to about 2^-44 relative: the residual a - q b is exact, so the result
@@ -120,15 +113,21 @@ fn minus_pair(c_hi: f32, c_lo: f32, a: Pair) -> Pair {
     two_sum(s, e + (c_lo - a.1))
 }
 
-/// The power of two that brings a largest |component| `m` into [1, 2) (or near it): exact
-/// to apply, and the pair arithmetic then neither overflows nor loses its error terms to
-/// denormals, which many devices flush to zero.
-fn pair_scale(m: f32) -> f32 {
-    let e = (m.to_bits() >> 23) & 0xff;
-    f32::from_bits((254 - e).max(1) << 23)
+/// `x`, or a zero of its sign where `x` is subnormal: the shaders' rule (many devices flush
+/// subnormals, so an angle of subnormal components would depend on the device).
+pub fn flush_subnormal(x: f32) -> f32 {
+    if x.abs() < f32::MIN_POSITIVE {
+        0.0f32.copysign(x)
+    } else {
+        x
+    }
 }
 
-/// atan2 of pairs y, x: finite, scaled by [`pair_scale`] of the larger, not both zero.
+fn flush3(v: Vec3) -> Vec3 {
+    Vec3::new(flush_subnormal(v.x), flush_subnormal(v.y), flush_subnormal(v.z))
+}
+
+/// atan2 of pairs y, x: finite, scaled by [`pow2_inverse`] of the larger, not both zero.
 fn atan2_core(y: Pair, x: Pair) -> f32 {
     let neg = |p: Pair| (-p.0, -p.1);
     let ax = if x.0.is_sign_negative() { neg(x) } else { x };
@@ -148,6 +147,7 @@ fn atan2_core(y: Pair, x: Pair) -> f32 {
 /// atan2(y, x) in f32 as the shaders compute it: within about 0.5 ulp of the exact value
 /// plus 1e-8 rad (1.3e-7 at |pi|), C's rules for zeros and infinities, NaN in, NaN out.
 pub fn atan2_f32(y: f32, x: f32) -> f32 {
+    let (y, x) = (flush_subnormal(y), flush_subnormal(x));
     if x.is_nan() || y.is_nan() {
         return x + y;
     }
@@ -164,7 +164,7 @@ pub fn atan2_f32(y: f32, x: f32) -> f32 {
         let (yy, xx): Pair = if ay >= ax { (1.0, t) } else { (t, 1.0) };
         return atan2_core((yy.copysign(y), 0.0), (xx.copysign(x), 0.0));
     }
-    let s = pair_scale(m);
+    let s = pow2_inverse(m);
     atan2_core((y * s, 0.0), (x * s, 0.0))
 }
 
@@ -186,10 +186,12 @@ fn sin_cos(a: f32) -> (f32, f32) {
     (if a == 0.0 { a } else { s }, c)
 }
 
-/// Overflow-safe length (as `f32::hypot` for three components).
+/// Overflow-safe length: NaN if a component is NaN, else infinity if one is infinite.
 fn length(v: Vec3) -> f32 {
     let m = v.abs().max_element();
-    if m > 1e-18 && m < 1e18 {
+    if v.is_nan() {
+        f32::NAN
+    } else if m > 1e-18 && m < 1e18 {
         v.length()
     } else if m.is_infinite() || m == 0.0 {
         m
@@ -198,25 +200,27 @@ fn length(v: Vec3) -> f32 {
     }
 }
 
-/// rho and r of `p` as pairs, in units of `1 / s` (`s` from [`pair_scale`]), or `None` for a
+/// rho and r of `p` as pairs, in units of `1 / s` (`s` from [`pow2_inverse`]), or `None` for a
 /// point at the origin or with a non-finite component.
 fn radii(p: Vec3) -> Option<(f32, Pair, Pair, Vec3)> {
     let m = p.abs().max_element();
     if m == 0.0 || !p.is_finite() {
         return None;
     }
-    let s = pair_scale(m);
+    let s = pow2_inverse(m);
     let q = p * s;
     let rho = sum_squares(q.x, q.y);
     let r = add_pair(rho, two_prod(q.z, q.z));
     Some((s, sqrt_pair(rho), sqrt_pair(r), q))
 }
 
-/// (rho, phi, z) of p.
+/// (rho, phi, z) of p (subnormal x and y count as zero; z is copied).
 pub fn to_cylindrical(p: Vec3) -> Vec3 {
+    let z = p.z;
+    let p = flush3(p);
     match radii(p) {
-        Some((s, rho, _, _)) => Vec3::new((rho.0 + rho.1) / s, azimuth_f32(p.y, p.x), p.z),
-        None => Vec3::new(length(Vec3::new(p.x, p.y, 0.0)), azimuth_f32(p.y, p.x), p.z),
+        Some((s, rho, _, _)) => Vec3::new((rho.0 + rho.1) / s, azimuth_f32(p.y, p.x), z),
+        None => Vec3::new(length(Vec3::new(p.x, p.y, 0.0)), azimuth_f32(p.y, p.x), z),
     }
 }
 
@@ -226,8 +230,9 @@ pub fn from_cylindrical(c: Vec3) -> Vec3 {
     Vec3::new(c.x * co, c.x * s, c.z)
 }
 
-/// (r, theta, phi) of p, ISO 80000-2.
+/// (r, theta, phi) of p, ISO 80000-2 (subnormal components count as zero).
 pub fn to_spherical(p: Vec3) -> Vec3 {
+    let p = flush3(p);
     match radii(p) {
         Some((s, rho, r, q)) => Vec3::new(
             (r.0 + r.1) / s,
@@ -252,23 +257,23 @@ pub fn from_spherical(s: Vec3) -> Vec3 {
 }
 
 /// [`Gpu::cartesian_to_cylindrical`](crate::Gpu::cartesian_to_cylindrical) on one thread.
-pub fn cartesian_to_cylindrical(p: &[Vec3]) -> Vec<Vec3> {
-    p.iter().map(|p| to_cylindrical(*p)).collect()
+pub fn cartesian_to_cylindrical(p: &[Vec3]) -> crate::Result<Vec<Vec3>> {
+    Ok(p.iter().map(|p| to_cylindrical(*p)).collect())
 }
 
 /// [`Gpu::cylindrical_to_cartesian`](crate::Gpu::cylindrical_to_cartesian) on one thread.
-pub fn cylindrical_to_cartesian(c: &[Vec3]) -> Vec<Vec3> {
-    c.iter().map(|c| from_cylindrical(*c)).collect()
+pub fn cylindrical_to_cartesian(c: &[Vec3]) -> crate::Result<Vec<Vec3>> {
+    Ok(c.iter().map(|c| from_cylindrical(*c)).collect())
 }
 
 /// [`Gpu::cartesian_to_spherical`](crate::Gpu::cartesian_to_spherical) on one thread.
-pub fn cartesian_to_spherical(p: &[Vec3]) -> Vec<Vec3> {
-    p.iter().map(|p| to_spherical(*p)).collect()
+pub fn cartesian_to_spherical(p: &[Vec3]) -> crate::Result<Vec<Vec3>> {
+    Ok(p.iter().map(|p| to_spherical(*p)).collect())
 }
 
 /// [`Gpu::spherical_to_cartesian`](crate::Gpu::spherical_to_cartesian) on one thread.
-pub fn spherical_to_cartesian(s: &[Vec3]) -> Vec<Vec3> {
-    s.iter().map(|s| from_spherical(*s)).collect()
+pub fn spherical_to_cartesian(s: &[Vec3]) -> crate::Result<Vec<Vec3>> {
+    Ok(s.iter().map(|s| from_spherical(*s)).collect())
 }
 
 /// The conversions on all cores, into the caller's slice (as long as the input).

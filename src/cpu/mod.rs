@@ -104,8 +104,10 @@ pub mod bound {
 }
 
 pub mod coords;
+pub mod layouts;
 pub mod local_origin;
 pub mod quat;
 pub mod sample;
 pub mod slerp;
+pub mod trig;
 pub mod vectors;

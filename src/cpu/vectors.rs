@@ -1,12 +1,18 @@
 //! References for the vector operations of [`crate::vectors`], with the same semantics
-//! (zero and non-finite vectors rejected where a direction is needed, lengths scaled), and
-//! their error bounds.
+//! (zero and non-finite vectors rejected where a direction is needed, subnormal components
+//! taken as zero there and in lengths, lengths scaled), and their error bounds.
 
+use crate::cpu::coords::flush_subnormal;
 use crate::error::{check_len, Error, Result};
 use crate::ops::vectors::NO_DIRECTION;
 use glam::{DVec3, Vec3};
 
-/// Whether `v` has no direction: zero, or a NaN or infinite component.
+/// `v` with subnormal components as zero (the shaders' rule for directions and lengths).
+fn flushed(v: Vec3) -> Vec3 {
+    Vec3::new(flush_subnormal(v.x), flush_subnormal(v.y), flush_subnormal(v.z))
+}
+
+/// Whether `v` (flushed) has no direction: zero, or a NaN or infinite component.
 fn no_direction(v: Vec3) -> bool {
     !v.is_finite() || v == Vec3::ZERO
 }
@@ -34,33 +40,38 @@ pub fn normalize_each(v: &[Vec3]) -> Result<Vec<Vec3>> {
     v.iter()
         .enumerate()
         .map(|(i, v)| {
-            if no_direction(*v) {
+            let v = flushed(*v);
+            if no_direction(v) {
                 return Err(Error::invalid("v", Some(i), NO_DIRECTION));
             }
-            Ok(unit(*v))
+            Ok(unit(v))
         })
         .collect()
 }
 
 /// v_i / |v_i|, or zero where v_i has no direction.
-pub fn normalize_or_zero_each(v: &[Vec3]) -> Vec<Vec3> {
-    v.iter()
-        .map(|v| if no_direction(*v) { Vec3::ZERO } else { unit(*v) })
-        .collect()
+pub fn normalize_or_zero_each(v: &[Vec3]) -> Result<Vec<Vec3>> {
+    Ok(v.iter()
+        .map(|v| flushed(*v))
+        .map(|v| if no_direction(v) { Vec3::ZERO } else { unit(v) })
+        .collect())
 }
 
 /// |v_i| without overflow or underflow in the squares.
-pub fn length_each(v: &[Vec3]) -> Vec<f32> {
-    v.iter()
+pub fn length_each(v: &[Vec3]) -> Result<Vec<f32>> {
+    Ok(v.iter()
         .map(|v| {
+            let v = flushed(*v);
             let m = v.abs().max_element();
-            if m == 0.0 || m.is_infinite() || m.is_nan() {
-                v.length()
+            if v.is_nan() {
+                f32::NAN
+            } else if m == 0.0 || m.is_infinite() {
+                m
             } else {
-                m * (*v / m).length()
+                m * (v / m).length()
             }
         })
-        .collect()
+        .collect())
 }
 
 /// v_i · u_i / |u_i|; zero or non-finite u_i is an error naming `u`.
@@ -70,10 +81,11 @@ pub fn projection_length_each(v: &[Vec3], u: &[Vec3]) -> Result<Vec<f32>> {
         .zip(u)
         .enumerate()
         .map(|(i, (v, u))| {
-            if no_direction(*u) {
+            let (v, u) = (flushed(*v), flushed(*u));
+            if no_direction(u) {
                 return Err(Error::invalid("u", Some(i), NO_DIRECTION));
             }
-            let s = *u / u.abs().max_element();
+            let s = u / u.abs().max_element();
             Ok(v.dot(s) / s.length())
         })
         .collect()

@@ -22,6 +22,7 @@ pub(crate) const AXES: KernelSpec = KernelSpec {
     bindings: &[input("src", 0), output("dst", 0)],
     checks: &[check("src", BAD_QUAT)],
     wide_items: 4,
+    params: std::mem::size_of::<AxisParams>(),
 };
 
 /// Modes of [`AXES`]: what an item is.

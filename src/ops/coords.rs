@@ -15,6 +15,9 @@
 //!   sphere, a scanner's elevation angle) is pi/2 - theta, in [-pi/2, pi/2]; longitude (or
 //!   azimuth) is phi, east of +x when +z is north. These are spherical, not geodetic (WGS 84)
 //!   latitudes.
+//! - Subnormal components (below 1.2e-38) count as zero in the conversions to angles, on
+//!   every device: many GPUs flush them, so the angle of such a point would otherwise depend
+//!   on the device.
 //! - Converting back accepts any finite values: negative r or rho, and angles outside their
 //!   ranges, go through the formulas as they are (sin and cos are periodic). sin and cos are
 //!   accurate to ~1e-7 for |angle| < 8192 rad. NaN propagates; nothing is rejected.
@@ -42,6 +45,7 @@ pub(crate) const COORDS: KernelSpec = KernelSpec {
     bindings: &[input("src", 12), output("dst", 12)],
     checks: &[],
     wide_items: 4,
+    params: 0,
 };
 
 /// Modes of [`COORDS`].

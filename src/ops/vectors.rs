@@ -10,8 +10,11 @@
 //!   in [`Gpu::normalize_each`] and [`Gpu::projection_length_each`].
 //!   [`Gpu::normalize_or_zero_each`] returns the zero vector for those instead.
 //! - Lengths and normalisation scale by the largest |component| first, so vectors of any
-//!   finite size work: a denormal-length vector normalises to a unit vector (glam's
+//!   finite size work: a vector of length 1e-30 normalises to a unit vector (glam's
 //!   `normalize_or_zero` returns zero for it) and a length of 1e30 does not overflow.
+//!   Subnormal components (below 1.2e-38) count as zero in normalisation, lengths and
+//!   projections, on every device: many GPUs flush them, so their direction would otherwise
+//!   depend on the device.
 //! - Dot products, cross products and lengths of vectors with NaN or infinity follow IEEE
 //!   arithmetic: point clouds use NaN for missing samples.
 //!
@@ -37,6 +40,7 @@ pub(crate) const VECTORS: KernelSpec = KernelSpec {
     bindings: &[input("a", 12), input("b", 12), output("dst", 0)],
     checks: &[check("a", NO_DIRECTION), check("b", NO_DIRECTION)],
     wide_items: 4,
+    params: 0,
 };
 
 /// Modes of [`VECTORS`].
@@ -105,7 +109,7 @@ forms! {
 
 forms! {
     /// Unit vectors v_i / |v_i|, or the zero vector where v_i is zero or not finite (glam's
-    /// `normalize_or_zero`, except that tiny vectors are normalised, not zeroed).
+    /// `normalize_or_zero`, except that tiny normal vectors are normalised, not zeroed).
     inout NORMALIZE_OR_ZERO_EACH: normalize_or_zero_each, normalize_or_zero_each_into, normalize_or_zero_each_in_place, normalize_or_zero_each_buf;
     kernel VECTORS, launch normalize_or_zero_launch();
     [] [v: Vec3 => "a"] [] -> "dst"

@@ -2,10 +2,13 @@
 
 mod apply;
 mod bench;
+mod bench_layouts;
 mod bench_spherical;
 mod coords;
 mod info;
+mod plot;
 mod signals;
+mod sweep;
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use std::process::ExitCode;
