@@ -308,13 +308,29 @@ fn bad_input_is_named_and_changes_nothing() {
         ("origin".into(), None)
     );
     assert_eq!(q, p);
-    // An offset beyond f32 is an error naming the point; a far point on its own is not.
+    // Offsets, and transformed offsets, beyond f32 are computed on the host: still f64.
     let mut far = p[..10].to_vec();
     far[3] = DVec3::new(1e39, 0.0, 0.0);
     far[7] = DVec3::new(-1e39, 0.0, 0.0);
     let turn = DMat4::from_rotation_z(0.1);
-    let e = gpu.transform_points_f64(&turn, &far).unwrap_err();
-    assert_eq!(named(e), ("points".into(), Some(3)));
+    let got = gpu.transform_points_f64(&turn, &far).unwrap();
+    // The outliers widen the block (its origin is near 0): the others are within the bound
+    // for that origin, the outliers exact to f64.
+    let o = block_origin(&far);
+    for (k, (g, q)) in got.iter().zip(&far).enumerate() {
+        let want = transform_point(&turn, *q);
+        let err = (*g - want).abs();
+        let allowed = if k == 3 || k == 7 {
+            want.abs() * 1e-15
+        } else {
+            bound(&turn, *q - o, o)
+        };
+        assert!(err.cmple(allowed).all(), "{k}: {g} vs {want}");
+    }
+    let stretch = DMat4::from_scale(DVec3::new(1e30, 1.0, 1.0));
+    let wide = [DVec3::new(-1e20, 0.0, 0.0), DVec3::new(1e20, 1.0, 2.0)];
+    let got = gpu.transform_points_f64(&stretch, &wide).unwrap();
+    assert_eq!(got[1], DVec3::new(1e50, 1.0, 2.0));
     let alone = [DVec3::new(1e300, -2e300, 5.0)];
     let moved = gpu.transform_points_f64(&turn, &alone).unwrap();
     assert!((moved[0] - transform_point(&turn, alone[0])).abs().max_element() <= 1e-15 * 2e300);

@@ -11,8 +11,8 @@ use vkxform::cpu::{
     coords as cc, layouts as cl, local_origin as clo, quat as cq, sample as cs, slerp as csl, vectors as cv,
 };
 use vkxform::{
-    cpu, AccessPath, Axes, Error, Gpu, GpuOptions, MemoryStrategy, RotationTracks, SampleOptions, ShaderVariant,
-    TransformTracks, Vec3Tracks, OPERATIONS,
+    cpu, AccessPath, Axes, Error, Gpu, GpuOptions, MemoryStrategy, RotationTracks, SampleOptions,
+    ShaderVariant, TransformTracks, Vec3Tracks, OPERATIONS,
 };
 
 /// Items per case: not a multiple of any kernel unit, and enough for zero-copy to import the

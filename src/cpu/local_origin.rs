@@ -37,3 +37,84 @@ pub fn bound(m: &DMat4, d: DVec3, o: DVec3) -> DVec3 {
 pub fn rotation_bound(d: DVec3, o: DVec3, t: DVec3) -> f64 {
     18.0 * f64::from(f32::EPSILON) * d.length() + 8.0 * f64::EPSILON * (o.length() + t.length()) + 1e-30
 }
+
+/// The checks and the exact f64 results of the f64 forms, for tests and small calls.
+pub mod batch {
+    use super::*;
+    use crate::error::{check_len, Error, Result};
+    use crate::ops::local_origin::linear_f32;
+    use crate::ops::quat::BAD_QUAT;
+
+    /// A quaternion argument as the f64 forms check it: finite and not zero.
+    fn unit(q: DQuat, argument: &str, index: Option<usize>) -> Result<DQuat> {
+        let v = glam::DVec4::from(q);
+        let m = v.abs().max_element();
+        if !v.is_finite() || m == 0.0 {
+            return Err(Error::invalid(argument, index, BAD_QUAT));
+        }
+        Ok(DQuat::from_vec4(v / m).normalize())
+    }
+
+    /// [`crate::Gpu::transform_points_f64`] in f64.
+    pub fn transform_points_f64(m: &DMat4, points: &[DVec3]) -> Result<Vec<DVec3>> {
+        linear_f32(m, "m", None)?;
+        Ok(points.iter().map(|p| transform_point(m, *p)).collect())
+    }
+
+    /// [`crate::Gpu::transform_points_f64_each`] in f64.
+    pub fn transform_points_f64_each(ms: &[DMat4], points: &[DVec3]) -> Result<Vec<DVec3>> {
+        check_len("ms", ms.len(), "points", points.len())?;
+        for (i, m) in ms.iter().enumerate() {
+            linear_f32(m, "ms", Some(i))?;
+        }
+        Ok(ms
+            .iter()
+            .zip(points)
+            .map(|(m, p)| transform_point(m, *p))
+            .collect())
+    }
+
+    /// [`crate::Gpu::rotate_vectors_f64`] in f64.
+    pub fn rotate_vectors_f64(q: DQuat, v: &[DVec3]) -> Result<Vec<DVec3>> {
+        let q = unit(q, "q", None)?;
+        Ok(v.iter().map(|v| q * *v).collect())
+    }
+
+    /// [`crate::Gpu::rotate_vectors_f64_each`] in f64.
+    pub fn rotate_vectors_f64_each(qs: &[DQuat], v: &[DVec3]) -> Result<Vec<DVec3>> {
+        check_len("qs", qs.len(), "v", v.len())?;
+        qs.iter()
+            .zip(v)
+            .enumerate()
+            .map(|(i, (q, v))| Ok(unit(*q, "qs", Some(i))? * *v))
+            .collect()
+    }
+
+    /// [`crate::Gpu::transform_points_rigid_f64_each`] in f64.
+    pub fn transform_points_rigid_f64_each(
+        rot: &[DQuat],
+        trans: &[DVec3],
+        p: &[DVec3],
+    ) -> Result<Vec<DVec3>> {
+        check_len("trans", trans.len(), "p", p.len())?;
+        check_len("rot", rot.len(), "p", p.len())?;
+        let qs = rot
+            .iter()
+            .enumerate()
+            .map(|(i, q)| unit(*q, "rot", Some(i)))
+            .collect::<Result<Vec<_>>>()?;
+        if let Some(i) = trans.iter().position(|t| !t.is_finite()) {
+            return Err(Error::invalid(
+                "trans",
+                Some(i),
+                "translation has a NaN or infinite component",
+            ));
+        }
+        Ok(qs
+            .iter()
+            .zip(trans)
+            .zip(p)
+            .map(|((q, t), p)| *q * *p + *t)
+            .collect())
+    }
+}

@@ -103,6 +103,7 @@ pub mod bound {
     }
 }
 
+pub mod axes;
 pub mod coords;
 pub mod layouts;
 pub mod local_origin;

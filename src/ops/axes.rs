@@ -77,7 +77,7 @@ forms! {
     /// P being orthogonal). Exact.
     inout CONVERT_AXES: convert_axes, convert_axes_into, convert_axes_in_place, convert_axes_buf;
     kernel AXES, launch vec3_launch(change: &AxisChange);
-    [] [c: Vec3 => "src"] [] -> "dst"
+    [] [c: Vec3 => "src"] [] -> "dst"; cpu crate::cpu::axes::convert_axes
 }
 
 forms! {
@@ -85,7 +85,7 @@ forms! {
     /// whose matrix is P R P^T. Exact; zero or non-finite quaternions are an error naming `q`.
     inout CONVERT_AXES_QUATS: convert_axes_quats, convert_axes_quats_into, convert_axes_quats_in_place, convert_axes_quats_buf;
     kernel AXES, launch quat_launch(change: &AxisChange);
-    [] [q: Quat => "src"] [] -> "dst"
+    [] [q: Quat => "src"] [] -> "dst"; cpu crate::cpu::axes::convert_axes_quats
 }
 
 forms! {
@@ -93,5 +93,5 @@ forms! {
     /// 4x4 matrix in the column-vector convention. Exact.
     inout CONVERT_AXES_MAT4: convert_axes_mat4, convert_axes_mat4_into, convert_axes_mat4_in_place, convert_axes_mat4_buf;
     kernel AXES, launch mat4_launch(change: &AxisChange);
-    [] [m: Mat4 => "src"] [] -> "dst"
+    [] [m: Mat4 => "src"] [] -> "dst"; cpu crate::cpu::axes::convert_axes_mat4
 }

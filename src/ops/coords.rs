@@ -88,14 +88,14 @@ forms! {
     /// ranges and the special points).
     inout CARTESIAN_TO_CYLINDRICAL: cartesian_to_cylindrical, cartesian_to_cylindrical_into, cartesian_to_cylindrical_in_place, cartesian_to_cylindrical_buf;
     kernel COORDS, launch to_cylindrical_launch();
-    [] [p: Vec3 => "src"] [] -> "dst"
+    [] [p: Vec3 => "src"] [] -> "dst"; cpu crate::cpu::coords::cartesian_to_cylindrical
 }
 
 forms! {
     /// Cartesian points of cylindrical coordinates (rho, phi, z): (rho cos phi, rho sin phi, z).
     inout CYLINDRICAL_TO_CARTESIAN: cylindrical_to_cartesian, cylindrical_to_cartesian_into, cylindrical_to_cartesian_in_place, cylindrical_to_cartesian_buf;
     kernel COORDS, launch from_cylindrical_launch();
-    [] [c: Vec3 => "src"] [] -> "dst"
+    [] [c: Vec3 => "src"] [] -> "dst"; cpu crate::cpu::coords::cylindrical_to_cartesian
 }
 
 forms! {
@@ -104,7 +104,7 @@ forms! {
     /// axis phi = 0 (see the module doc).
     inout CARTESIAN_TO_SPHERICAL: cartesian_to_spherical, cartesian_to_spherical_into, cartesian_to_spherical_in_place, cartesian_to_spherical_buf;
     kernel COORDS, launch to_spherical_launch();
-    [] [p: Vec3 => "src"] [] -> "dst"
+    [] [p: Vec3 => "src"] [] -> "dst"; cpu crate::cpu::coords::cartesian_to_spherical
 }
 
 forms! {
@@ -112,5 +112,5 @@ forms! {
     /// (r sin theta cos phi, r sin theta sin phi, r cos theta).
     inout SPHERICAL_TO_CARTESIAN: spherical_to_cartesian, spherical_to_cartesian_into, spherical_to_cartesian_in_place, spherical_to_cartesian_buf;
     kernel COORDS, launch from_spherical_launch();
-    [] [s: Vec3 => "src"] [] -> "dst"
+    [] [s: Vec3 => "src"] [] -> "dst"; cpu crate::cpu::coords::spherical_to_cartesian
 }

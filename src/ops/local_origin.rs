@@ -24,17 +24,17 @@
 //! `_in_place` forms therefore stream: a reader of large files (PLY, LAS) hands each chunk to
 //! [`LocalOriginTransform::apply_in_place`] and never holds a second copy. The `_into` forms
 //! write `out` only when the whole call succeeded (through a temporary). Bad input (a bad
-//! matrix or quaternion, lengths that differ) is found before anything is written. Two
-//! failures are found only when their block comes: a point whose offset from its block's
-//! origin is beyond the f32 range (|d| > 3.4e38; an error naming the point) and a failure on
-//! the device (a timeout, a lost device); an `_in_place` call then leaves the blocks before
-//! it transformed.
+//! matrix or quaternion, lengths that differ) is found before anything is written; an
+//! `_in_place` call that fails on the device (a timeout, a lost device) after its first block
+//! leaves the blocks before it transformed.
+//!
+//! A finite point whose offset from its block's origin, or whose transformed offset, is
+//! beyond the f32 range (3.4e38) is computed on the host in f64 instead of coming back
+//! infinite. Points with NaN or infinity propagate as in f32 (they are ignored when choosing
+//! an origin).
 //!
 //! A transform whose linear part is a signed permutation (a translation, an axis change,
 //! both) is applied on the host in f64 instead, exactly: the device could only add rounding.
-//!
-//! Points with NaN or infinity propagate as in f32 (they are ignored when choosing an origin).
-//! A point far beyond the f32 range is fine where its block's origin is near it.
 
 use crate::affine::check_affine;
 use crate::axes::AxisChange;
@@ -54,7 +54,8 @@ pub const BLOCK_POINTS: usize = 1 << 16;
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub enum LocalOrigin {
     /// The centre of each block's bounding box (finite points only): the error is relative to
-    /// half the block's extent. Best for spatially coherent data (scan lines, tiles).
+    /// half the block's extent. Best for spatially coherent data (scan lines, tiles); an
+    /// outlier widens its block, so for data with outliers prefer [`LocalOrigin::At`].
     #[default]
     Auto,
     /// One origin for every block, e.g. a survey's centre or a LAS file's offset: the error
@@ -221,21 +222,22 @@ type DeviceStep<'s, 'g> =
     dyn FnMut(Range<usize>, &GpuBuffer<'g, Vec3>, &mut GpuBuffer<'g, Vec3>) -> Result<()> + 's;
 
 impl Gpu {
-    /// Runs the blocks of a call: origin, offsets, the device step, and `term(i, o)` (the f64
-    /// image of the origin for item i) added back. Reads `input`, or `out` itself when `None`.
-    #[allow(clippy::too_many_arguments)]
+    /// Runs the blocks of a call: origin, offsets, the device step, and `map(i, o)` (the f64
+    /// transform of item i applied to the origin) added back. Reads `input`, or `out` itself
+    /// when `None`. A finite point whose offset, or whose transformed offset, f32 cannot hold
+    /// is computed on the host with `map(i, p)` instead: the f32 device would return infinity.
     fn run_blocks<'g>(
         &'g self,
-        argument: &'static str,
         input: Option<&[DVec3]>,
         out: &mut [DVec3],
         origin: LocalOrigin,
         scratch: &mut ScratchCache<'g>,
         device: &mut DeviceStep<'_, 'g>,
-        term: &dyn Fn(usize, DVec3) -> DVec3,
+        map: &dyn Fn(usize, DVec3) -> DVec3,
     ) -> Result<()> {
         let n = out.len();
         let mut start = 0;
+        let mut on_host = Vec::new();
         while start < n {
             let end = (start + BLOCK_POINTS).min(n);
             let s = scratch.get(self, end - start)?;
@@ -244,26 +246,30 @@ impl Gpu {
                 None => &out[start..end],
             };
             let o = origin_of(origin, points.iter().copied());
-            // A finite point whose offset f32 cannot hold would come back infinite.
-            if let Some(k) = points
-                .iter()
-                .position(|p| p.is_finite() && !(*p - o).as_vec3().is_finite())
-            {
-                return Err(Error::invalid(
-                    argument,
-                    Some(start + k),
-                    format!(
-                        "{} lies {} from its block's local origin {o}, beyond the f32 range the device computes in",
-                        points[k],
-                        points[k] - o
-                    ),
-                ));
-            }
-            s.write(|k| (points[k] - o).as_vec3())?;
+            let offset = |k: usize| {
+                let d = (points[k] - o).as_vec3();
+                // Zero for what the host computes, so that the device sees finite values.
+                if d.is_finite() || !points[k].is_finite() {
+                    d
+                } else {
+                    Vec3::ZERO
+                }
+            };
+            s.write(offset)?;
             device(start..end, &s.src, &mut s.dst)?;
             let results = s.results()?;
+            on_host.clear();
             for (k, r) in results.iter().enumerate() {
-                out[start + k] = r.as_dvec3() + term(start + k, o);
+                let p = points[k];
+                if p.is_finite() && !(r.is_finite() && (p - o).as_vec3().is_finite()) {
+                    on_host.push((k, map(start + k, p)));
+                }
+            }
+            for (k, r) in results.iter().enumerate() {
+                out[start + k] = r.as_dvec3() + map(start + k, o);
+            }
+            for &(k, v) in &on_host {
+                out[start + k] = v;
             }
             start = end;
         }
@@ -277,18 +283,17 @@ impl Gpu {
         input: &[DVec3],
         out: &mut [DVec3],
         device: &mut DeviceStep<'_, 'g>,
-        term: &dyn Fn(usize, DVec3) -> DVec3,
+        map: &dyn Fn(usize, DVec3) -> DVec3,
     ) -> Result<()> {
         check_len("out", out.len(), argument, input.len())?;
         let mut tmp = crate::mem::output_vec::<DVec3>(input.len())?;
         self.run_blocks(
-            argument,
             Some(input),
             &mut tmp,
             LocalOrigin::Auto,
             &mut ScratchCache::default(),
             device,
-            term,
+            map,
         )?;
         out.copy_from_slice(&tmp);
         Ok(())
@@ -339,7 +344,6 @@ impl<'g> LocalOriginTransform<'g> {
             gpu.transform_vectors_buf(&l, src, dst)
         };
         gpu.run_blocks(
-            "points",
             None,
             points,
             self.origin,
@@ -365,7 +369,6 @@ impl<'g> LocalOriginTransform<'g> {
             gpu.transform_vectors_buf(&l, src, dst)
         };
         gpu.run_blocks(
-            "points",
             Some(points),
             out,
             self.origin,
@@ -459,7 +462,6 @@ impl Gpu {
     pub fn transform_points_f64_each_in_place(&self, ms: &[DMat4], points: &mut [DVec3]) -> Result<()> {
         self.each_matrices(ms, points.len(), |gpu, device, term| {
             gpu.run_blocks(
-                "points",
                 None,
                 points,
                 LocalOrigin::Auto,
@@ -520,7 +522,6 @@ impl Gpu {
             self.rotate_vectors_buf(q32, src, dst)
         };
         self.run_blocks(
-            "v",
             None,
             v,
             LocalOrigin::Auto,
@@ -549,7 +550,6 @@ impl Gpu {
     pub fn rotate_vectors_f64_each_in_place(&self, qs: &[DQuat], v: &mut [DVec3]) -> Result<()> {
         self.each_rotation(qs, "qs", None, v.len(), |gpu, device, term| {
             gpu.run_blocks(
-                "v",
                 None,
                 v,
                 LocalOrigin::Auto,
@@ -599,7 +599,6 @@ impl Gpu {
         check_len("trans", trans.len(), "p", p.len())?;
         self.each_rotation(rot, "rot", Some(trans), p.len(), |gpu, device, term| {
             gpu.run_blocks(
-                "p",
                 None,
                 p,
                 LocalOrigin::Auto,

@@ -88,7 +88,7 @@ forms! {
     /// Dot products a_i · b_i. The lengths must match.
     map DOT_EACH: dot_each, dot_each_into, dot_each_buf;
     kernel VECTORS, launch dot_launch();
-    [a: Vec3 => "a", b: Vec3 => "b"] () -> f32 => "dst"
+    [a: Vec3 => "a", b: Vec3 => "b"] () -> f32 => "dst"; cpu crate::cpu::vectors::dot_each
 }
 
 forms! {
@@ -96,7 +96,7 @@ forms! {
     /// must match.
     inout CROSS_EACH: cross_each, cross_each_into, cross_each_in_place, cross_each_buf;
     kernel VECTORS, launch cross_launch();
-    [] [a: Vec3 => "a"] [b: Vec3 => "b"] -> "dst"
+    [] [a: Vec3 => "a"] [b: Vec3 => "b"] -> "dst"; cpu crate::cpu::vectors::cross_each
 }
 
 forms! {
@@ -104,7 +104,7 @@ forms! {
     /// (see [`Gpu::normalize_or_zero_each`] for a zero result instead).
     inout NORMALIZE_EACH: normalize_each, normalize_each_into, normalize_each_in_place, normalize_each_buf;
     kernel VECTORS, launch normalize_launch();
-    [] [v: Vec3 => "a"] [] -> "dst"
+    [] [v: Vec3 => "a"] [] -> "dst"; cpu crate::cpu::vectors::normalize_each
 }
 
 forms! {
@@ -112,14 +112,14 @@ forms! {
     /// `normalize_or_zero`, except that tiny normal vectors are normalised, not zeroed).
     inout NORMALIZE_OR_ZERO_EACH: normalize_or_zero_each, normalize_or_zero_each_into, normalize_or_zero_each_in_place, normalize_or_zero_each_buf;
     kernel VECTORS, launch normalize_or_zero_launch();
-    [] [v: Vec3 => "a"] [] -> "dst"
+    [] [v: Vec3 => "a"] [] -> "dst"; cpu crate::cpu::vectors::normalize_or_zero_each
 }
 
 forms! {
     /// Lengths |v_i|, without overflow or underflow in the squares.
     map LENGTH_EACH: length_each, length_each_into, length_each_buf;
     kernel VECTORS, launch length_launch();
-    [v: Vec3 => "a"] () -> f32 => "dst"
+    [v: Vec3 => "a"] () -> f32 => "dst"; cpu crate::cpu::vectors::length_each
 }
 
 forms! {
@@ -128,5 +128,5 @@ forms! {
     /// u_i is an error naming `u` and the index. The lengths must match.
     map PROJECTION_LENGTH_EACH: projection_length_each, projection_length_each_into, projection_length_each_buf;
     kernel VECTORS, launch projection_launch();
-    [v: Vec3 => "a", u: Vec3 => "b"] () -> f32 => "dst"
+    [v: Vec3 => "a", u: Vec3 => "b"] () -> f32 => "dst"; cpu crate::cpu::vectors::projection_length_each
 }

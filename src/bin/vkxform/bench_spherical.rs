@@ -40,10 +40,14 @@ pub fn bench_spherical(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) ->
     let mut out_par = host_vec(n, Vec3::ZERO)?;
     let src = gpu.buffer_from(&p)?;
     let mut dst = gpu.buffer::<Vec3>(n)?;
+    let mut into = host_vec(n, Vec3::ZERO)?;
     let mut ms = Measured::new(rows, "spherical", n, 24 * n as u64, runs);
     ms.add("gpu_plain", Some(err), || {
         std::hint::black_box(gpu.cartesian_to_spherical(&p)?);
         Ok(())
+    });
+    ms.add("gpu_into", Some(err), || {
+        Ok(gpu.cartesian_to_spherical_into(&p, &mut into)?)
     });
     ms.add("gpu_resident", Some(err), || {
         Ok(gpu.cartesian_to_spherical_buf(&src, &mut dst)?)
@@ -53,6 +57,11 @@ pub fn bench_spherical(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) ->
             *o = to_spherical_std(*q);
         }
         std::hint::black_box(&mut out);
+        Ok(())
+    });
+    ms.add("glam_1t_alloc", None, || {
+        let v: Vec<Vec3> = p.iter().map(|q| to_spherical_std(*q)).collect();
+        std::hint::black_box(v);
         Ok(())
     });
     ms.add("glam_rayon", None, || {
