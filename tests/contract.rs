@@ -6,7 +6,7 @@
 mod common;
 
 use common::*;
-use glam::{DMat4, DQuat, DVec3, Mat4, Quat, Vec3, Vec3A, Vec4};
+use glam::{DVec3, Mat4, Quat, Vec3, Vec3A, Vec4};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRng, TestRunner};
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -867,83 +867,60 @@ fn dvec3s(n: usize) -> impl Strategy<Value = Vec<DVec3>> {
 }
 
 fn f64_properties(gpu: &Gpu, cases: u32, covered: &mut Vec<&'static str>) {
-    covered.push("transform_points_f64");
-    run(gpu, "transform_points_f64", cases, |gpu, r| {
-        r.run(&(mat(), lengths(1).prop_flat_map(|n| dvec3s(n[0]))), |(m, p)| {
-            let m = m.as_dmat4();
-            check(
-                "transform_points_f64",
-                || gpu.transform_points_f64(&m, &p),
-                |o| gpu.transform_points_f64_into(&m, &p, o),
-                || clo::batch::transform_points_f64(&m, &p),
-                dvec3_cmp,
-                1e-5,
-            )
-        })
-        .map_err(|e| e.to_string())
-    });
-    covered.push("transform_points_f64_each");
-    run(gpu, "transform_points_f64_each", cases, |gpu, r| {
-        let s = lengths(2).prop_flat_map(|n| (prop::collection::vec(mat(), n[0]), dvec3s(n[1])));
-        r.run(&s, |(ms, p)| {
-            let ms: Vec<DMat4> = ms.iter().map(Mat4::as_dmat4).collect();
-            check(
-                "transform_points_f64_each",
-                || gpu.transform_points_f64_each(&ms, &p),
-                |o| gpu.transform_points_f64_each_into(&ms, &p, o),
-                || clo::batch::transform_points_f64_each(&ms, &p),
-                dvec3_cmp,
-                1e-5,
-            )
-        })
-        .map_err(|e| e.to_string())
-    });
-    covered.push("rotate_vectors_f64");
-    run(gpu, "rotate_vectors_f64", cases, |gpu, r| {
-        r.run(&(quat(), lengths(1).prop_flat_map(|n| dvec3s(n[0]))), |(q, v)| {
-            let q = q.as_dquat();
-            check(
-                "rotate_vectors_f64",
-                || gpu.rotate_vectors_f64(q, &v),
-                |o| gpu.rotate_vectors_f64_into(q, &v, o),
-                || clo::batch::rotate_vectors_f64(q, &v),
-                dvec3_cmp,
-                1e-5,
-            )
-        })
-        .map_err(|e| e.to_string())
-    });
-    covered.push("rotate_vectors_f64_each");
-    run(gpu, "rotate_vectors_f64_each", cases, |gpu, r| {
-        let s = lengths(2).prop_flat_map(|n| (prop::collection::vec(quat(), n[0]), dvec3s(n[1])));
-        r.run(&s, |(qs, v)| {
-            let qs: Vec<DQuat> = qs.iter().map(|q| q.as_dquat()).collect();
-            check(
-                "rotate_vectors_f64_each",
-                || gpu.rotate_vectors_f64_each(&qs, &v),
-                |o| gpu.rotate_vectors_f64_each_into(&qs, &v, o),
-                || clo::batch::rotate_vectors_f64_each(&qs, &v),
-                dvec3_cmp,
-                1e-5,
-            )
-        })
-        .map_err(|e| e.to_string())
-    });
-    covered.push("transform_points_rigid_f64_each");
-    run(gpu, "transform_points_rigid_f64_each", cases, |gpu, r| {
-        let s =
-            lengths(3).prop_flat_map(|n| (prop::collection::vec(quat(), n[0]), dvec3s(n[1]), dvec3s(n[2])));
-        r.run(&s, |(qs, t, p)| {
-            let qs: Vec<DQuat> = qs.iter().map(|q| q.as_dquat()).collect();
-            check(
-                "transform_points_rigid_f64_each",
-                || gpu.transform_points_rigid_f64_each(&qs, &t, &p),
-                |o| gpu.transform_points_rigid_f64_each_into(&qs, &t, &p, o),
-                || clo::batch::transform_points_rigid_f64_each(&qs, &t, &p),
-                dvec3_cmp,
-                1e-5,
-            )
-        })
-        .map_err(|e| e.to_string())
-    });
+    // The device call (plain and `_into`) against the f64 reference on the same arguments.
+    macro_rules! f64_case {
+        ($op:ident, $into:ident, $cpu:path, $strategy:expr, |$pat:pat_param| ($($arg:expr),*)) => {{
+            covered.push(stringify!($op));
+            run(gpu, stringify!($op), cases, |gpu, r| {
+                r.run(&$strategy, |$pat| {
+                    check(
+                        stringify!($op),
+                        || gpu.$op($($arg),*),
+                        |o| gpu.$into($($arg,)* o),
+                        || $cpu($($arg),*),
+                        dvec3_cmp,
+                        1e-5,
+                    )
+                })
+                .map_err(|e| e.to_string())
+            });
+        }};
+    }
+    let dmat = || mat().prop_map(|m| m.as_dmat4());
+    let dquat = || quat().prop_map(|q| q.as_dquat());
+    f64_case!(
+        transform_points_f64,
+        transform_points_f64_into,
+        clo::batch::transform_points_f64,
+        (dmat(), lengths(1).prop_flat_map(|n| dvec3s(n[0]))),
+        |(m, p)| (&m, &p)
+    );
+    f64_case!(
+        transform_points_f64_each,
+        transform_points_f64_each_into,
+        clo::batch::transform_points_f64_each,
+        lengths(2).prop_flat_map(move |n| (prop::collection::vec(dmat(), n[0]), dvec3s(n[1]))),
+        |(ms, p)| (&ms, &p)
+    );
+    f64_case!(
+        rotate_vectors_f64,
+        rotate_vectors_f64_into,
+        clo::batch::rotate_vectors_f64,
+        (dquat(), lengths(1).prop_flat_map(|n| dvec3s(n[0]))),
+        |(q, v)| (q, &v)
+    );
+    f64_case!(
+        rotate_vectors_f64_each,
+        rotate_vectors_f64_each_into,
+        clo::batch::rotate_vectors_f64_each,
+        lengths(2).prop_flat_map(move |n| (prop::collection::vec(dquat(), n[0]), dvec3s(n[1]))),
+        |(qs, v)| (&qs, &v)
+    );
+    f64_case!(
+        transform_points_rigid_f64_each,
+        transform_points_rigid_f64_each_into,
+        clo::batch::transform_points_rigid_f64_each,
+        lengths(3).prop_flat_map(move |n| (prop::collection::vec(dquat(), n[0]), dvec3s(n[1]), dvec3s(n[2]))),
+        |(qs, t, p)| (&qs, &t, &p)
+    );
 }

@@ -185,29 +185,35 @@ float azimuth(float y, float x) {
 }
 
 // rho and r of p as pairs in units of 1 / s (s = pow2_inverse of the largest |component|), and
-// p * s; `ok` is false at the origin and for non-finite components, which take the plain
+// q = p * s; `ok` is false at the origin and for non-finite components, which take the plain
 // formulas.
-void radii(vec3 p, out float s, out vec2 rho, out vec2 r, out vec3 q, out bool ok) {
+struct Radii {
+    float s;
+    vec2 rho;
+    vec2 r;
+    vec3 q;
+    bool ok;
+};
+
+Radii radii(vec3 p) {
+    Radii o;
     float m = max(max(abs(p.x), abs(p.y)), abs(p.z));
-    ok = m > 0.0 && coords_finite(p.x) && coords_finite(p.y) && coords_finite(p.z);
-    s = pow2_inverse(ok ? m : 1.0);
-    q = p * s;
-    vec2 rho2 = add_pair(two_prod(q.x, q.x), two_prod(q.y, q.y));
-    rho = sqrt_pair(rho2);
-    r = sqrt_pair(add_pair(rho2, two_prod(q.z, q.z)));
+    o.ok = m > 0.0 && coords_finite(p.x) && coords_finite(p.y) && coords_finite(p.z);
+    o.s = pow2_inverse(o.ok ? m : 1.0);
+    o.q = p * o.s;
+    vec2 rho2 = add_pair(two_prod(o.q.x, o.q.x), two_prod(o.q.y, o.q.y));
+    o.rho = sqrt_pair(rho2);
+    o.r = sqrt_pair(add_pair(rho2, two_prod(o.q.z, o.q.z)));
+    return o;
 }
 
 // (rho, phi, z) of p (subnormal x and y count as zero; z is copied).
 vec3 cartesian_to_cylindrical(vec3 p) {
     float z = p.z;
     p = flush_subnormal(p);
-    float s;
-    vec2 rho, r;
-    vec3 q;
-    bool ok;
-    radii(p, s, rho, r, q, ok);
-    float rho_out = ok ? (rho.x + rho.y) / s : length_accurate(p.xy);
-    return vec3(rho_out, azimuth(p.y, p.x), z);
+    Radii d = radii(p);
+    float rho = d.ok ? (d.rho.x + d.rho.y) / d.s : length_accurate(p.xy);
+    return vec3(rho, azimuth(p.y, p.x), z);
 }
 
 // sin_cos with sin(-0) = -0, as IEEE has it, so that a y of -0 survives a round trip.
@@ -227,16 +233,12 @@ vec3 cylindrical_to_cartesian(vec3 c) {
 // with rho carried as a pair.
 vec3 cartesian_to_spherical(vec3 p) {
     p = flush_subnormal(p);
-    float s;
-    vec2 rho, r;
-    vec3 q;
-    bool ok;
-    radii(p, s, rho, r, q, ok);
+    Radii d = radii(p);
     float r_plain = length_accurate(p);
-    float r_out = ok ? (r.x + r.y) / s : r_plain;
-    float theta = ok ? atan2_core(rho, vec2(q.z, 0.0))
-                     : (r_plain == 0.0 ? 0.0 : atan2_accurate(length_accurate(p.xy), p.z));
-    return vec3(r_out, theta, azimuth(p.y, p.x));
+    float r = d.ok ? (d.r.x + d.r.y) / d.s : r_plain;
+    float theta = d.ok ? atan2_core(d.rho, vec2(d.q.z, 0.0))
+                       : (r_plain == 0.0 ? 0.0 : atan2_accurate(length_accurate(p.xy), p.z));
+    return vec3(r, theta, azimuth(p.y, p.x));
 }
 
 // p of (r, theta, phi).
