@@ -30,11 +30,18 @@
 //! - [`quat`]: rotations, rigid transforms, products, inverses, axis-angle, matrices.
 //! - [`interpolate`], [`sample`] and [`tracks`]: SLERP/NLERP of pairs and sampling of keyframe
 //!   tracks and poses.
+//! - [`coords`]: Cartesian, cylindrical and spherical coordinates (ISO 80000-2).
+//! - [`vectors`]: dot and cross products, normalisation, lengths, projections.
+//! - [`axes`] and the `convert_axes*` operations: axis conventions (glTF, Blender, Unity,
+//!   Unreal, ROS...) and handedness; [`basis`]: change of basis between child and parent.
+//! - [`local_origin`]: f64 points (UTM-sized coordinates) through the f32 device without
+//!   losing millimetres.
 //! - [`GpuBuffer`]: data that stays on the device; every operation has a `_buf` form.
 //!   [`GpuTracks`] keeps keyframe tracks on the device between samplings.
 //! - [`cpu`]: the same operations with glam (one thread and rayon), f64 references and bounds.
 //! - [`OPERATIONS`]: every operation and its forms (`op`, `op_into`, `op_in_place` where an
-//!   argument has the output's type, `op_buf`), all generated from one declaration each.
+//!   argument has the output's type, `op_buf`), all generated from one declaration each; the
+//!   f64 operations of [`local_origin`] work on host slices and have no `_buf` form.
 //!
 //! Input of any size streams through a bounded working set ([`GpuOptions::memory_budget`]),
 //! within the device's binding and dispatch limits. Large slices are read and written in place
@@ -47,6 +54,8 @@
 
 #![warn(missing_docs)]
 
+pub mod axes;
+pub mod basis;
 mod context;
 pub mod cpu;
 mod error;
@@ -59,6 +68,7 @@ mod resident;
 pub mod row_vector;
 pub mod tracks;
 
+pub use axes::{Axes, AxisChange, Handedness};
 pub use context::{
     access_rule, choose_device, enumerate_devices, parse_size, AccessPath, Choice, CpuBelow, DeviceInfo,
     DeviceSelector, Gpu, GpuOptions, HeapInfo, MemoryStats, MemoryStrategy, PciAddress, Severity,
@@ -67,7 +77,10 @@ pub use context::{
 };
 pub use error::{Error, Result, INSTALL_HINT};
 pub use ops::affine::AFFINE_TOLERANCE;
-pub use ops::{affine, interpolate, layouts, quat, sample, Operation, OPERATIONS};
+pub use ops::local_origin::{LocalOrigin, LocalOriginTransform};
+pub use ops::{
+    affine, coords, interpolate, layouts, local_origin, quat, sample, vectors, Operation, OPERATIONS,
+};
 pub use resident::{GpuBuffer, GpuTracks};
 pub use tracks::{
     Extrapolation, Interpolation, RotationTracks, SampleOptions, Tracks, TransformTracks, Vec3Tracks,

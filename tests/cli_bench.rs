@@ -73,6 +73,7 @@ fn json_has_every_op_and_path_with_errors_within_bounds() {
         ("slerp", [1000, 2003]),
         ("sample", [1000, 2000]),
         ("sample_uneven", [1000, 2000]),
+        ("spherical", [1000, 2003]),
         ("copy", [1000, 2003]),
         ("submit", [1000, 2003]),
     ] {

@@ -4,6 +4,7 @@
 //! index, leaves `out` untouched when it fails, and otherwise matches the reference where the
 //! reference is finite.
 mod common;
+mod contract_coords;
 
 use common::*;
 use glam::{Mat4, Quat, Vec3, Vec3A, Vec4};
@@ -631,6 +632,11 @@ fn every_operation_keeps_the_bad_input_contract() {
         })
         .map_err(|e| e.to_string())
     });
+
+    contract_coords::coordinate_properties(gpu, cases, &mut covered);
+    contract_coords::vector_properties(gpu, cases, &mut covered);
+    contract_coords::axes_properties(gpu, cases, &mut covered);
+    contract_coords::f64_properties(gpu, cases, &mut covered);
 
     for op in OPERATIONS {
         assert!(covered.contains(&op.name), "`{}` has no property here", op.name);

@@ -714,7 +714,7 @@ fn chunked_and_threaded() {
             });
         }
     });
-    assert!(gpu.memory_stats().peak <= 1 << 20);
+    assert!(gpu.memory_stats().peak <= 1 << 20, "{:?}", gpu.memory_stats());
     assert_no_validation_errors(&gpu);
 }
 

@@ -103,8 +103,12 @@ pub mod bound {
     }
 }
 
+pub mod axes;
+pub mod coords;
 pub mod layouts;
+pub mod local_origin;
 pub mod quat;
 pub mod sample;
 pub mod slerp;
 pub mod trig;
+pub mod vectors;

@@ -108,7 +108,7 @@ pub fn hemisphere_sign(a: Quat, b: Quat) -> f32 {
 /// `2^-e` for a positive `m` in the binade `[2^e, 2^(e+1))`, with `e` held to `[-126, 126]` so
 /// that the factor is a normal float: `m * pow2_inverse(m)` is in `[1, 4)` and exact.
 #[inline]
-fn pow2_inverse(m: f32) -> f32 {
+pub(crate) fn pow2_inverse(m: f32) -> f32 {
     let e = ((m.to_bits() >> 23) & 0xff).clamp(1, 253);
     f32::from_bits((254 - e) << 23)
 }

@@ -253,9 +253,12 @@ impl SlotPool {
                 };
             }
             if let Some(s) = st.free.pop() {
-                st.reserved -= Slot::cost_of(s.capacity, gpu.memory().direct());
+                // Its budget comes back only once its memory is freed, so that no other call
+                // allocates into it meanwhile.
+                let cost = Slot::cost_of(s.capacity, gpu.memory().direct());
                 drop(st);
                 s.destroy(gpu);
+                self.unreserve_bytes(cost);
                 continue;
             }
             if !wait {

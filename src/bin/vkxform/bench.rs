@@ -21,9 +21,9 @@ use vkxform::{cpu, Gpu, RotationTracks, SampleOptions};
 #[derive(Args)]
 pub struct BenchArgs {
     /// Operations: affine, affine_vec4, affine_soa, rotate, rotate_vec4, rotate_soa, rigid,
-    /// slerp, sample, sample_uneven, copy, submit, all (comma-separated; the registered
-    /// operation's name, e.g. transform_points, works too). `submit` times one workgroup of a
-    /// kernel that does nothing: the floor every call pays. `sample` samples 1,000 rotation tracks of 1,000 evenly spaced keys
+    /// slerp, sample, sample_uneven, spherical, copy, submit, all (comma-separated; the
+    /// registered operation's name, e.g. transform_points, works too). `submit` times one
+    /// workgroup of a kernel that does nothing: the floor every call pays. `sample` samples 1,000 rotation tracks of 1,000 evenly spaced keys
     /// each at n / 1,000 times (n samples in all), `sample_uneven` the same with unevenly spaced
     /// keys; `copy` copies n points between two device buffers, the device's bandwidth ceiling.
     #[arg(long, default_value = "all")]
@@ -114,6 +114,11 @@ const SCENARIOS: &[Scenario] = &[
         name: "sample_uneven",
         operation: "sample_tracks",
         run: |g, n, r, rows| bench_sample(g, n, r, rows, true),
+    },
+    Scenario {
+        name: "spherical",
+        operation: "cartesian_to_spherical",
+        run: crate::bench_spherical::bench_spherical,
     },
     Scenario {
         name: "copy",
@@ -313,7 +318,7 @@ pub fn points(n: usize, seed: u64, scale: f32) -> CliResult<Vec<Vec3>> {
 }
 
 /// Items the error checks of the element-wise operations sample (about; every item below it).
-const ERR_SAMPLES: usize = 1_000_000;
+pub(crate) const ERR_SAMPLES: usize = 1_000_000;
 
 /// The largest `err(i)` (0 when none is larger) over every `(len / cap).max(1)`-th index of
 /// `0..len`: about `cap` items at most.
@@ -812,7 +817,7 @@ fn print_table(report: &Report) {
     println!();
     println!("vs glam: glam 1-thread time / this time (higher is faster). % memcpy: share of a 1-thread memcpy of the same bytes.");
     println!("copy: n points copied between two device buffers (gpu_resident) or two host slices: the bandwidth ceiling.");
-    println!("max err: largest |GPU - f64| relative to the operand size (sum|terms| for affine, |v| (+ |t|) for rotations), over sampled items; f32 epsilon is 1.19e-7.");
+    println!("max err: largest |GPU - f64| relative to the operand size (sum|terms| for affine, |v| (+ |t|) for rotations; for spherical the larger of the angle error in rad and the relative error of r), over sampled items; f32 epsilon is 1.19e-7.");
 }
 
 /// Runs `vkxform bench`.

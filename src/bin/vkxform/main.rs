@@ -3,6 +3,8 @@
 mod apply;
 mod bench;
 mod bench_layouts;
+mod bench_spherical;
+mod coords;
 mod info;
 mod plot;
 mod signals;
