@@ -29,6 +29,7 @@
 //! - [`quat`]: rotations, rigid transforms, products, inverses, axis-angle, matrices.
 //! - [`interpolate`], [`sample`] and [`tracks`]: SLERP/NLERP of pairs and sampling of keyframe
 //!   tracks and poses.
+//! - [`anim`] and [`hierarchy`]: skeletons and local joint transforms to model space.
 //! - [`GpuBuffer`]: data that stays on the device; every operation has a `_buf` form.
 //!   [`GpuTracks`] keeps keyframe tracks on the device between samplings.
 //! - [`cpu`]: the same operations with glam (one thread and rayon), f64 references and bounds.
@@ -46,6 +47,7 @@
 
 #![warn(missing_docs)]
 
+pub mod anim;
 mod context;
 pub mod cpu;
 mod error;
@@ -58,6 +60,7 @@ mod resident;
 pub mod row_vector;
 pub mod tracks;
 
+pub use anim::{Skeleton, Trs};
 pub use context::{
     choose_device, enumerate_devices, parse_size, Choice, DeviceInfo, DeviceSelector, Gpu, GpuOptions,
     HeapInfo, MemoryStats, MemoryStrategy, Severity, ShaderVariant, ValidationMessage, DEFAULT_LOCAL_SIZE,
@@ -65,7 +68,7 @@ pub use context::{
 };
 pub use error::{Error, Result, INSTALL_HINT};
 pub use ops::affine::AFFINE_TOLERANCE;
-pub use ops::{affine, interpolate, quat, sample, Operation, OPERATIONS};
+pub use ops::{affine, hierarchy, interpolate, quat, sample, Operation, OPERATIONS};
 pub use resident::{GpuBuffer, GpuTracks};
 pub use tracks::{
     Extrapolation, Interpolation, RotationTracks, SampleOptions, Tracks, TransformTracks, Vec3Tracks,

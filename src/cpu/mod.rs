@@ -103,6 +103,7 @@ pub mod bound {
     }
 }
 
+pub mod hierarchy;
 pub mod quat;
 pub mod sample;
 pub mod slerp;

@@ -163,6 +163,10 @@ pub(crate) struct Launch<'a> {
     pub(crate) per_chunk: Option<Box<ChunkHook<'a>>>,
     /// Items of an operation whose output count does not follow an input's length.
     pub(crate) items: Option<usize>,
+    /// Items one invocation handles in this call, where the call decides it rather than the
+    /// kernel (0: the kernel's own). A kernel that walks a whole group of items (one pose of a
+    /// skeleton's joints) sets the group size, so that chunks and imports cut whole groups.
+    pub(crate) unit: u32,
 }
 
 impl<'a> Launch<'a> {
@@ -174,6 +178,7 @@ impl<'a> Launch<'a> {
             constants: Vec::new(),
             per_chunk: None,
             items: None,
+            unit: 0,
         }
     }
 
@@ -202,9 +207,20 @@ pub(crate) struct Call<'a> {
     pub(crate) constants: Vec<Constant<'a>>,
     /// Per-chunk parameter hook (after `params` are copied in).
     pub(crate) per_chunk: Option<PerChunk<'a>>,
+    /// Items per invocation decided by the call (0: the kernel's; see [`Launch::unit`]).
+    pub(crate) unit: u32,
 }
 
 impl Call<'_> {
+    /// Items one invocation handles: the call's own unit, or the kernel's for `gpu`'s variant.
+    pub(crate) fn unit(&self, gpu: &crate::context::Gpu) -> u32 {
+        if self.unit > 0 {
+            self.unit
+        } else {
+            gpu.pipelines().items_per_invocation(self.kernel)
+        }
+    }
+
     /// `(binding, stride, resident)` of every streamed binding.
     pub(crate) fn streams(&self) -> impl Iterator<Item = (u32, usize, Option<Resident<'_>>)> + '_ {
         let ins = self.inputs.iter().map(|i| {

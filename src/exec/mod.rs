@@ -58,6 +58,7 @@ impl Gpu {
             outputs: Vec::with_capacity(outputs.len()),
             constants: call.constants.clone(),
             per_chunk: call.per_chunk,
+            unit: call.unit,
         };
         for (o, t) in outputs.iter().zip(temps.iter_mut()) {
             staged.outputs.push(Output {

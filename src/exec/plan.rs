@@ -171,7 +171,7 @@ impl Gpu {
         }
         // Resident buffers are bound at `chunk start * stride`, which must be a multiple of
         // minStorageBufferOffsetAlignment: make chunks a multiple of the items that takes.
-        let mut unit = u64::from(self.pipelines().items_per_invocation(call.kernel));
+        let mut unit = u64::from(call.unit(self));
         let mut host_strides = strides.clone();
         for (b, stride, resident) in call.streams() {
             if resident.is_some() {

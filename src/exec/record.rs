@@ -111,7 +111,7 @@ pub(crate) fn record_chunk(
 ) -> Result<()> {
     let during = "recording a chunk";
     let d = gpu.device();
-    let unit = gpu.pipelines().items_per_invocation(call.kernel) as usize;
+    let unit = call.unit(gpu) as usize;
     let padded = len.div_ceil(unit) * unit;
     write_descriptors(gpu, call, layout, slot, start, padded, constants.as_deref());
     let pipeline = gpu.pipelines().get(d, call.kernel, call.modes)?;

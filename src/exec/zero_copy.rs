@@ -50,7 +50,7 @@ impl Gpu {
         let Some(import) = self.host_import() else {
             return self.run_streams(call);
         };
-        let unit = self.pipelines().items_per_invocation(call.kernel) as usize;
+        let unit = call.unit(self) as usize;
         let items = call.items;
         let main = items / unit * unit;
         let min = self.options().zero_copy_min_bytes.max(1);
@@ -166,6 +166,7 @@ impl Gpu {
             outputs: main_outputs,
             constants: call.constants.clone(),
             per_chunk: call.per_chunk,
+            unit: call.unit,
         };
         let mut result = self.run_streams(&mut head);
         drop(head);
@@ -183,6 +184,7 @@ impl Gpu {
                 outputs: tail_outputs,
                 constants: call.constants.clone(),
                 per_chunk: None,
+                unit: call.unit,
             };
             result = self.run_streams(&mut tail).map_err(|f| f.shifted(main));
         }

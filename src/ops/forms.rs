@@ -128,6 +128,7 @@ impl Gpu {
                 outputs: vec![output],
                 constants: launch.constants.clone(),
                 per_chunk: launch.per_chunk.as_deref(),
+                unit: launch.unit,
             },
             atomic,
         )

@@ -7,6 +7,7 @@
 
 pub mod affine;
 pub(crate) mod forms;
+pub mod hierarchy;
 pub mod interpolate;
 pub mod quat;
 pub mod sample;
@@ -36,6 +37,8 @@ pub const OPERATIONS: &[Operation] = &[
     sample::SAMPLE_UPLOADED_TRACKS,
     sample::SAMPLE_UPLOADED_POSES,
     sample::SAMPLE_TRACKS_AT,
+    hierarchy::LOCAL_TO_MODEL,
+    hierarchy::LOCAL_TO_MODEL_TRS,
 ];
 
 /// Every kernel the operations use, once each.
