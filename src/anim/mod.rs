@@ -1,9 +1,11 @@
-//! Characters: a [`Skeleton`] (joint hierarchy), local joint transforms ([`Trs`]), and the
-//! operations that turn them into model-space matrices ([`crate::hierarchy`]).
+//! Characters: a [`Skeleton`] (joint hierarchy), local joint transforms ([`Trs`]), skins and
+//! skinned meshes, and the operations on them: [`crate::hierarchy`] (local to model space) and
+//! [`crate::skin`] (vertices moved by their joints).
 
-mod skeleton;
+pub(crate) mod skeleton;
+pub(crate) mod skin;
 mod transform;
 
 pub use skeleton::Skeleton;
-pub(crate) use skeleton::NO_PARENT;
+pub use skin::{JointIndices, JointStorage, Skin, SkinMethod, SkinOptions, SkinnedMesh, RIGID_TOLERANCE};
 pub use transform::Trs;

@@ -106,4 +106,5 @@ pub mod bound {
 pub mod hierarchy;
 pub mod quat;
 pub mod sample;
+pub mod skin;
 pub mod slerp;

@@ -147,6 +147,9 @@ macro_rules! forms {
     (@lengths $launch:ident, $primary:expr, [$($name:expr => $len:expr),*] $check:path) => {
         $check(&$launch, &[$(($name, $len)),*])
     };
+    // What a `generate` operation's count is called in length errors.
+    (@counted) => { "tracks x times" };
+    (@counted $what:literal) => { $what };
 
     (
         $(#[$doc:meta])*
@@ -285,7 +288,7 @@ macro_rules! forms {
         $(#[$doc:meta])*
         generate $info:ident: $plain:ident, $into:ident, $buf:ident;
         kernel $k:path, launch $launch:ident ($($u:ident: $ut:ty),*);
-        -> $ot:ty => $ob:literal
+        -> $ot:ty => $ob:literal $(, counted as $what:literal)?
     ) => {
         /// The operation's entry in the registry.
         pub(crate) const $info: $crate::ops::forms::Operation = $crate::ops::forms::Operation {
@@ -311,7 +314,7 @@ macro_rules! forms {
             pub fn $into(&self, $($u: $ut,)* out: &mut [$ot]) -> $crate::Result<()> {
                 let launch = $launch(self, $($u),*)?;
                 let n = launch.items.unwrap_or(0);
-                $crate::error::check_len("out", out.len(), "tracks x times", n)?;
+                $crate::error::check_len("out", out.len(), $crate::ops::forms::forms!(@counted $($what)?), n)?;
                 let output = $crate::ops::forms::host_output(const { $k.binding($ob) }, out);
                 self.run_form(&$k, &launch, n, Vec::new(), output, true)
             }
@@ -320,7 +323,7 @@ macro_rules! forms {
             pub fn $buf(&self, $($u: $ut,)* dst: &mut $crate::GpuBuffer<'_, $ot>) -> $crate::Result<()> {
                 let launch = $launch(self, $($u),*)?;
                 let n = launch.items.unwrap_or(0);
-                $crate::error::check_len("dst", dst.len(), "tracks x times", n)?;
+                $crate::error::check_len("dst", dst.len(), $crate::ops::forms::forms!(@counted $($what)?), n)?;
                 $crate::ops::forms::check_owner(self, &[("dst", dst.gpu())])?;
                 let output = $crate::ops::forms::buffer_output(const { $k.binding($ob) }, dst);
                 self.run_form(&$k, &launch, n, Vec::new(), output, false)

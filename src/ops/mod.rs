@@ -11,6 +11,7 @@ pub mod hierarchy;
 pub mod interpolate;
 pub mod quat;
 pub mod sample;
+pub mod skin;
 
 use crate::exec::spec::KernelSpec;
 pub use forms::Operation;
@@ -39,6 +40,8 @@ pub const OPERATIONS: &[Operation] = &[
     sample::SAMPLE_TRACKS_AT,
     hierarchy::LOCAL_TO_MODEL,
     hierarchy::LOCAL_TO_MODEL_TRS,
+    skin::SKIN_POINTS,
+    skin::SKIN_NORMALS,
 ];
 
 /// Every kernel the operations use, once each.

@@ -1,0 +1,235 @@
+//! Skinning on the device: bind-pose vertices with up to four joint influences each, moved by
+//! their joints' matrices, for many instances (poses) in one call.
+//!
+//! `joint_matrices[instance * joints + j]` is skin joint `j` of an instance (the skinning
+//! matrix: joint model matrix times inverse bind matrix), `joints = joint_matrices.len() /
+//! opts.instances`; the result is `[instance * vertices + v]`. Weights are divided by their
+//! sum; a vertex whose weights are all zero keeps its bind position. See [`SkinMethod`] for
+//! linear and dual-quaternion blending.
+//!
+//! Errors ([`Error::InvalidInput`]): lengths that differ from `bind_positions` (or
+//! `bind_normals`); `joint_matrices` not whole instances, or a matrix that is not finite and
+//! affine (for dual quaternions: not a rotation, a uniform scale and a translation), named by
+//! its index (checked on the host: there are few); a joint index past the skin's joints
+//! (`joint_indices`) or a negative or non-finite weight (`weights`), named by the vertex and
+//! checked on the device in the same pass.
+
+use crate::affine::check_affine;
+use crate::anim::skin::check_rigid;
+use crate::anim::{JointIndices, SkinMethod, SkinOptions};
+use crate::context::Gpu;
+use crate::error::{check_len, Error, Result};
+use crate::exec::call::{Constant, Launch};
+use crate::exec::spec::{check, constant, output, spirv, KernelSpec, Modes};
+use crate::ops::forms::forms;
+use glam::{Mat4, Vec3, Vec4};
+
+/// Skinning of positions and/or normals.
+pub(crate) const SKIN: KernelSpec = KernelSpec {
+    name: "skin",
+    spirv: spirv!("skin"),
+    bindings: &[
+        constant("bind_positions"),
+        constant("bind_normals"),
+        constant("joint_indices"),
+        constant("weights"),
+        constant("joint_matrices"),
+        output("dst", 12),
+        output("dst_normals", 12),
+    ],
+    checks: &[
+        check("joint_indices", "a joint index is past the skin's joints"),
+        check("weights", "a weight is negative or not finite"),
+    ],
+    wide_items: 1,
+};
+
+/// Push parameters of [`SKIN`].
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+pub(crate) struct SkinParams {
+    pub(crate) vertices: u32,
+    pub(crate) joints: u32,
+    /// Item of the call at item 0 of the chunk.
+    pub(crate) q0: u32,
+}
+
+/// Modes of [`SKIN`].
+pub(crate) struct SkinModes {
+    pub(crate) method: SkinMethod,
+    pub(crate) u8_indices: bool,
+    pub(crate) positions: bool,
+    pub(crate) normals: bool,
+}
+
+impl Modes for SkinModes {
+    fn values(&self) -> [u32; 4] {
+        [
+            (self.method == SkinMethod::DualQuaternion).into(),
+            self.u8_indices.into(),
+            u32::from(self.positions) | (u32::from(self.normals) << 1),
+            0,
+        ]
+    }
+}
+
+/// Joints per instance of `joint_matrices`, after checking every matrix; the host side of
+/// every skinning call.
+pub(crate) fn joints_per_instance(joint_matrices: &[Mat4], opts: SkinOptions) -> Result<usize> {
+    if opts.instances == 0 {
+        return Err(Error::invalid("opts.instances", None, "must be at least 1"));
+    }
+    if joint_matrices.len() % opts.instances != 0 {
+        return Err(Error::invalid(
+            "joint_matrices",
+            None,
+            format!(
+                "has {} matrices, not {} whole instances",
+                joint_matrices.len(),
+                opts.instances
+            ),
+        ));
+    }
+    for (i, m) in joint_matrices.iter().enumerate() {
+        match opts.method {
+            SkinMethod::Linear => check_affine(m, "joint_matrices", Some(i))?,
+            SkinMethod::DualQuaternion => check_rigid(m, "joint_matrices", Some(i))?,
+        }
+    }
+    Ok(joint_matrices.len() / opts.instances)
+}
+
+/// Lengths, joint count and item count of a skinning call over `vertices` vertices.
+pub(crate) fn skin_shape(
+    first: &'static str,
+    vertices: usize,
+    joint_indices: JointIndices<'_>,
+    weights: &[Vec4],
+    joint_matrices: &[Mat4],
+    opts: SkinOptions,
+) -> Result<(usize, usize)> {
+    check_len("joint_indices", joint_indices.len(), first, vertices)?;
+    check_len("weights", weights.len(), first, vertices)?;
+    let joints = joints_per_instance(joint_matrices, opts)?;
+    if joints == 0 && vertices > 0 {
+        return Err(Error::invalid(
+            "joint_indices",
+            Some(0),
+            "joint index 0 is past the skin's 0 joints",
+        ));
+    }
+    let items = vertices
+        .checked_mul(opts.instances)
+        .filter(|n| u32::try_from(*n).is_ok())
+        .ok_or_else(|| Error::invalid("opts.instances", None, "instances x vertices exceeds u32::MAX"))?;
+    if u32::try_from(joint_matrices.len()).is_err() {
+        return Err(Error::invalid(
+            "joint_matrices",
+            None,
+            "more than u32::MAX matrices",
+        ));
+    }
+    Ok((joints, items))
+}
+
+fn launch<'a>(
+    vertex_data: (&'static str, &'a [Vec3]),
+    joint_indices: JointIndices<'a>,
+    weights: &'a [Vec4],
+    joint_matrices: &'a [Mat4],
+    opts: SkinOptions,
+    normals: bool,
+) -> Result<Launch<'a>> {
+    let (name, data) = vertex_data;
+    let (joints, items) = skin_shape(name, data.len(), joint_indices, weights, joint_matrices, opts)?;
+    let params = SkinParams {
+        vertices: data.len() as u32,
+        joints: joints as u32,
+        q0: 0,
+    };
+    let hook = move |start: usize, p: &mut [u8]| {
+        let chunk = SkinParams {
+            q0: start as u32,
+            ..params
+        };
+        let bytes = bytemuck::bytes_of(&chunk);
+        p[..bytes.len()].copy_from_slice(bytes);
+    };
+    let vertex_binding = if normals {
+        const { SKIN.binding("bind_normals") }
+    } else {
+        const { SKIN.binding("bind_positions") }
+    };
+    Ok(Launch {
+        constants: vec![
+            Constant::host(vertex_binding, bytemuck::cast_slice(data)),
+            Constant::host(const { SKIN.binding("joint_indices") }, joint_indices.bytes()),
+            Constant::host(const { SKIN.binding("weights") }, bytemuck::cast_slice(weights)),
+            Constant::host(
+                const { SKIN.binding("joint_matrices") },
+                bytemuck::cast_slice(joint_matrices),
+            ),
+        ],
+        per_chunk: Some(Box::new(hook)),
+        items: Some(items),
+        ..Launch::plain().params(&params).modes(SkinModes {
+            method: opts.method,
+            u8_indices: joint_indices.is_u8(),
+            positions: !normals,
+            normals,
+        })
+    })
+}
+
+fn points_launch<'a>(
+    _: &Gpu,
+    bind_positions: &'a [Vec3],
+    joint_indices: JointIndices<'a>,
+    weights: &'a [Vec4],
+    joint_matrices: &'a [Mat4],
+    opts: SkinOptions,
+) -> Result<Launch<'a>> {
+    launch(
+        ("bind_positions", bind_positions),
+        joint_indices,
+        weights,
+        joint_matrices,
+        opts,
+        false,
+    )
+}
+
+fn normals_launch<'a>(
+    _: &Gpu,
+    bind_normals: &'a [Vec3],
+    joint_indices: JointIndices<'a>,
+    weights: &'a [Vec4],
+    joint_matrices: &'a [Mat4],
+    opts: SkinOptions,
+) -> Result<Launch<'a>> {
+    launch(
+        ("bind_normals", bind_normals),
+        joint_indices,
+        weights,
+        joint_matrices,
+        opts,
+        true,
+    )
+}
+
+forms! {
+    /// Skins bind-pose positions: `out[c * vertices + v]` is vertex `v` moved by instance
+    /// `c`'s joint matrices, blended as `opts.method` says (see the module doc). glTF's
+    /// `sum_j w_j * jointMatrix_j * v`, with `jointMatrix = jointModel * inverseBind`.
+    generate SKIN_POINTS: skin_points, skin_points_into, skin_points_buf;
+    kernel SKIN, launch points_launch(bind_positions: &[Vec3], joint_indices: JointIndices<'_>, weights: &[Vec4], joint_matrices: &[Mat4], opts: SkinOptions);
+    -> Vec3 => "dst", counted as "instances x vertices"
+}
+
+forms! {
+    /// Skins bind-pose normals like [`Gpu::skin_points`]: by the inverse transpose of the
+    /// blended matrix (linear) or the blended rotation (dual quaternions), renormalised.
+    generate SKIN_NORMALS: skin_normals, skin_normals_into, skin_normals_buf;
+    kernel SKIN, launch normals_launch(bind_normals: &[Vec3], joint_indices: JointIndices<'_>, weights: &[Vec4], joint_matrices: &[Mat4], opts: SkinOptions);
+    -> Vec3 => "dst_normals", counted as "instances x vertices"
+}
