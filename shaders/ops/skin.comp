@@ -1,6 +1,7 @@
 #version 450
 // Skinning: vertex v of instance c is item q = c * vertices + v of the call (q0 + i for item i of
-// the chunk); it follows up to four joints of its instance, joint_matrices[c * joints + index].
+// the chunk); it follows up to four joints of its instance: palette entry
+// (c - c_first) * joints + index, where c_first is the first instance of the bound palette.
 //
 // METHOD 0 blends the joint matrices linearly; METHOD 1 blends them as dual quaternions (the
 // host checked that each is a rotation, a uniform scale and a translation): the vertex is scaled
@@ -11,6 +12,13 @@
 //
 // The vertex's own data is checked at instance 0 (item q = v): a joint index past `joints`
 // (check 0) or a negative or non-finite weight (check 1).
+//
+// Wide variant: four consecutive items per invocation, packed xyz read and written as three
+// vec4; LAYOUT bit 1 says every quad of items is four consecutive vertices (vertices % 4 == 0),
+// so the vertex data is read as vec4 too. LAYOUT bit 0 reads the palette from the uniform
+// buffer `joint_palette` (a gather from a uniform buffer is far cheaper on CPU devices than
+// one from a storage buffer); otherwise from `joint_matrices`. Lane variant: one item per
+// invocation, palette from `joint_matrices`.
 #extension GL_GOOGLE_include_directive : require
 #include "common.glsl"
 #include "skin.glsl"
@@ -20,84 +28,86 @@ layout(push_constant) uniform Push {
     uint vertices;
     uint joints;
     uint q0;
+    uint c_first;
 } pc;
 
 layout(constant_id = 1) const uint METHOD = 0u;
 layout(constant_id = 2) const uint JOINTS_U8 = 0u;
 layout(constant_id = 3) const uint OUTPUTS = 1u;
+layout(constant_id = 4) const uint LAYOUT = 0u;
+layout(constant_id = 5) const uint UNIFORM_VEC4S = 1024u;
 
+layout(std430, set = 0, binding = 4) readonly buffer Weights { vec4 weights[]; };
+layout(std430, set = 0, binding = 5) readonly buffer JointMatrices { mat4 joint_matrices[]; };
+
+#ifdef VARIANT_WIDE
+layout(std430, set = 0, binding = 1) readonly buffer BindPositions { vec4 bind_positions[]; };
+layout(std430, set = 0, binding = 2) readonly buffer BindNormals { vec4 bind_normals[]; };
+layout(std430, set = 0, binding = 3) readonly buffer JointIndices { uvec4 joint_indices[]; };
+layout(std430, set = 0, binding = 6) writeonly buffer Dst { vec4 dst[]; };
+layout(std430, set = 0, binding = 7) writeonly buffer DstNormals { vec4 dst_normals[]; };
+layout(std140, set = 0, binding = 16) uniform JointPalette { vec4 joint_palette[UNIFORM_VEC4S]; };
+const bool UNIFORM_PALETTE = (LAYOUT & 1u) != 0u;
+#else
 layout(std430, set = 0, binding = 1) readonly buffer BindPositions { float bind_positions[]; };
 layout(std430, set = 0, binding = 2) readonly buffer BindNormals { float bind_normals[]; };
 layout(std430, set = 0, binding = 3) readonly buffer JointIndices { uint joint_indices[]; };
-layout(std430, set = 0, binding = 4) readonly buffer Weights { vec4 weights[]; };
-layout(std430, set = 0, binding = 5) readonly buffer JointMatrices { mat4 joint_matrices[]; };
 layout(std430, set = 0, binding = 6) writeonly buffer Dst { float dst[]; };
 layout(std430, set = 0, binding = 7) writeonly buffer DstNormals { float dst_normals[]; };
+const bool UNIFORM_PALETTE = false;
+#endif
 
-uvec4 indices_of(uint v) {
+const bool WANT_P = (OUTPUTS & 1u) != 0u;
+const bool WANT_N = (OUTPUTS & 2u) != 0u;
+
+mat4 palette(uint e) {
+#ifdef VARIANT_WIDE
+    if (UNIFORM_PALETTE) {
+        uint b = 4u * e;
+        return mat4(joint_palette[b], joint_palette[b + 1u], joint_palette[b + 2u], joint_palette[b + 3u]);
+    }
+#endif
+    return joint_matrices[e];
+}
+
+uvec4 unpack_indices(uint a, uint b) {
     if (JOINTS_U8 != 0u) {
-        uint a = joint_indices[v];
         return uvec4(a & 0xFFu, (a >> 8u) & 0xFFu, (a >> 16u) & 0xFFu, a >> 24u);
     }
-    uint a = joint_indices[2u * v];
-    uint b = joint_indices[2u * v + 1u];
     return uvec4(a & 0xFFFFu, a >> 16u, b & 0xFFFFu, b >> 16u);
 }
 
-vec3 load3(uint v, bool normals) {
-    uint f = 3u * v;
-    return normals ? vec3(bind_normals[f], bind_normals[f + 1u], bind_normals[f + 2u])
-                   : vec3(bind_positions[f], bind_positions[f + 1u], bind_positions[f + 2u]);
-}
-
-void store3(uint i, vec3 p, bool normals) {
-    uint f = 3u * i;
-    if (normals) {
-        dst_normals[f] = p.x;
-        dst_normals[f + 1u] = p.y;
-        dst_normals[f + 2u] = p.z;
-    } else {
-        dst[f] = p.x;
-        dst[f + 1u] = p.y;
-        dst[f + 2u] = p.z;
-    }
-}
-
-void main() {
-    uint i = unit_index(pc.base);
-    if (i >= pc.count) {
-        return;
-    }
-    uint q = pc.q0 + i;
-    uint c = q / pc.vertices;
-    uint v = q - c * pc.vertices;
-    uvec4 idx = indices_of(v);
-    vec4 w = weights[v];
+// Checks item i (vertex v at instance c) and returns its normalised weights and clamped indices.
+void influences(uint i, uint c, inout uvec4 idx, inout vec4 w) {
     bool bad_index = any(greaterThanEqual(idx, uvec4(pc.joints)));
     bool bad_weight = any_non_finite(w) || any(lessThan(w, vec4(0.0)));
-    if (c == 0u && bad_index) {
+    if (c == 0u && bad_index && i < pc.count) {
         report_bad(0u, i);
     }
-    if (c == 0u && bad_weight) {
+    if (c == 0u && bad_weight && i < pc.count) {
         report_bad(1u, i);
     }
     idx = min(idx, uvec4(pc.joints - 1u));
     float sum = w.x + w.y + w.z + w.w;
     w = bad_weight || !(sum > 0.0) ? vec4(0.0) : w / sum;
-    uint base = c * pc.joints;
-    mat4 m0 = joint_matrices[base + idx.x];
-    mat4 m1 = joint_matrices[base + idx.y];
-    mat4 m2 = joint_matrices[base + idx.z];
-    mat4 m3 = joint_matrices[base + idx.w];
-    bool want_p = (OUTPUTS & 1u) != 0u;
-    bool want_n = (OUTPUTS & 2u) != 0u;
+}
+
+// Skins one vertex (position p, normal n) of instance c.
+void skin_one(uint c, uvec4 idx, vec4 w, vec3 p, vec3 n, out vec3 po, out vec3 no) {
+    uint base = (c - pc.c_first) * pc.joints;
+    mat4 m0 = palette(base + idx.x);
+    mat4 m1 = palette(base + idx.y);
+    mat4 m2 = palette(base + idx.z);
+    mat4 m3 = palette(base + idx.w);
+    po = vec3(0.0);
+    no = vec3(0.0);
     if (METHOD == 0u) {
         mat4 b = blend_matrices(m0, m1, m2, m3, w);
-        if (want_p) {
-            store3(i, affine_apply(b, load3(v, false)), false);
+        if (WANT_P) {
+            po = affine_apply(b, p);
         }
-        if (want_n) {
-            store3(i, blend_normal(b, load3(v, true)), true);
+        if (WANT_N) {
+            no = blend_normal(b, n);
         }
         return;
     }
@@ -120,10 +130,135 @@ void main() {
     float len = length(real);
     real /= len;
     dual /= len;
-    if (want_p) {
-        store3(i, dual_quat_apply(real, dual, load3(v, false) * scale), false);
+    if (WANT_P) {
+        po = dual_quat_apply(real, dual, p * scale);
     }
-    if (want_n) {
-        store3(i, normalize(quat_sandwich(real, load3(v, true))), true);
+    if (WANT_N) {
+        no = normalize(quat_sandwich(real, n));
     }
 }
+
+#ifdef VARIANT_WIDE
+// Component k of a packed xyz array read as vec4.
+float packed_at(bool normals, uint f) {
+    return normals ? bind_normals[f >> 2u][f & 3u] : bind_positions[f >> 2u][f & 3u];
+}
+
+vec3 packed3(bool normals, uint v) {
+    uint f = 3u * v;
+    return vec3(packed_at(normals, f), packed_at(normals, f + 1u), packed_at(normals, f + 2u));
+}
+
+uvec4 indices_at(uint v) {
+    if (JOINTS_U8 != 0u) {
+        return unpack_indices(joint_indices[v >> 2u][v & 3u], 0u);
+    }
+    uint f = 2u * v;
+    return unpack_indices(joint_indices[f >> 2u][f & 3u], joint_indices[f >> 2u][(f & 3u) + 1u]);
+}
+
+void main() {
+    uint last = (pc.count + 3u) / 4u - 1u;
+    uint u = min(unit_index(pc.base), last);
+    uint i = 4u * u;
+    uint q = pc.q0 + i;
+    uint c0 = q / pc.vertices;
+    uint v0 = q - c0 * pc.vertices;
+    vec3 p[4], n[4];
+    uvec4 idx[4];
+    vec4 w[4];
+    uint c[4];
+    if ((LAYOUT & 2u) != 0u) {
+        // Four consecutive vertices of one instance, starting at a multiple of 4.
+        uint t = v0 >> 2u;
+        if (WANT_P) {
+            unpack4(bind_positions[3u * t], bind_positions[3u * t + 1u], bind_positions[3u * t + 2u],
+                    p[0], p[1], p[2], p[3]);
+        }
+        if (WANT_N) {
+            unpack4(bind_normals[3u * t], bind_normals[3u * t + 1u], bind_normals[3u * t + 2u],
+                    n[0], n[1], n[2], n[3]);
+        }
+        if (JOINTS_U8 != 0u) {
+            uvec4 a = joint_indices[t];
+            idx[0] = unpack_indices(a.x, 0u);
+            idx[1] = unpack_indices(a.y, 0u);
+            idx[2] = unpack_indices(a.z, 0u);
+            idx[3] = unpack_indices(a.w, 0u);
+        } else {
+            uvec4 a = joint_indices[2u * t];
+            uvec4 b = joint_indices[2u * t + 1u];
+            idx[0] = unpack_indices(a.x, a.y);
+            idx[1] = unpack_indices(a.z, a.w);
+            idx[2] = unpack_indices(b.x, b.y);
+            idx[3] = unpack_indices(b.z, b.w);
+        }
+        for (uint k = 0u; k < 4u; k++) {
+            w[k] = weights[v0 + k];
+            c[k] = c0;
+        }
+    } else {
+        // The quad may cross from one instance to the next; items past the chunk repeat its
+        // last item.
+        for (uint k = 0u; k < 4u; k++) {
+            uint v = v0 + min(k, pc.count - 1u - i);
+            c[k] = c0;
+            if (v >= pc.vertices) {
+                v -= pc.vertices;
+                c[k] = c0 + 1u;
+            }
+            p[k] = WANT_P ? packed3(false, v) : vec3(0.0);
+            n[k] = WANT_N ? packed3(true, v) : vec3(0.0);
+            idx[k] = indices_at(v);
+            w[k] = weights[v];
+        }
+    }
+    vec3 po[4], no[4];
+    for (uint k = 0u; k < 4u; k++) {
+        influences(i + k, c[k], idx[k], w[k]);
+        skin_one(c[k], idx[k], w[k], p[k], n[k], po[k], no[k]);
+    }
+    vec4 a, b, d;
+    if (WANT_P) {
+        pack4(po[0], po[1], po[2], po[3], a, b, d);
+        dst[3u * u] = a;
+        dst[3u * u + 1u] = b;
+        dst[3u * u + 2u] = d;
+    }
+    if (WANT_N) {
+        pack4(no[0], no[1], no[2], no[3], a, b, d);
+        dst_normals[3u * u] = a;
+        dst_normals[3u * u + 1u] = b;
+        dst_normals[3u * u + 2u] = d;
+    }
+}
+#else
+void main() {
+    uint i = unit_index(pc.base);
+    if (i >= pc.count) {
+        return;
+    }
+    uint q = pc.q0 + i;
+    uint c = q / pc.vertices;
+    uint v = q - c * pc.vertices;
+    uint f = 3u * v;
+    vec3 p = WANT_P ? vec3(bind_positions[f], bind_positions[f + 1u], bind_positions[f + 2u]) : vec3(0.0);
+    vec3 n = WANT_N ? vec3(bind_normals[f], bind_normals[f + 1u], bind_normals[f + 2u]) : vec3(0.0);
+    uvec4 idx = JOINTS_U8 != 0u ? unpack_indices(joint_indices[v], 0u)
+                                : unpack_indices(joint_indices[2u * v], joint_indices[2u * v + 1u]);
+    vec4 w = weights[v];
+    influences(i, c, idx, w);
+    vec3 po, no;
+    skin_one(c, idx, w, p, n, po, no);
+    if (WANT_P) {
+        dst[3u * i] = po.x;
+        dst[3u * i + 1u] = po.y;
+        dst[3u * i + 2u] = po.z;
+    }
+    if (WANT_N) {
+        dst_normals[3u * i] = no.x;
+        dst_normals[3u * i + 1u] = no.y;
+        dst_normals[3u * i + 2u] = no.z;
+    }
+}
+#endif

@@ -16,8 +16,8 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Mutex, PoisonError};
 
 /// Most storage bindings (status buffer included) the shared descriptor-set layout declares,
-/// when the device allows that many per stage.
-const MAX_LAYOUT_BINDINGS: u32 = 16;
+/// when the device allows that many per stage; uniform bindings follow.
+const MAX_LAYOUT_BINDINGS: u32 = crate::exec::spec::UNIFORM_BASE;
 
 /// Limits the executor works within, after option overrides.
 #[derive(Debug, Clone, Copy)]
@@ -32,6 +32,8 @@ pub(crate) struct Limits {
     pub(crate) storage_align: u64,
     /// `maxMemoryAllocationSize` (or unlimited where not reported).
     pub(crate) max_allocation: u64,
+    /// Most bytes one uniform binding may span (`maxUniformBufferRange`).
+    pub(crate) max_uniform_bytes: u64,
 }
 
 /// Device memory held by a [`Gpu`], in bytes.
@@ -192,6 +194,7 @@ impl Gpu {
             max_groups,
             offset_align: lim
                 .min_storage_buffer_offset_alignment
+                .max(lim.min_uniform_buffer_offset_alignment)
                 .max(lim.non_coherent_atom_size)
                 .max(64),
             storage_align: lim.min_storage_buffer_offset_alignment.max(1),
@@ -200,6 +203,7 @@ impl Gpu {
             } else {
                 u64::MAX
             },
+            max_uniform_bytes: u64::from(lim.max_uniform_buffer_range),
         };
         let memory = Memory::new(
             instance,
@@ -209,7 +213,8 @@ impl Gpu {
             options.force_flush,
             lim.non_coherent_atom_size,
         )?;
-        let pipelines = match Pipelines::new(device, variant, options.local_size, bindings) {
+        let uniform_vec4s = (limits.max_uniform_bytes / 16).min(1 << 16) as u32;
+        let pipelines = match Pipelines::new(device, variant, options.local_size, bindings, uniform_vec4s) {
             Ok(p) => p,
             Err(e) => {
                 memory.destroy();

@@ -39,7 +39,10 @@ impl Uploaded {
             ranges.push((*binding, off, len));
             end = off + len;
         }
-        let usage = vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST;
+        // Constants may be bound as storage or as uniform buffers.
+        let usage = vk::BufferUsageFlags::STORAGE_BUFFER
+            | vk::BufferUsageFlags::UNIFORM_BUFFER
+            | vk::BufferUsageFlags::TRANSFER_DST;
         let direct = gpu.memory().direct();
         let device = gpu.create_buffer(end, usage, gpu.memory().storage_placement())?;
         let staging = if direct {

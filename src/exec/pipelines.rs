@@ -1,8 +1,8 @@
 //! Compute pipelines, one per kernel and mode, created from the kernels' embedded SPIR-V.
 //!
-//! All kernels share one descriptor-set layout (binding 0 = status, 1.. = the kernel's table)
-//! and one pipeline layout with a 128-byte push-constant block, so the executor records every
-//! kernel alike.
+//! All kernels share one descriptor-set layout (binding 0 = status, 1.. = the kernel's table,
+//! uniform bindings from [`UNIFORM_BASE`]) and one pipeline layout with a 128-byte
+//! push-constant block, so the executor records every kernel alike.
 //!
 //! A kernel's modes (which operation, which interpolation, ...) are specialization constants, not
 //! push constants: a driver then compiles only the code of the chosen mode. CPU drivers such as
@@ -11,7 +11,7 @@
 
 use crate::context::options::ShaderVariant;
 use crate::error::{Error, Result, VkContext};
-use crate::exec::spec::KernelSpec;
+use crate::exec::spec::{KernelSpec, MAX_UNIFORMS, UNIFORM_BASE};
 use ash::vk;
 use std::collections::HashMap;
 use std::sync::{PoisonError, RwLock};
@@ -32,6 +32,8 @@ pub(crate) struct Pipelines {
     /// The variant compiled.
     variant: ShaderVariant,
     local_size: u32,
+    /// 16-byte elements one uniform binding may hold (specialization constant 5).
+    uniform_vec4s: u32,
 }
 
 impl Pipelines {
@@ -42,16 +44,22 @@ impl Pipelines {
         variant: ShaderVariant,
         local_size: u32,
         bindings: u32,
+        uniform_vec4s: u32,
     ) -> Result<Self> {
         let during = "creating compute pipelines";
+        let binding = |b: u32, ty: vk::DescriptorType| {
+            vk::DescriptorSetLayoutBinding::default()
+                .binding(b)
+                .descriptor_type(ty)
+                .descriptor_count(1)
+                .stage_flags(vk::ShaderStageFlags::COMPUTE)
+        };
         let table: Vec<_> = (0..bindings)
-            .map(|b| {
-                vk::DescriptorSetLayoutBinding::default()
-                    .binding(b)
-                    .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
-                    .descriptor_count(1)
-                    .stage_flags(vk::ShaderStageFlags::COMPUTE)
-            })
+            .map(|b| binding(b, vk::DescriptorType::STORAGE_BUFFER))
+            .chain(
+                (UNIFORM_BASE..UNIFORM_BASE + MAX_UNIFORMS)
+                    .map(|b| binding(b, vk::DescriptorType::UNIFORM_BUFFER)),
+            )
             .collect();
         let set_info = vk::DescriptorSetLayoutCreateInfo::default().bindings(&table);
         // SAFETY: a valid create info on a live device.
@@ -81,6 +89,7 @@ impl Pipelines {
             pipelines: RwLock::new(HashMap::new()),
             variant,
             local_size,
+            uniform_vec4s,
         };
         for k in crate::ops::kernels() {
             if pipelines.fits(k) {
@@ -95,7 +104,7 @@ impl Pipelines {
     }
 
     fn fits(&self, k: &KernelSpec) -> bool {
-        k.bindings.len() < self.bindings as usize
+        k.storage_bindings() < self.bindings as usize
     }
 
     /// The shared descriptor-set layout.
@@ -142,8 +151,9 @@ impl Pipelines {
         // SAFETY: valid SPIR-V words on a live device.
         let module =
             unsafe { device.create_shader_module(&module_info, None) }.ctx("vkCreateShaderModule", during)?;
-        // Ids that a kernel does not declare are ignored by the driver.
-        let entries: Vec<_> = (0..5u32)
+        // Ids that a kernel does not declare are ignored by the driver. Id 5 is the capacity
+        // of a uniform binding in 16-byte elements, for kernels that size a uniform array.
+        let entries: Vec<_> = (0..6u32)
             .map(|id| {
                 vk::SpecializationMapEntry::default()
                     .constant_id(id)
@@ -151,7 +161,14 @@ impl Pipelines {
                     .size(4)
             })
             .collect();
-        let values = [self.local_size, modes[0], modes[1], modes[2], modes[3]];
+        let values = [
+            self.local_size,
+            modes[0],
+            modes[1],
+            modes[2],
+            modes[3],
+            self.uniform_vec4s,
+        ];
         let data: Vec<u8> = values.iter().flat_map(|v| v.to_ne_bytes()).collect();
         let spec = vk::SpecializationInfo::default()
             .map_entries(&entries)
@@ -195,7 +212,7 @@ impl Pipelines {
                 what: format!(
                     "`{}` needs {} storage buffers per stage; the device's maxPerStageDescriptorStorageBuffers allows {}",
                     k.name,
-                    k.bindings.len() + 1,
+                    k.storage_bindings() + 1,
                     self.bindings
                 ),
             });

@@ -6,6 +6,7 @@ use crate::context::Gpu;
 use crate::error::{Error, Result};
 use crate::exec::call::{Call, ConstantData};
 use crate::exec::slots::{Slot, STATUS_BYTES};
+use crate::exec::spec::UNIFORM_BASE;
 use crate::mem::align_up;
 use ash::vk;
 
@@ -143,11 +144,24 @@ impl Gpu {
         let nbind = call.max_binding() as usize;
         // The tables are the kernels' own; a call outside its kernel's table is a defect.
         debug_assert!(
-            nbind <= call.kernel.bindings.len(),
-            "`{}`: binding {nbind} is outside the kernel's table",
+            call.streams()
+                .map(|s| s.0)
+                .chain(call.constants.iter().map(|c| c.binding))
+                .all(|b| call.kernel.binding_spec(b).is_some()),
+            "`{}`: a binding is outside the kernel's table",
             call.kernel.name
         );
         for c in &call.constants {
+            if c.binding >= UNIFORM_BASE && c.len() > limits.max_uniform_bytes {
+                return Err(Error::Unsupported {
+                    what: format!(
+                        "`{}`: {} bytes of uniform data exceed the device's maxUniformBufferRange of {} bytes",
+                        call.kernel.name,
+                        c.len(),
+                        limits.max_uniform_bytes
+                    ),
+                });
+            }
             if c.len() > limits.max_binding_bytes {
                 return Err(Error::Unsupported {
                     what: format!(

@@ -9,6 +9,7 @@ use crate::exec::constants::Uploaded;
 use crate::exec::pipelines::{PUSH_BYTES, PUSH_HEADER_BYTES};
 use crate::exec::plan::ChunkLayout;
 use crate::exec::slots::Slot;
+use crate::exec::spec::{MAX_UNIFORMS, UNIFORM_BASE};
 use ash::vk;
 
 /// A global memory barrier between two (stage, access) scopes.
@@ -45,9 +46,24 @@ fn write_descriptors(
         .buffer(slot.status.handle())
         .offset(0)
         .range(vk::WHOLE_SIZE);
-    let mut infos = Vec::with_capacity(total);
+    let constant_at = |b: u32| {
+        call.constants
+            .iter()
+            .find(|c| c.binding == b)
+            .and_then(|c| match c.data {
+                crate::exec::call::ConstantData::Resident(r, len) => Some((r.buffer, r.offset, len.max(4))),
+                crate::exec::call::ConstantData::Host(_) => constants.and_then(|u| u.range(b)),
+            })
+    };
+    let info = |(buffer, offset, range): (vk::Buffer, u64, u64)| {
+        vk::DescriptorBufferInfo::default()
+            .buffer(buffer)
+            .offset(offset)
+            .range(range)
+    };
+    let mut infos = Vec::with_capacity(total + MAX_UNIFORMS as usize);
     infos.push(status);
-    for b in 1..=nbind as u32 {
+    for b in 1..total as u32 {
         let k = b as usize - 1;
         let resident = call.streams().find(|s| s.0 == b).and_then(|(_, stride, r)| {
             r.map(|r| {
@@ -58,20 +74,9 @@ fn write_descriptors(
                 )
             })
         });
-        let constant = call
-            .constants
-            .iter()
-            .find(|c| c.binding == b)
-            .and_then(|c| match c.data {
-                crate::exec::call::ConstantData::Resident(r, len) => Some((r.buffer, r.offset, len.max(4))),
-                crate::exec::call::ConstantData::Host(_) => constants.and_then(|u| u.range(b)),
-            });
-        infos.push(if let Some((buffer, offset, range)) = resident.or(constant) {
-            vk::DescriptorBufferInfo::default()
-                .buffer(buffer)
-                .offset(offset)
-                .range(range)
-        } else if layout.strides[k] == 0 {
+        infos.push(if let Some(bound) = resident.or_else(|| constant_at(b)) {
+            info(bound)
+        } else if k >= nbind || layout.strides[k] == 0 {
             // A binding the call leaves out; the kernel does not read it in this mode.
             status
         } else {
@@ -81,10 +86,10 @@ fn write_descriptors(
                 .range(layout.strides[k] * padded as u64)
         });
     }
-    while infos.len() < total {
-        infos.push(status);
-    }
-    let writes: Vec<_> = infos
+    let uniforms: Vec<vk::DescriptorBufferInfo> = (UNIFORM_BASE..UNIFORM_BASE + MAX_UNIFORMS)
+        .map(|b| constant_at(b).map_or(status, info))
+        .collect();
+    let mut writes: Vec<_> = infos
         .iter()
         .enumerate()
         .map(|(b, info)| {
@@ -95,6 +100,13 @@ fn write_descriptors(
                 .buffer_info(std::slice::from_ref(info))
         })
         .collect();
+    writes.extend(uniforms.iter().enumerate().map(|(u, info)| {
+        vk::WriteDescriptorSet::default()
+            .dst_set(slot.set)
+            .dst_binding(UNIFORM_BASE + u as u32)
+            .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
+            .buffer_info(std::slice::from_ref(info))
+    }));
     // SAFETY: the set belongs to the slot this call holds, and its last use has finished.
     unsafe { gpu.device().update_descriptor_sets(&writes, &[]) };
 }

@@ -9,7 +9,7 @@
 
 use crate::context::Gpu;
 use crate::error::{Error, Result, VkContext};
-use crate::exec::spec::MAX_CHECKS;
+use crate::exec::spec::{MAX_CHECKS, MAX_UNIFORMS};
 use crate::mem::{DeviceBuffer, Placement};
 use ash::vk;
 use std::sync::{Condvar, Mutex, MutexGuard, PoisonError};
@@ -60,7 +60,8 @@ impl Slot {
         }
         let status = gpu.create_buffer(
             STATUS_BYTES,
-            vk::BufferUsageFlags::STORAGE_BUFFER,
+            // Also bound in place of the uniform bindings a call leaves out.
+            vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::UNIFORM_BUFFER,
             Placement::Staging,
         )?;
         let mapped = status.mapped().is_some();
@@ -86,9 +87,14 @@ impl Slot {
         // SAFETY: as above.
         parts.fence =
             unsafe { d.create_fence(&vk::FenceCreateInfo::default(), None) }.ctx("vkCreateFence", during)?;
-        let sizes = [vk::DescriptorPoolSize::default()
-            .ty(vk::DescriptorType::STORAGE_BUFFER)
-            .descriptor_count(gpu.pipelines().bindings())];
+        let sizes = [
+            vk::DescriptorPoolSize::default()
+                .ty(vk::DescriptorType::STORAGE_BUFFER)
+                .descriptor_count(gpu.pipelines().bindings()),
+            vk::DescriptorPoolSize::default()
+                .ty(vk::DescriptorType::UNIFORM_BUFFER)
+                .descriptor_count(MAX_UNIFORMS),
+        ];
         let dp_info = vk::DescriptorPoolCreateInfo::default()
             .max_sets(1)
             .pool_sizes(&sizes);

@@ -4,6 +4,9 @@
 //!
 //! The table is the single owner of binding numbers: operations name bindings, never number
 //! them, and a test reflects every shader's SPIR-V to check that its declarations match.
+//!
+//! Uniform bindings ([`Role::Uniform`]) come last in a table and are numbered from
+//! [`UNIFORM_BASE`], after every storage binding the shared layout can hold.
 
 /// What a binding holds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -14,7 +17,18 @@ pub(crate) enum Role {
     Output,
     /// Bound whole for every item (e.g. keyframe tracks).
     Constant,
+    /// Bound whole for every item through a uniform buffer, at most `maxUniformBufferRange`
+    /// bytes: where each invocation reads its own index (a gather), CPU devices load from a
+    /// uniform buffer without the per-lane bounds-checked loop of a storage buffer (skinning
+    /// palettes on lavapipe: about 3x cheaper).
+    Uniform,
 }
+
+/// Binding number of a kernel's first uniform binding.
+pub(crate) const UNIFORM_BASE: u32 = 16;
+
+/// Most uniform bindings a kernel may declare.
+pub(crate) const MAX_UNIFORMS: u32 = 2;
 
 /// One storage binding of a kernel.
 #[derive(Debug, Clone, Copy)]
@@ -95,6 +109,15 @@ pub(crate) const fn constant(name: &'static str) -> BindingSpec {
     }
 }
 
+/// A uniform binding, bound whole (last in a table).
+pub(crate) const fn uniform(name: &'static str) -> BindingSpec {
+    BindingSpec {
+        name,
+        role: Role::Uniform,
+        stride: 0,
+    }
+}
+
 /// A check on the item of binding `binding`.
 pub(crate) const fn check(binding: &'static str, reason: &'static str) -> CheckSpec {
     CheckSpec {
@@ -124,18 +147,41 @@ impl KernelSpec {
     /// build.
     pub(crate) const fn binding(&self, name: &str) -> u32 {
         let mut i = 0;
+        let mut uniforms = 0;
         while i < self.bindings.len() {
+            let uniform = matches!(self.bindings[i].role, Role::Uniform);
             if same(self.bindings[i].name, name) {
-                return i as u32 + 1;
+                return if uniform {
+                    UNIFORM_BASE + uniforms
+                } else {
+                    i as u32 + 1
+                };
+            }
+            if uniform {
+                uniforms += 1;
             }
             i += 1;
         }
         panic!("the kernel has no binding of that name");
     }
 
-    /// The spec of binding `b` (1..).
+    /// The spec of binding `b` (1.., or a uniform binding from [`UNIFORM_BASE`]).
     pub(crate) fn binding_spec(&self, b: u32) -> Option<&BindingSpec> {
-        self.bindings.get((b as usize).checked_sub(1)?)
+        if b >= UNIFORM_BASE {
+            return self
+                .bindings
+                .iter()
+                .filter(|s| s.role == Role::Uniform)
+                .nth((b - UNIFORM_BASE) as usize);
+        }
+        self.bindings
+            .get((b as usize).checked_sub(1)?)
+            .filter(|s| s.role != Role::Uniform)
+    }
+
+    /// Storage bindings of the table (status buffer not counted).
+    pub(crate) fn storage_bindings(&self) -> usize {
+        self.bindings.iter().filter(|b| b.role != Role::Uniform).count()
     }
 
     /// The binding number each check is about.
@@ -143,8 +189,8 @@ impl KernelSpec {
         let c = self.checks.get(check)?;
         self.bindings
             .iter()
-            .position(|b| b.name == c.binding)
-            .map(|i| i as u32 + 1)
+            .find(|b| b.name == c.binding)
+            .map(|b| self.binding(b.name))
     }
 }
 
@@ -286,6 +332,8 @@ mod tests {
                         k.name, d.binding, d.member
                     );
                     match spec.role {
+                        // Uniform blocks are read-only by nature, not by decoration.
+                        Role::Uniform => {}
                         Role::Input | Role::Constant => {
                             assert!(
                                 d.readonly,
@@ -299,13 +347,26 @@ mod tests {
                     }
                 }
                 for (i, spec) in k.bindings.iter().enumerate() {
-                    let b = i as u32 + 1;
+                    let b = k.binding(spec.name);
+                    if spec.role == Role::Uniform {
+                        assert!(
+                            k.bindings[i..].iter().all(|s| s.role == Role::Uniform),
+                            "{}: uniform bindings come last",
+                            k.name
+                        );
+                    } else {
+                        assert_eq!(b, i as u32 + 1);
+                    }
                     // A variant may leave a binding out (e.g. the lane variant reads packed
                     // floats where the wide one reads vec4), but never declares it elsewhere.
                     if let Some(d) = declared.iter().find(|d| d.member == spec.name) {
                         assert_eq!(d.binding, b, "{} ({variant}): `{}`", k.name, spec.name);
                     }
                 }
+                assert!(
+                    k.bindings.iter().filter(|s| s.role == Role::Uniform).count() as u32
+                        <= super::MAX_UNIFORMS
+                );
                 for c in k.checks {
                     assert!(
                         k.bindings.iter().any(|b| b.name == c.binding),

@@ -17,10 +17,11 @@
 use crate::affine::check_affine;
 use crate::anim::skin::check_rigid;
 use crate::anim::{JointIndices, SkinMethod, SkinOptions};
+use crate::context::options::ShaderVariant;
 use crate::context::Gpu;
 use crate::error::{check_len, Error, Result};
 use crate::exec::call::{Constant, Launch};
-use crate::exec::spec::{check, constant, output, spirv, KernelSpec, Modes};
+use crate::exec::spec::{check, constant, output, spirv, uniform, KernelSpec, Modes};
 use crate::ops::forms::forms;
 use glam::{Mat4, Vec3, Vec4};
 
@@ -36,12 +37,13 @@ pub(crate) const SKIN: KernelSpec = KernelSpec {
         constant("joint_matrices"),
         output("dst", 12),
         output("dst_normals", 12),
+        uniform("joint_palette"),
     ],
     checks: &[
         check("joint_indices", "a joint index is past the skin's joints"),
         check("weights", "a weight is negative or not finite"),
     ],
-    wide_items: 1,
+    wide_items: 4,
 };
 
 /// Push parameters of [`SKIN`].
@@ -52,6 +54,8 @@ pub(crate) struct SkinParams {
     pub(crate) joints: u32,
     /// Item of the call at item 0 of the chunk.
     pub(crate) q0: u32,
+    /// The instance whose matrices start the bound palette.
+    pub(crate) c_first: u32,
 }
 
 /// Modes of [`SKIN`].
@@ -60,6 +64,11 @@ pub(crate) struct SkinModes {
     pub(crate) u8_indices: bool,
     pub(crate) positions: bool,
     pub(crate) normals: bool,
+    /// The palette is bound as the uniform `joint_palette` (wide variant only).
+    pub(crate) uniform_palette: bool,
+    /// Every quad of items is four consecutive vertices (vertices % 4 == 0, quads start at
+    /// multiples of 4).
+    pub(crate) aligned: bool,
 }
 
 impl Modes for SkinModes {
@@ -68,7 +77,7 @@ impl Modes for SkinModes {
             (self.method == SkinMethod::DualQuaternion).into(),
             self.u8_indices.into(),
             u32::from(self.positions) | (u32::from(self.normals) << 1),
-            0,
+            u32::from(self.uniform_palette) | (u32::from(self.aligned) << 1),
         ]
     }
 }
@@ -97,6 +106,12 @@ pub(crate) fn joints_per_instance(joint_matrices: &[Mat4], opts: SkinOptions) ->
         }
     }
     Ok(joint_matrices.len() / opts.instances)
+}
+
+/// Whether a palette of `bytes` is read through a uniform buffer: on the wide variant (CPU
+/// devices, where gathers from storage buffers are slow) when it fits one.
+pub(crate) fn palette_is_uniform(gpu: &Gpu, bytes: u64) -> bool {
+    gpu.pipelines().variant() == ShaderVariant::Wide && bytes > 0 && bytes <= gpu.limits().max_uniform_bytes
 }
 
 /// Lengths, joint count and item count of a skinning call over `vertices` vertices.
@@ -133,6 +148,7 @@ pub(crate) fn skin_shape(
 }
 
 fn launch<'a>(
+    gpu: &Gpu,
     vertex_data: (&'static str, &'a [Vec3]),
     joint_indices: JointIndices<'a>,
     weights: &'a [Vec4],
@@ -146,6 +162,13 @@ fn launch<'a>(
         vertices: data.len() as u32,
         joints: joints as u32,
         q0: 0,
+        c_first: 0,
+    };
+    let uniform_palette = palette_is_uniform(gpu, std::mem::size_of_val(joint_matrices) as u64);
+    let palette_binding = if uniform_palette {
+        const { SKIN.binding("joint_palette") }
+    } else {
+        const { SKIN.binding("joint_matrices") }
     };
     let hook = move |start: usize, p: &mut [u8]| {
         let chunk = SkinParams {
@@ -165,10 +188,7 @@ fn launch<'a>(
             Constant::host(vertex_binding, bytemuck::cast_slice(data)),
             Constant::host(const { SKIN.binding("joint_indices") }, joint_indices.bytes()),
             Constant::host(const { SKIN.binding("weights") }, bytemuck::cast_slice(weights)),
-            Constant::host(
-                const { SKIN.binding("joint_matrices") },
-                bytemuck::cast_slice(joint_matrices),
-            ),
+            Constant::host(palette_binding, bytemuck::cast_slice(joint_matrices)),
         ],
         per_chunk: Some(Box::new(hook)),
         items: Some(items),
@@ -177,12 +197,14 @@ fn launch<'a>(
             u8_indices: joint_indices.is_u8(),
             positions: !normals,
             normals,
+            uniform_palette,
+            aligned: data.len() % 4 == 0,
         })
     })
 }
 
 fn points_launch<'a>(
-    _: &Gpu,
+    gpu: &Gpu,
     bind_positions: &'a [Vec3],
     joint_indices: JointIndices<'a>,
     weights: &'a [Vec4],
@@ -190,6 +212,7 @@ fn points_launch<'a>(
     opts: SkinOptions,
 ) -> Result<Launch<'a>> {
     launch(
+        gpu,
         ("bind_positions", bind_positions),
         joint_indices,
         weights,
@@ -200,7 +223,7 @@ fn points_launch<'a>(
 }
 
 fn normals_launch<'a>(
-    _: &Gpu,
+    gpu: &Gpu,
     bind_normals: &'a [Vec3],
     joint_indices: JointIndices<'a>,
     weights: &'a [Vec4],
@@ -208,6 +231,7 @@ fn normals_launch<'a>(
     opts: SkinOptions,
 ) -> Result<Launch<'a>> {
     launch(
+        gpu,
         ("bind_normals", bind_normals),
         joint_indices,
         weights,

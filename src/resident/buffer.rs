@@ -90,6 +90,7 @@ impl Gpu {
             ));
         }
         let usage = vk::BufferUsageFlags::STORAGE_BUFFER
+            | vk::BufferUsageFlags::UNIFORM_BUFFER
             | vk::BufferUsageFlags::TRANSFER_SRC
             | vk::BufferUsageFlags::TRANSFER_DST;
         let buffer = self.create_buffer(bytes.max(16) as u64, usage, self.memory().storage_placement())?;
