@@ -3,6 +3,10 @@
 //! A set of tracks is stored as three flat arrays: `offsets` (`len + 1`
 //! entries, `u32`), `times` and `keys`; track `i` owns
 //! `times[offsets[i]..offsets[i + 1]]` and the same range of `keys`.
+//!
+//! Tracks built with tangents ([`RotationTracks::with_tangents`], [`Vec3Tracks::with_tangents`])
+//! keep them after the keys in the same array: for key `k` of `n` in all, `in` at
+//! `keys[n + 2k]` and `out` at `keys[n + 2k + 1]`, so the device binds one array either way.
 
 use glam::{Quat, Vec3, Vec4};
 use std::sync::OnceLock;
@@ -21,6 +25,12 @@ pub enum Interpolation {
     Nlerp,
     /// Hold the value of the key at or before the sample time.
     Step,
+    /// Cubic Hermite spline through the keys with each key's in- and out-tangents (glTF's
+    /// `CUBICSPLINE`): between keys `k` and `k + 1`, `dt = t(k+1) - t(k)` and `u` in [0, 1),
+    /// `(2u^3 - 3u^2 + 1) v(k) + dt (u^3 - 2u^2 + u) out(k) + (-2u^3 + 3u^2) v(k+1) +
+    /// dt (u^3 - u^2) in(k+1)`, for rotations component-wise and then normalised. Needs tracks
+    /// built with tangents ([`Tracks::with_tangents`]); others are an error.
+    CubicSpline,
 }
 
 /// How sample times outside a track's key range are mapped.
@@ -52,7 +62,21 @@ pub struct SampleOptions {
 pub struct Tracks<K> {
     offsets: Vec<u32>,
     times: Vec<f32>,
+    /// The keys, then (with tangents) an in- and an out-tangent per key.
     keys: Vec<K>,
+    tangents: TangentKind,
+}
+
+/// Which tracks of a set carry tangents.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum TangentKind {
+    /// No tangent storage.
+    None,
+    /// Every track (built with `with_tangents`).
+    All,
+    /// Storage for every key, authored for some tracks only (zero elsewhere): the tracks of
+    /// an animation clip whose channels interpolate differently.
+    Some,
 }
 
 /// Rotation tracks: keys are unit quaternions, and consecutive keys lie in the same hemisphere
@@ -88,7 +112,114 @@ impl Tracks<Quat> {
                 _ => q,
             })
         })?;
-        Ok(Self { offsets, times, keys })
+        Ok(Self {
+            offsets,
+            times,
+            keys,
+            tangents: TangentKind::None,
+        })
+    }
+
+    /// Validates and packs `(times, keys, in_tangents, out_tangents)`, one per track, for
+    /// [`Interpolation::CubicSpline`] (glTF `CUBICSPLINE` rotations).
+    ///
+    /// Keys are normalised but not hemisphere-fixed: the spline runs through the components as
+    /// authored, and negating a key without its tangents would bend it. Errors as for
+    /// [`RotationTracks::new`], and for tangents (`tracks[i].in_tangents`,
+    /// `tracks[i].out_tangents`): a length other than the keys', a non-finite component.
+    pub fn with_tangents<'a, I>(tracks: I) -> Result<Self, Error>
+    where
+        I: IntoIterator<Item = (&'a [f32], &'a [Quat], &'a [Quat], &'a [Quat])>,
+    {
+        let parts = tracks.into_iter().map(|(t, k, a, b)| (t, k, Some((a, b))));
+        build_cubic(parts, TangentKind::All, rotation_key)
+    }
+}
+
+/// A cubic rotation key: finite and non-zero, normalised.
+fn rotation_key(k: Quat) -> Result<Quat, String> {
+    if !k.is_finite() {
+        return Err(format!("key {k:?} is not finite"));
+    }
+    normalize_robust(k).ok_or_else(|| format!("key {k:?} has zero length"))
+}
+
+/// A translation or scale key: finite.
+fn vec3_key(v: Vec3) -> Result<Vec3, String> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(format!("value {v:?} is not finite"))
+    }
+}
+
+/// A track's times, keys and, for cubic tracks, in- and out-tangents.
+pub(crate) type TrackParts<'a, K> = (&'a [f32], &'a [K], Option<(&'a [K], &'a [K])>);
+
+/// Validates and packs tracks with tangent storage for every key (zero for tracks without
+/// authored tangents); `fix_key` validates one key.
+pub(crate) fn build_cubic<'a, K, I>(
+    tracks: I,
+    kind: TangentKind,
+    fix_key: fn(K) -> Result<K, String>,
+) -> Result<Tracks<K>, Error>
+where
+    K: Copy + Default + TangentValue + 'a,
+    I: IntoIterator<Item = TrackParts<'a, K>>,
+{
+    let parts: Vec<TrackParts<'a, K>> = tracks.into_iter().collect();
+    let (offsets, times, mut keys) = build_flat(parts.iter().map(|(t, k, _)| (*t, *k)), |k, _| fix_key(k))?;
+    keys.reserve(2 * keys.len());
+    for (i, (_, ks, tangents)) in parts.iter().enumerate() {
+        match tangents {
+            Some((a, b)) => {
+                for (name, t) in [("in_tangents", a), ("out_tangents", b)] {
+                    if t.len() != ks.len() {
+                        return Err(Error::invalid(
+                            format!("tracks[{i}].{name}"),
+                            None,
+                            format!("{} tangents but {} keys", t.len(), ks.len()),
+                        ));
+                    }
+                    if let Some(k) = t.iter().position(|t| !t.finite()) {
+                        return Err(Error::invalid(
+                            format!("tracks[{i}].{name}"),
+                            Some(k),
+                            "tangent is not finite",
+                        ));
+                    }
+                }
+                for k in 0..ks.len() {
+                    keys.push(a[k]);
+                    keys.push(b[k]);
+                }
+            }
+            None => keys.extend(std::iter::repeat_n(K::default(), 2 * ks.len())),
+        }
+    }
+    Ok(Tracks {
+        offsets,
+        times,
+        keys,
+        tangents: kind,
+    })
+}
+
+/// Finiteness of a key or tangent value.
+pub(crate) trait TangentValue {
+    /// Whether every component is finite.
+    fn finite(&self) -> bool;
+}
+
+impl TangentValue for Quat {
+    fn finite(&self) -> bool {
+        self.is_finite()
+    }
+}
+
+impl TangentValue for Vec3 {
+    fn finite(&self) -> bool {
+        self.is_finite()
     }
 }
 
@@ -101,14 +232,24 @@ impl Tracks<Vec3> {
     where
         I: IntoIterator<Item = (&'a [f32], &'a [Vec3])>,
     {
-        let (offsets, times, keys) = build_flat(tracks, |v: Vec3, _prev| {
-            if v.is_finite() {
-                Ok(v)
-            } else {
-                Err(format!("value {v:?} is not finite"))
-            }
-        })?;
-        Ok(Self { offsets, times, keys })
+        let (offsets, times, keys) = build_flat(tracks, |v: Vec3, _prev| vec3_key(v))?;
+        Ok(Self {
+            offsets,
+            times,
+            keys,
+            tangents: TangentKind::None,
+        })
+    }
+
+    /// Validates and packs `(times, values, in_tangents, out_tangents)`, one per track, for
+    /// [`Interpolation::CubicSpline`]. Errors as for [`Vec3Tracks::new`] and
+    /// [`RotationTracks::with_tangents`].
+    pub fn with_tangents<'a, I>(tracks: I) -> Result<Self, Error>
+    where
+        I: IntoIterator<Item = (&'a [f32], &'a [Vec3], &'a [Vec3], &'a [Vec3])>,
+    {
+        let parts = tracks.into_iter().map(|(t, k, a, b)| (t, k, Some((a, b))));
+        build_cubic(parts, TangentKind::All, vec3_key)
     }
 }
 
@@ -125,7 +266,28 @@ impl<K> Tracks<K> {
 
     /// Total number of keys over all tracks.
     pub fn key_count(&self) -> usize {
-        self.keys.len()
+        self.times.len()
+    }
+
+    /// Whether every track has tangents, as [`Interpolation::CubicSpline`] needs.
+    pub fn has_tangents(&self) -> bool {
+        self.tangents == TangentKind::All
+    }
+
+    /// Which tracks carry tangents.
+    pub(crate) fn tangent_kind(&self) -> TangentKind {
+        self.tangents
+    }
+
+    /// The in- and out-tangents of every key, interleaved (`[2k]` in, `[2k + 1]` out), where
+    /// the tracks have tangent storage.
+    pub fn tangents(&self) -> Option<&[K]> {
+        (self.tangents != TangentKind::None).then(|| &self.keys[self.times.len()..])
+    }
+
+    /// Keys, then tangents: the array the device binds.
+    pub(crate) fn storage(&self) -> &[K] {
+        &self.keys
     }
 
     /// Start offset of each track into [`times`](Self::times) and
@@ -139,9 +301,10 @@ impl<K> Tracks<K> {
         &self.times
     }
 
-    /// Keys of all tracks, concatenated (for rotations: normalised and hemisphere-fixed).
+    /// Keys of all tracks, concatenated (for rotations: normalised and, without tangents,
+    /// hemisphere-fixed).
     pub fn keys(&self) -> &[K] {
-        &self.keys
+        &self.keys[..self.times.len()]
     }
 
     /// Times and keys of track `i`, or `None` when `i >= len()`.
@@ -219,24 +382,22 @@ impl TransformTracks {
     }
 
     /// The channels in one flat set (built once; the key total fits `u32`, checked in `new`).
+    /// Where any channel has tangent storage, the tangents of all three follow the keys in the
+    /// same order (zero for a channel without), as the device expects.
     pub(crate) fn packed(&self) -> &PackedTransforms {
         self.packed.get_or_init(|| {
-            let channels: [(&[u32], &[f32], Vec<Vec4>); 3] = [
-                (
-                    self.rotations.offsets(),
-                    self.rotations.times(),
-                    self.rotations.keys().iter().map(|q| Vec4::from(*q)).collect(),
-                ),
-                (
-                    self.translations.offsets(),
-                    self.translations.times(),
-                    self.translations.keys().iter().map(|v| v.extend(0.0)).collect(),
-                ),
-                (
-                    self.scales.offsets(),
-                    self.scales.times(),
-                    self.scales.keys().iter().map(|v| v.extend(0.0)).collect(),
-                ),
+            let rot: Vec<Vec4> = self.rotations.storage().iter().map(|q| Vec4::from(*q)).collect();
+            let tr: Vec<Vec4> = self
+                .translations
+                .storage()
+                .iter()
+                .map(|v| v.extend(0.0))
+                .collect();
+            let sc: Vec<Vec4> = self.scales.storage().iter().map(|v| v.extend(0.0)).collect();
+            let channels: [(&[u32], &[f32], &[Vec4]); 3] = [
+                (self.rotations.offsets(), self.rotations.times(), &rot),
+                (self.translations.offsets(), self.translations.times(), &tr),
+                (self.scales.offsets(), self.scales.times(), &sc),
             ];
             let mut packed = PackedTransforms {
                 offsets: vec![0],
@@ -247,10 +408,36 @@ impl TransformTracks {
                 let base = packed.keys.len() as u32;
                 packed.offsets.extend(offsets[1..].iter().map(|o| o + base));
                 packed.times.extend_from_slice(times);
-                packed.keys.extend(keys);
+                packed.keys.extend_from_slice(&keys[..times.len()]);
+            }
+            if self.tangent_storage() {
+                for (_, times, keys) in channels {
+                    match keys.get(times.len()..).filter(|t| !t.is_empty()) {
+                        Some(t) => packed.keys.extend_from_slice(t),
+                        None => packed
+                            .keys
+                            .extend(std::iter::repeat_n(Vec4::ZERO, 2 * times.len())),
+                    }
+                }
             }
             packed
         })
+    }
+
+    /// Whether any channel has tangent storage.
+    fn tangent_storage(&self) -> bool {
+        [
+            self.rotations.tangent_kind(),
+            self.translations.tangent_kind(),
+            self.scales.tangent_kind(),
+        ]
+        .iter()
+        .any(|k| *k != TangentKind::None)
+    }
+
+    /// Whether all three channels have tangents, as [`Interpolation::CubicSpline`] needs.
+    pub fn has_tangents(&self) -> bool {
+        self.rotations.has_tangents() && self.translations.has_tangents() && self.scales.has_tangents()
     }
 
     /// Number of tracks (equal in all channels).

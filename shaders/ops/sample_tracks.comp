@@ -8,6 +8,11 @@
 // sample_times[j0 + (i0 + i) / ntracks], the pose layout out[j * ntracks + k]; or (AT_MODE = 1)
 // track track[i] at time[i]. Out-of-range track indices (check 0) and non-finite times (check 1)
 // are reported through the status buffer.
+//
+// Cubic tracks keep their tangents after all keys in `keys`: key g's in-tangent at
+// keys[offsets[T] + 2g] and its out-tangent one later, T being the number of tracks (3 ntracks
+// for poses), since offsets[T] is the key count. With INTERPOLATION = 4 each track k has its own
+// interpolation code (0 to 3, as the modes) at offsets[T + 1 + k].
 #extension GL_GOOGLE_include_directive : require
 #include "common.glsl"
 #include "math.glsl"
@@ -20,7 +25,7 @@ layout(push_constant) uniform Push {
     uint j0;
 } pc;
 
-layout(constant_id = 1) const uint INTERPOLATION = 0u; // 0 slerp, 1 nlerp, 2 step
+layout(constant_id = 1) const uint INTERPOLATION = 0u; // 0 slerp, 1 nlerp, 2 step, 3 cubic, 4 per track
 layout(constant_id = 2) const uint EXTRAPOLATION = 0u; // 0 clamp, 1 loop
 layout(constant_id = 3) const uint POSES = 0u;         // 0: quaternion out, 1: T * R * S matrix out
 layout(constant_id = 4) const uint AT_MODE = 0u;
@@ -36,8 +41,37 @@ layout(std430, set = 0, binding = 7) writeonly buffer Dst { vec4 dst[]; };
 // Largest float below 1.
 const float ONE_BELOW = 1.0 - 5.96046448e-8;
 
-// Finds the key segment of track k at time t: returns (key index, u) packed, u in [0, 1).
-void locate(uint k, float t, out uint key, out float u) {
+// Tracks in the arrays: rotations, then translations and scales for poses.
+uint total_tracks() {
+    return POSES != 0u ? 3u * pc.ntracks : pc.ntracks;
+}
+
+// The interpolation of track k: the call's, or the track's own.
+uint mode_of(uint k) {
+    return INTERPOLATION == 4u ? offsets[total_tracks() + 1u + k] : INTERPOLATION;
+}
+
+// The cubic Hermite curve between keys p0 and p1 with out-tangent m0 of the first, in-tangent
+// m1 of the second, over a segment of dt (the association order of vkxform::cpu::sample).
+vec4 hermite(vec4 p0, vec4 m0, vec4 p1, vec4 m1, float u, float dt) {
+    float v = 1.0 - u;
+    float u2 = u * u;
+    float h00 = (1.0 + 2.0 * u) * (v * v);
+    float h10 = u * (v * v);
+    float h01 = u2 * (3.0 - 2.0 * u);
+    float h11 = u2 * (u - 1.0);
+    return p0 * h00 + m0 * (h10 * dt) + p1 * h01 + m1 * (h11 * dt);
+}
+
+// The cubic segment from key `key` of any track: keys and tangents.
+vec4 cubic(uint key, float u, float dt) {
+    uint tb = offsets[total_tracks()] + 2u * key;
+    return hermite(keys[key], keys[tb + 1u], keys[key + 1u], keys[tb + 2u], u, dt);
+}
+
+// Finds the key segment of track k at time t: returns (key index, u) packed, u in [0, 1), and
+// the segment's length.
+void locate(uint k, float t, out uint key, out float u, out float dt) {
     uint lo = offsets[k];
     uint hi = offsets[k + 1u] - 1u; // last key
     float first = times[lo];
@@ -84,28 +118,37 @@ void locate(uint k, float t, out uint key, out float u) {
     bool outside = t <= first || t >= last;
     key = t >= last ? hi : a;
     precise float du = t - ta;
-    u = outside ? 0.0 : min(du / (tb - ta), ONE_BELOW);
+    dt = tb - ta;
+    u = outside ? 0.0 : min(du / dt, ONE_BELOW);
 }
 
 vec4 sample_rotation(uint k, float t) {
     uint key;
-    float u;
-    locate(k, t, key, u);
+    float u, dt;
+    locate(k, t, key, u, dt);
     vec4 a = keys[key];
-    if (u == 0.0 || INTERPOLATION == 2u) {
+    uint mode = mode_of(k);
+    if (u == 0.0 || mode == 2u) {
         return a;
     }
     vec4 b = keys[key + 1u];
-    return INTERPOLATION == 1u ? quat_nlerp(a, b, u) : quat_slerp(a, b, u);
+    if (mode == 3u) {
+        return normalize4(cubic(key, u, dt));
+    }
+    return mode == 1u ? quat_nlerp(a, b, u) : quat_slerp(a, b, u);
 }
 
 vec3 sample_vec3(uint k, float t) {
     uint key;
-    float u;
-    locate(k, t, key, u);
+    float u, dt;
+    locate(k, t, key, u, dt);
     vec3 a = keys[key].xyz;
-    if (u == 0.0 || INTERPOLATION == 2u) {
+    uint mode = mode_of(k);
+    if (u == 0.0 || mode == 2u) {
         return a;
+    }
+    if (mode == 3u) {
+        return cubic(key, u, dt).xyz;
     }
     return a * (1.0 - u) + keys[key + 1u].xyz * u;
 }

@@ -20,12 +20,12 @@
 //! `Error::InvalidInput` naming the argument and the element index, before any
 //! sampling is done.
 
-use glam::{DQuat, Mat4, Quat, Vec3};
+use glam::{DQuat, DVec3, Mat4, Quat, Vec3};
 use rayon::prelude::*;
 
 use crate::cpu::slerp::{nlerp_f32, nlerp_f64, slerp_f32, slerp_f64};
 use crate::tracks::{
-    check_sample_times, Extrapolation, Interpolation, RotationTracks, SampleOptions, TransformTracks,
+    check_sample_times, Extrapolation, Interpolation, RotationTracks, SampleOptions, Tracks, TransformTracks,
     Vec3Tracks,
 };
 use crate::Error;
@@ -44,6 +44,7 @@ pub fn sample_tracks(
     opts: SampleOptions,
 ) -> Result<Vec<Quat>, Error> {
     check_sample_times("times", times)?;
+    require_tangents(opts, tracks.has_tangents())?;
     let n = tracks.len();
     let mut out = alloc_output::<Quat>(n, times.len())?;
     for &t in times {
@@ -62,6 +63,7 @@ pub fn sample_tracks_rayon(
     opts: SampleOptions,
 ) -> Result<Vec<Quat>, Error> {
     check_sample_times("times", times)?;
+    require_tangents(opts, tracks.has_tangents())?;
     let n = tracks.len();
     let mut out = alloc_output::<Quat>(n, times.len())?;
     out.resize(n * times.len(), Quat::IDENTITY);
@@ -94,6 +96,7 @@ pub fn sample_tracks_at(
     time: &[f32],
     opts: SampleOptions,
 ) -> Result<Vec<Quat>, Error> {
+    require_tangents(opts, tracks.has_tangents())?;
     if track.len() != time.len() {
         let (longer, m) = if track.len() > time.len() {
             ("track", time.len())
@@ -141,6 +144,7 @@ pub fn sample_poses(
     opts: SampleOptions,
 ) -> Result<Vec<Mat4>, Error> {
     check_sample_times("times", times)?;
+    require_tangents(opts, tracks.has_tangents())?;
     let n = tracks.len();
     let mut out = alloc_output::<Mat4>(n, times.len())?;
     for &t in times {
@@ -163,49 +167,179 @@ pub fn sample_tracks_f64(
     opts: SampleOptions,
 ) -> Result<Vec<DQuat>, Error> {
     check_sample_times("times", times)?;
+    require_tangents(opts, tracks.has_tangents())?;
     let n = tracks.len();
     let mut out = alloc_output::<DQuat>(n, times.len())?;
     for &t in times {
         for i in 0..n {
-            let (ts, ks) = tracks.track(i).expect("track index in range");
-            let (k, u) = locate_f64(ts, t as f64, opts.extrapolation);
-            let a = ks[k].as_dquat();
-            out.push(if u == 0.0 || opts.interpolation == Interpolation::Step {
-                a
-            } else {
-                let b = ks[k + 1].as_dquat();
-                match opts.interpolation {
-                    Interpolation::Nlerp => nlerp_f64(a, b, u),
-                    _ => slerp_f64(a, b, u),
-                }
-            });
+            out.push(rotation_at_f64(
+                tracks,
+                i,
+                t,
+                opts.interpolation,
+                opts.extrapolation,
+            ));
         }
     }
     Ok(out)
 }
 
+/// [`Interpolation::CubicSpline`] needs tangents on every track.
+pub(crate) fn require_tangents(opts: SampleOptions, has_tangents: bool) -> Result<(), Error> {
+    if opts.interpolation == Interpolation::CubicSpline && !has_tangents {
+        return Err(Error::invalid(
+            "tracks",
+            None,
+            "CubicSpline needs tangents on every track: build the tracks with with_tangents",
+        ));
+    }
+    Ok(())
+}
+
+/// The cubic Hermite basis at `u` applied to two keys and their tangents over a segment of
+/// `dt`, in the association order of the device: `p0 h00 + m0 h10 dt + p1 h01 + m1 h11 dt`.
+#[inline]
+pub(crate) fn hermite<T>(p0: T, m0: T, p1: T, m1: T, u: f32, dt: f32) -> T
+where
+    T: std::ops::Mul<f32, Output = T> + std::ops::Add<Output = T>,
+{
+    let v = 1.0 - u;
+    let u2 = u * u;
+    let h00 = (1.0 + 2.0 * u) * (v * v);
+    let h10 = u * (v * v);
+    let h01 = u2 * (3.0 - 2.0 * u);
+    let h11 = u2 * (u - 1.0);
+    p0 * h00 + m0 * (h10 * dt) + p1 * h01 + m1 * (h11 * dt)
+}
+
+/// [`hermite`] in f64.
+pub(crate) fn hermite_f64<T>(p0: T, m0: T, p1: T, m1: T, u: f64, dt: f64) -> T
+where
+    T: std::ops::Mul<f64, Output = T> + std::ops::Add<Output = T>,
+{
+    let v = 1.0 - u;
+    let u2 = u * u;
+    p0 * ((1.0 + 2.0 * u) * v * v)
+        + m0 * (u * v * v * dt)
+        + p1 * (u2 * (3.0 - 2.0 * u))
+        + m1 * (u2 * (u - 1.0) * dt)
+}
+
+/// Out-tangent of key `k` and in-tangent of key `k + 1` of track `i`, and the segment length.
+#[inline]
+fn cubic_tangents<K: Copy>(tracks: &Tracks<K>, i: usize, k: usize) -> (K, K, f32) {
+    let g = tracks.offsets()[i] as usize + k;
+    let tangents = tracks.tangents().expect("cubic tracks have tangent storage");
+    let times = tracks.times();
+    (tangents[2 * g + 1], tangents[2 * g + 2], times[g + 1] - times[g])
+}
+
+/// Rotation of track `i` at time `t` in f64 (`i` in range, `t` finite; cubic tracks with
+/// tangent storage).
+pub(crate) fn rotation_at_f64(
+    tracks: &RotationTracks,
+    i: usize,
+    t: f32,
+    interpolation: Interpolation,
+    extrapolation: Extrapolation,
+) -> DQuat {
+    let (ts, ks) = tracks.track(i).expect("track index in range");
+    let (k, u) = locate_f64(ts, t as f64, extrapolation);
+    let a = ks[k].as_dquat();
+    if u == 0.0 || interpolation == Interpolation::Step {
+        return a;
+    }
+    let b = ks[k + 1].as_dquat();
+    match interpolation {
+        Interpolation::Nlerp => nlerp_f64(a, b, u),
+        Interpolation::CubicSpline => {
+            let (m0, m1, _) = cubic_tangents(tracks, i, k);
+            let dt = ts[k + 1] as f64 - ts[k] as f64;
+            hermite_f64(a, m0.as_dquat(), b, m1.as_dquat(), u, dt).normalize()
+        }
+        _ => slerp_f64(a, b, u),
+    }
+}
+
+/// Value of `Vec3` track `i` at time `t` in f64.
+pub(crate) fn vec3_at_f64(
+    tracks: &Vec3Tracks,
+    i: usize,
+    t: f32,
+    interpolation: Interpolation,
+    extrapolation: Extrapolation,
+) -> DVec3 {
+    let (ts, ks) = tracks.track(i).expect("track index in range");
+    let (k, u) = locate_f64(ts, t as f64, extrapolation);
+    let a = ks[k].as_dvec3();
+    if u == 0.0 || interpolation == Interpolation::Step {
+        return a;
+    }
+    let b = ks[k + 1].as_dvec3();
+    match interpolation {
+        Interpolation::CubicSpline => {
+            let (m0, m1, _) = cubic_tangents(tracks, i, k);
+            let dt = ts[k + 1] as f64 - ts[k] as f64;
+            hermite_f64(a, m0.as_dvec3(), b, m1.as_dvec3(), u, dt)
+        }
+        _ => a * (1.0 - u) + b * u,
+    }
+}
+
 /// Rotation of track `i` at time `t` (`i` in range, `t` finite).
 #[inline]
 fn sample_rotation(tracks: &RotationTracks, i: usize, t: f32, opts: SampleOptions) -> Quat {
+    rotation_at(tracks, i, t, opts.interpolation, opts.extrapolation)
+}
+
+/// Rotation of track `i` at time `t` with the given modes (cubic tracks with tangent storage).
+#[inline]
+pub(crate) fn rotation_at(
+    tracks: &RotationTracks,
+    i: usize,
+    t: f32,
+    interpolation: Interpolation,
+    extrapolation: Extrapolation,
+) -> Quat {
     let (ts, ks) = tracks.track(i).expect("track index in range");
-    let (k, u) = locate(ts, t, opts.extrapolation);
+    let (k, u) = locate(ts, t, extrapolation);
     if u == 0.0 {
         return ks[k];
     }
-    match opts.interpolation {
+    match interpolation {
         Interpolation::Step => ks[k],
         Interpolation::Nlerp => nlerp_f32(ks[k], ks[k + 1], u),
         Interpolation::Slerp => slerp_f32(ks[k], ks[k + 1], u),
+        Interpolation::CubicSpline => {
+            let (m0, m1, dt) = cubic_tangents(tracks, i, k);
+            hermite(ks[k], m0, ks[k + 1], m1, u, dt).normalize()
+        }
     }
 }
 
 /// Value of `Vec3` track `i` at time `t`: linear, or held with Step.
 #[inline]
 fn sample_vec3(tracks: &Vec3Tracks, i: usize, t: f32, opts: SampleOptions) -> Vec3 {
+    vec3_at(tracks, i, t, opts.interpolation, opts.extrapolation)
+}
+
+/// Value of `Vec3` track `i` at time `t` with the given modes.
+#[inline]
+pub(crate) fn vec3_at(
+    tracks: &Vec3Tracks,
+    i: usize,
+    t: f32,
+    interpolation: Interpolation,
+    extrapolation: Extrapolation,
+) -> Vec3 {
     let (ts, ks) = tracks.track(i).expect("track index in range");
-    let (k, u) = locate(ts, t, opts.extrapolation);
-    if u == 0.0 || opts.interpolation == Interpolation::Step {
+    let (k, u) = locate(ts, t, extrapolation);
+    if u == 0.0 || interpolation == Interpolation::Step {
         return ks[k];
+    }
+    if interpolation == Interpolation::CubicSpline {
+        let (m0, m1, dt) = cubic_tangents(tracks, i, k);
+        return hermite(ks[k], m0, ks[k + 1], m1, u, dt);
     }
     // Convex form: cannot overflow for finite keys, exact at u = 0.
     ks[k] * (1.0 - u) + ks[k + 1] * u

@@ -7,6 +7,7 @@
 //! [`crate::ops::interpolate`].
 
 use crate::context::Gpu;
+use crate::cpu::sample::require_tangents;
 use crate::error::{Error, Result};
 use crate::exec::call::{Constant, Launch};
 use crate::exec::spec::{constant, input, output, spirv, CheckSpec, KernelSpec, Modes};
@@ -66,20 +67,33 @@ struct SampleParams {
 }
 
 /// The sampling kernel's modes.
-struct SampleModes {
-    opts: SampleOptions,
+pub(crate) struct SampleModes {
+    pub(crate) opts: SampleOptions,
     /// T * R * S matrices out instead of quaternions.
-    poses: bool,
+    pub(crate) poses: bool,
     /// One (track, time) pair per item instead of the grid.
-    per_item: bool,
+    pub(crate) per_item: bool,
+    /// Each track's own interpolation, stored after the offsets (`opts.interpolation` is
+    /// ignored): for animation clips whose channels interpolate differently.
+    pub(crate) per_track: bool,
+}
+
+/// The kernel's code of an interpolation (also the per-track codes).
+pub(crate) fn interpolation_code(i: Interpolation) -> u32 {
+    match i {
+        Interpolation::Slerp => 0,
+        Interpolation::Nlerp => 1,
+        Interpolation::Step => 2,
+        Interpolation::CubicSpline => 3,
+    }
 }
 
 impl Modes for SampleModes {
     fn values(&self) -> [u32; 4] {
-        let interpolation = match self.opts.interpolation {
-            Interpolation::Slerp => 0,
-            Interpolation::Nlerp => 1,
-            Interpolation::Step => 2,
+        let interpolation = if self.per_track {
+            4
+        } else {
+            interpolation_code(self.opts.interpolation)
         };
         let extrapolation = match self.opts.extrapolation {
             Extrapolation::Clamp => 0,
@@ -106,7 +120,7 @@ fn host_tracks<'a>(offsets: &'a [u32], times: &'a [f32], keys: &'a [u8]) -> Trac
 }
 
 fn rotation_tracks(t: &RotationTracks) -> TrackBindings<'_> {
-    host_tracks(t.offsets(), t.times(), bytemuck::cast_slice(t.keys()))
+    host_tracks(t.offsets(), t.times(), bytemuck::cast_slice(t.storage()))
 }
 
 fn transform_tracks(t: &TransformTracks) -> TrackBindings<'_> {
@@ -134,12 +148,13 @@ fn uploaded_tracks<'a>(gpu: &Gpu, t: &'a GpuTracks<'_>) -> Result<TrackBindings<
 /// `times[j]`.
 fn grid<'a>(
     ntracks: usize,
-    tracks: TrackBindings<'a>,
+    (tracks, has_tangents): (TrackBindings<'a>, bool),
     times: &'a [f32],
     opts: SampleOptions,
     poses: bool,
 ) -> Result<Launch<'a>> {
     check_sample_times("times", times)?;
+    require_tangents(opts, has_tangents)?;
     if u32::try_from(times.len()).is_err() {
         return Err(Error::invalid("times", None, "more than u32::MAX sample times"));
     }
@@ -173,6 +188,7 @@ fn grid<'a>(
             opts,
             poses,
             per_item: false,
+            per_track: false,
         })
     })
 }
@@ -183,7 +199,13 @@ fn tracks_launch<'a>(
     times: &'a [f32],
     opts: SampleOptions,
 ) -> Result<Launch<'a>> {
-    grid(tracks.len(), rotation_tracks(tracks), times, opts, false)
+    grid(
+        tracks.len(),
+        (rotation_tracks(tracks), tracks.has_tangents()),
+        times,
+        opts,
+        false,
+    )
 }
 
 fn poses_launch<'a>(
@@ -192,7 +214,13 @@ fn poses_launch<'a>(
     times: &'a [f32],
     opts: SampleOptions,
 ) -> Result<Launch<'a>> {
-    grid(tracks.len(), transform_tracks(tracks), times, opts, true)
+    grid(
+        tracks.len(),
+        (transform_tracks(tracks), tracks.has_tangents()),
+        times,
+        opts,
+        true,
+    )
 }
 
 fn uploaded_launch<'a>(
@@ -201,7 +229,13 @@ fn uploaded_launch<'a>(
     times: &'a [f32],
     opts: SampleOptions,
 ) -> Result<Launch<'a>> {
-    grid(tracks.len(), uploaded_tracks(gpu, tracks)?, times, opts, false)
+    grid(
+        tracks.len(),
+        (uploaded_tracks(gpu, tracks)?, tracks.has_tangents()),
+        times,
+        opts,
+        false,
+    )
 }
 
 fn uploaded_poses_launch<'a>(
@@ -217,10 +251,17 @@ fn uploaded_poses_launch<'a>(
             "rotation tracks have no translation or scale: upload them with upload_transform_tracks",
         ));
     }
-    grid(tracks.len(), uploaded_tracks(gpu, tracks)?, times, opts, true)
+    grid(
+        tracks.len(),
+        (uploaded_tracks(gpu, tracks)?, tracks.has_tangents()),
+        times,
+        opts,
+        true,
+    )
 }
 
 fn at_launch<'a>(_: &Gpu, tracks: &'a RotationTracks, opts: SampleOptions) -> Result<Launch<'a>> {
+    require_tangents(opts, tracks.has_tangents())?;
     let params = SampleParams {
         ntracks: tracks.len() as u32,
         i0: 0,
@@ -232,6 +273,7 @@ fn at_launch<'a>(_: &Gpu, tracks: &'a RotationTracks, opts: SampleOptions) -> Re
             opts,
             poses: false,
             per_item: true,
+            per_track: false,
         })
     })
 }

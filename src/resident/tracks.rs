@@ -18,6 +18,8 @@ pub struct GpuTracks<'g> {
     keys: GpuBuffer<'g, Vec4>,
     ntracks: usize,
     poses: bool,
+    /// Every track (every channel, for poses) has tangents.
+    tangents: bool,
 }
 
 impl std::fmt::Debug for GpuTracks<'_> {
@@ -47,6 +49,11 @@ impl<'g> GpuTracks<'g> {
         self.poses
     }
 
+    /// True when every track has tangents, as [`crate::Interpolation::CubicSpline`] needs.
+    pub fn has_tangents(&self) -> bool {
+        self.tangents
+    }
+
     /// The `Gpu` the tracks were uploaded to.
     pub fn gpu(&self) -> &'g Gpu {
         self.keys.gpu()
@@ -66,8 +73,13 @@ impl Gpu {
     /// Uploads rotation tracks to the device once, for [`Gpu::sample_uploaded_tracks`].
     /// Each array must fit one storage binding (`maxStorageBufferRange`: 8M keys on lavapipe).
     pub fn upload_tracks(&self, tracks: &RotationTracks) -> Result<GpuTracks<'_>> {
-        let keys: &[Vec4] = bytemuck::cast_slice::<Quat, Vec4>(tracks.keys());
-        self.upload_flat(tracks.offsets(), tracks.times(), keys, tracks.len(), false)
+        let keys: &[Vec4] = bytemuck::cast_slice::<Quat, Vec4>(tracks.storage());
+        self.upload_flat(
+            (tracks.offsets(), tracks.times(), keys),
+            tracks.len(),
+            false,
+            tracks.has_tangents(),
+        )
     }
 
     /// Uploads transform tracks (rotation, translation, scale) to the device once, for
@@ -75,16 +87,21 @@ impl Gpu {
     /// alone).
     pub fn upload_transform_tracks(&self, tracks: &TransformTracks) -> Result<GpuTracks<'_>> {
         let p = tracks.packed();
-        self.upload_flat(&p.offsets, &p.times, &p.keys, tracks.len(), true)
+        self.upload_flat(
+            (&p.offsets, &p.times, &p.keys),
+            tracks.len(),
+            true,
+            tracks.has_tangents(),
+        )
     }
 
-    fn upload_flat(
+    /// Uploads flat track arrays (keys followed by their tangents, where there are any).
+    pub(crate) fn upload_flat(
         &self,
-        offsets: &[u32],
-        times: &[f32],
-        keys: &[Vec4],
+        (offsets, times, keys): (&[u32], &[f32], &[Vec4]),
         ntracks: usize,
         poses: bool,
+        tangents: bool,
     ) -> Result<GpuTracks<'_>> {
         let bytes = 16 * keys.len() as u64;
         let max = self.limits().max_binding_bytes;
@@ -102,6 +119,7 @@ impl Gpu {
             keys: self.buffer_from(keys)?,
             ntracks,
             poses,
+            tangents,
         })
     }
 }
