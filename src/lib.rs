@@ -29,8 +29,9 @@
 //! - [`quat`]: rotations, rigid transforms, products, inverses, axis-angle, matrices.
 //! - [`interpolate`], [`sample`] and [`tracks`]: SLERP/NLERP of pairs and sampling of keyframe
 //!   tracks and poses.
-//! - [`anim`], [`hierarchy`] and [`skin`]: skeletons, local joint transforms to model space,
-//!   and skinning (linear and dual-quaternion) of many instances at once.
+//! - [`anim`], [`hierarchy`], [`skin`] and [`clip`]: skeletons, local joint transforms to
+//!   model space, skinning (linear and dual-quaternion) of many instances at once, and the
+//!   fused evaluation of animation clips into skinned vertices ([`GpuClip`], [`GpuSkin`]).
 //! - [`GpuBuffer`]: data that stays on the device; every operation has a `_buf` form.
 //!   [`GpuTracks`] keeps keyframe tracks on the device between samplings.
 //! - [`cpu`]: the same operations with glam (one thread and rayon), f64 references and bounds.
@@ -61,7 +62,10 @@ mod resident;
 pub mod row_vector;
 pub mod tracks;
 
-pub use anim::{JointIndices, JointStorage, Skeleton, Skin, SkinMethod, SkinOptions, SkinnedMesh, Trs};
+pub use anim::{
+    Channel, ChannelData, Clip, JointIndices, JointStorage, Skeleton, Skin, SkinMethod, SkinOptions,
+    SkinnedMesh, Trs,
+};
 pub use context::{
     choose_device, enumerate_devices, parse_size, Choice, DeviceInfo, DeviceSelector, Gpu, GpuOptions,
     HeapInfo, MemoryStats, MemoryStrategy, Severity, ShaderVariant, ValidationMessage, DEFAULT_LOCAL_SIZE,
@@ -69,8 +73,9 @@ pub use context::{
 };
 pub use error::{Error, Result, INSTALL_HINT};
 pub use ops::affine::AFFINE_TOLERANCE;
-pub use ops::{affine, hierarchy, interpolate, quat, sample, skin, Operation, OPERATIONS};
-pub use resident::{GpuBuffer, GpuTracks};
+pub use ops::clip::{ClipOptions, HierarchyScheme};
+pub use ops::{affine, clip, hierarchy, interpolate, quat, sample, skin, Operation, OPERATIONS};
+pub use resident::{GpuBuffer, GpuClip, GpuSkin, GpuTracks};
 pub use tracks::{
     Extrapolation, Interpolation, RotationTracks, SampleOptions, Tracks, TransformTracks, Vec3Tracks,
 };

@@ -567,7 +567,7 @@ fn offset_u32(total: usize, track: usize) -> Result<u32, Error> {
 ///
 /// Dividing by the largest component first keeps `|q|^2` in `[1, 4]`, so
 /// neither tiny (subnormal) nor huge components under- or overflow.
-fn normalize_robust(q: Quat) -> Option<Quat> {
+pub(crate) fn normalize_robust(q: Quat) -> Option<Quat> {
     let v = glam::Vec4::from(q);
     let m = v.abs().max_element();
     if m.is_nan() || m <= 0.0 {

@@ -1,7 +1,8 @@
 #version 450
 // Skinning: vertex v of instance c is item q = c * vertices + v of the call (q0 + i for item i of
 // the chunk); it follows up to four joints of its instance: palette entry
-// (c - c_first) * joints + index, where c_first is the first instance of the bound palette.
+// (c - c_first) * joints + index, where c_first is the first instance of the bound palette. Item i
+// is written at out0 + i of the bound outputs (out0 a multiple of 4 on the wide variant).
 //
 // METHOD 0 blends the joint matrices linearly; METHOD 1 blends them as dual quaternions (the
 // host checked that each is a rotation, a uniform scale and a translation): the vertex is scaled
@@ -29,6 +30,7 @@ layout(push_constant) uniform Push {
     uint joints;
     uint q0;
     uint c_first;
+    uint out0;
 } pc;
 
 layout(constant_id = 1) const uint METHOD = 0u;
@@ -219,17 +221,18 @@ void main() {
         skin_one(c[k], idx[k], w[k], p[k], n[k], po[k], no[k]);
     }
     vec4 a, b, d;
+    uint o = 3u * (pc.out0 / 4u + u);
     if (WANT_P) {
         pack4(po[0], po[1], po[2], po[3], a, b, d);
-        dst[3u * u] = a;
-        dst[3u * u + 1u] = b;
-        dst[3u * u + 2u] = d;
+        dst[o] = a;
+        dst[o + 1u] = b;
+        dst[o + 2u] = d;
     }
     if (WANT_N) {
         pack4(no[0], no[1], no[2], no[3], a, b, d);
-        dst_normals[3u * u] = a;
-        dst_normals[3u * u + 1u] = b;
-        dst_normals[3u * u + 2u] = d;
+        dst_normals[o] = a;
+        dst_normals[o + 1u] = b;
+        dst_normals[o + 2u] = d;
     }
 }
 #else
@@ -250,15 +253,16 @@ void main() {
     influences(i, c, idx, w);
     vec3 po, no;
     skin_one(c, idx, w, p, n, po, no);
+    uint o = 3u * (pc.out0 + i);
     if (WANT_P) {
-        dst[3u * i] = po.x;
-        dst[3u * i + 1u] = po.y;
-        dst[3u * i + 2u] = po.z;
+        dst[o] = po.x;
+        dst[o + 1u] = po.y;
+        dst[o + 2u] = po.z;
     }
     if (WANT_N) {
-        dst_normals[3u * i] = no.x;
-        dst_normals[3u * i + 1u] = no.y;
-        dst_normals[3u * i + 2u] = no.z;
+        dst_normals[o] = no.x;
+        dst_normals[o + 1u] = no.y;
+        dst_normals[o + 2u] = no.z;
     }
 }
 #endif

@@ -392,6 +392,8 @@ impl Gpu {
                 Retiree::Fence(f) => unsafe { self.device.destroy_fence(f, None) },
                 // SAFETY: as above.
                 Retiree::CommandPool(p) => unsafe { self.device.destroy_command_pool(p, None) },
+                // SAFETY: as above.
+                Retiree::DescriptorPool(p) => unsafe { self.device.destroy_descriptor_pool(p, None) },
                 Retiree::Budget(bytes) => self.pool.unreserve_bytes(bytes),
             }
         }

@@ -50,22 +50,25 @@ fn compose_pose(skeleton: &Skeleton, pose: &mut [Mat4]) {
     }
 }
 
+/// Composes every pose of `poses` in place, on one thread.
+pub(crate) fn compose_poses(skeleton: &Skeleton, poses: &mut [Mat4]) {
+    for pose in poses.chunks_mut(skeleton.len().max(1)) {
+        compose_pose(skeleton, pose);
+    }
+}
+
 /// Model-space matrices of every pose, glam on one thread.
 pub fn local_to_model(skeleton: &Skeleton, locals: &[Mat4]) -> Result<Vec<Mat4>> {
     check_matrices(skeleton, locals)?;
     let mut out = locals.to_vec();
-    for pose in out.chunks_mut(skeleton.len().max(1)) {
-        compose_pose(skeleton, pose);
-    }
+    compose_poses(skeleton, &mut out);
     Ok(out)
 }
 
 /// [`local_to_model`] from TRS locals.
 pub fn local_to_model_trs(skeleton: &Skeleton, locals: &[Trs]) -> Result<Vec<Mat4>> {
     let mut out = trs_matrices(skeleton, locals)?;
-    for pose in out.chunks_mut(skeleton.len().max(1)) {
-        compose_pose(skeleton, pose);
-    }
+    compose_poses(skeleton, &mut out);
     Ok(out)
 }
 

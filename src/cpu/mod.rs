@@ -103,6 +103,7 @@ pub mod bound {
     }
 }
 
+pub mod clip;
 pub mod hierarchy;
 pub mod quat;
 pub mod sample;

@@ -99,7 +99,14 @@ fn dual_apply(real: Quat, dual: Vec4, p: Vec3) -> Vec3 {
 
 /// One skinned vertex or normal.
 #[inline]
-fn skin_one(m: &[Mat4], idx: [u16; 4], w: Vec4, v: Vec3, method: SkinMethod, normal: bool) -> Vec3 {
+pub(crate) fn skin_one(
+    m: &[Mat4],
+    idx: [u16; 4],
+    w: Vec4,
+    v: Vec3,
+    method: SkinMethod,
+    normal: bool,
+) -> Vec3 {
     let w = normalised(w);
     match (method, normal) {
         (SkinMethod::Linear, false) => blend(m, idx, w).transform_point3(v),
@@ -337,17 +344,15 @@ pub mod exact {
         }
     }
 
-    fn blend64(m: &[Mat4], idx: [u16; 4], w: DVec4) -> DMat4 {
+    fn blend64(m: &[DMat4], idx: [u16; 4], w: DVec4) -> DMat4 {
         if w == DVec4::ZERO {
             return DMat4::IDENTITY;
         }
-        (0..4).fold(DMat4::ZERO, |acc, k| {
-            acc + m[usize::from(idx[k])].as_dmat4() * w[k]
-        })
+        (0..4).fold(DMat4::ZERO, |acc, k| acc + m[usize::from(idx[k])] * w[k])
     }
 
-    fn dual64(m: &Mat4) -> (DQuat, DVec3, f64) {
-        let m = m.as_dmat4();
+    fn dual64(m: &DMat4) -> (DQuat, DVec3, f64) {
+        let m = *m;
         let m3 = DMat3::from_mat4(m);
         let s = (m3.x_axis.length() + m3.y_axis.length() + m3.z_axis.length()) / 3.0;
         (
@@ -357,9 +362,9 @@ pub mod exact {
         )
     }
 
-    /// One skinned vertex (or normal) in f64.
+    /// One skinned vertex (or normal) in f64, with f64 joint matrices.
     pub fn skin_vertex(
-        m: &[Mat4],
+        m: &[DMat4],
         idx: [u16; 4],
         w: Vec4,
         v: Vec3,
@@ -430,7 +435,11 @@ pub mod exact {
         )?;
         let mut out = Vec::with_capacity(data.len() * opts.instances);
         for c in 0..opts.instances {
-            let m = &joint_matrices[c * joints..(c + 1) * joints];
+            let m: Vec<DMat4> = joint_matrices[c * joints..(c + 1) * joints]
+                .iter()
+                .map(Mat4::as_dmat4)
+                .collect();
+            let m = &m[..];
             for v in 0..data.len() {
                 check_vertex(joint_indices.get(v), weights[v], joints, v)?;
                 out.push(skin_vertex(

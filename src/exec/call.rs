@@ -12,7 +12,7 @@ use ash::vk;
 pub(crate) const PARAM_BYTES: usize = PUSH_BYTES - PUSH_HEADER_BYTES;
 
 /// Kernel parameters (push constants after the header), by value.
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, Debug)]
 pub(crate) struct Params {
     bytes: [u8; PARAM_BYTES],
     len: usize,

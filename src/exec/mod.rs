@@ -2,7 +2,8 @@
 //! ([`plan`]), imports caller memory where it can ([`zero_copy`]), records and submits chunks
 //! through the slot pool ([`stream`], [`record`], [`slots`]) and turns a rejected item into an
 //! error naming the argument. Operations describe themselves in [`spec`] terms and build a
-//! [`call::Call`]; the executor never knows which operation it runs.
+//! [`call::Call`]; the executor never knows which operation it runs. [`sequence`] runs several
+//! kernels in one submission over device-resident buffers, for fused operations.
 
 pub(crate) mod call;
 pub(crate) mod constants;
@@ -10,6 +11,7 @@ pub(crate) mod one_off;
 pub(crate) mod pipelines;
 pub(crate) mod plan;
 pub(crate) mod record;
+pub(crate) mod sequence;
 pub(crate) mod slots;
 pub(crate) mod spec;
 pub(crate) mod stream;

@@ -19,6 +19,8 @@ pub(crate) enum Retiree {
     Fence(vk::Fence),
     /// A command pool of a one-off submission: destroyed.
     CommandPool(vk::CommandPool),
+    /// A descriptor pool of a command sequence: destroyed.
+    DescriptorPool(vk::DescriptorPool),
     /// Working-set budget bytes held for the entry's buffers: given back.
     Budget(u64),
 }

@@ -6,6 +6,7 @@
 //! [`OPERATIONS`] lists them all; pipelines, tests and the benchmark walk that list.
 
 pub mod affine;
+pub mod clip;
 pub(crate) mod forms;
 pub mod hierarchy;
 pub mod interpolate;
@@ -42,6 +43,10 @@ pub const OPERATIONS: &[Operation] = &[
     hierarchy::LOCAL_TO_MODEL_TRS,
     skin::SKIN_POINTS,
     skin::SKIN_NORMALS,
+    clip::EVALUATE_CLIP,
+    clip::EVALUATE_CLIP_WITH_NORMALS,
+    clip::EVALUATE_CLIP_JOINTS,
+    clip::EVALUATE_CLIP_MODEL,
 ];
 
 /// Every kernel the operations use, once each.

@@ -59,11 +59,11 @@ fn show_f32(b: &[u8]) -> String {
 /// Push parameters of the sampling kernel.
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct SampleParams {
-    ntracks: u32,
+pub(crate) struct SampleParams {
+    pub(crate) ntracks: u32,
     /// Grid position of item 0 of the chunk: track and time.
-    i0: u32,
-    j0: u32,
+    pub(crate) i0: u32,
+    pub(crate) j0: u32,
 }
 
 /// The sampling kernel's modes.

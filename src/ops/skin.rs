@@ -56,6 +56,8 @@ pub(crate) struct SkinParams {
     pub(crate) q0: u32,
     /// The instance whose matrices start the bound palette.
     pub(crate) c_first: u32,
+    /// Output item of the dispatch's item 0 (a multiple of 4 on the wide variant).
+    pub(crate) out0: u32,
 }
 
 /// Modes of [`SKIN`].
@@ -163,6 +165,7 @@ fn launch<'a>(
         joints: joints as u32,
         q0: 0,
         c_first: 0,
+        out0: 0,
     };
     let uniform_palette = palette_is_uniform(gpu, std::mem::size_of_val(joint_matrices) as u64);
     let palette_binding = if uniform_palette {

@@ -1,7 +1,10 @@
-//! Data that stays on the device between calls: [`GpuBuffer`]s and uploaded [`GpuTracks`].
+//! Data that stays on the device between calls: [`GpuBuffer`]s, uploaded [`GpuTracks`], and
+//! characters ([`GpuClip`], [`GpuSkin`]).
 
 mod buffer;
+mod character;
 mod tracks;
 
 pub use buffer::GpuBuffer;
+pub use character::{GpuClip, GpuSkin};
 pub use tracks::GpuTracks;
