@@ -32,6 +32,7 @@
 //! - [`anim`], [`hierarchy`], [`skin`] and [`clip`]: skeletons, local joint transforms to
 //!   model space, skinning (linear and dual-quaternion) of many instances at once, and the
 //!   fused evaluation of animation clips into skinned vertices ([`GpuClip`], [`GpuSkin`]).
+//! - [`gltf`] (feature `gltf`): characters from glTF files, for the above.
 //! - [`GpuBuffer`]: data that stays on the device; every operation has a `_buf` form.
 //!   [`GpuTracks`] keeps keyframe tracks on the device between samplings.
 //! - [`cpu`]: the same operations with glam (one thread and rayon), f64 references and bounds.
@@ -54,6 +55,8 @@ mod context;
 pub mod cpu;
 mod error;
 mod exec;
+#[cfg(feature = "gltf")]
+pub mod gltf;
 #[cfg(feature = "io")]
 pub mod io;
 mod mem;

@@ -345,8 +345,12 @@ impl Gpu {
             let state = scratch.state.as_mut().expect("ensured above");
             match self.run_sequence(state, &commands) {
                 Ok(()) => {}
-                Err(SequenceFault::Bad { dispatch, index, .. }) => {
-                    return Err(plan.describe(dispatch, c0, index, skin.joints));
+                Err(SequenceFault::Bad {
+                    dispatch,
+                    check,
+                    index,
+                }) => {
+                    return Err(plan.describe(dispatch, check, c0, index, skin.joints));
                 }
                 Err(SequenceFault::Error(e)) => {
                     if matches!(e, Error::Timeout { .. }) {
@@ -588,7 +592,7 @@ impl Plan {
         1 + hierarchy + usize::from(self.palette_at.is_some()) + skin
     }
 
-    fn describe(&self, dispatch: usize, c0: usize, index: usize, joints: usize) -> Error {
+    fn describe(&self, dispatch: usize, check: usize, c0: usize, index: usize, joints: usize) -> Error {
         if Some(dispatch) == self.palette_at {
             let (c, k) = (c0 + index / joints.max(1), index % joints.max(1));
             return Error::invalid(
@@ -601,7 +605,11 @@ impl Plan {
             );
         }
         // The mesh and the clip were checked when uploaded: nothing else can be rejected.
-        Error::invalid("skin", Some(index), "rejected by the device")
+        Error::invalid(
+            "skin",
+            Some(index),
+            format!("rejected by the device (dispatch {dispatch}, check {check})"),
+        )
     }
 
     fn commands(

@@ -3,6 +3,8 @@
 //! per vertex, and a clip whose channels have their own key times and interpolations.
 #![allow(dead_code)]
 
+pub mod gltf;
+
 use glam::{Mat4, Quat, Vec3, Vec4};
 use rand::seq::SliceRandom;
 use rand::Rng;

@@ -1,0 +1,181 @@
+//! glTF 2.0 characters (`.glb`, and `.gltf` with external `.bin` files or `data:` URIs): the
+//! skeleton, skins, meshes and animation clips a skinning needs, ready for
+//! [`crate::Gpu::upload_skin`] and [`crate::Gpu::upload_clip`]. Images and materials are not
+//! read (nor decoded).
+//!
+//! ```no_run
+//! use vkxform::gltf::Model;
+//! let model = Model::open("character.glb".as_ref())?;
+//! let gpu = vkxform::Gpu::new()?;
+//! let skin = gpu.upload_skin(model.skeleton(), model.skin(), model.mesh())?;
+//! let (_, clip) = model.clip("Walk").expect("a clip of that name or index");
+//! let clip = gpu.upload_clip(clip)?;
+//! let frame = gpu.evaluate_clip(&clip, &skin, &[0.5], Default::default())?;
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
+//! What is loaded, following the specification:
+//! - The scene (the default one, else the first) and every mesh instance in it. A skinned
+//!   vertex is `sum_j w_j * jointWorld_j * inverseBind_j * v`; the skinned mesh node's own
+//!   transform is ignored. A mesh without a skin follows its node rigidly (weight 1 on it, an
+//!   identity inverse bind matrix). All instances are merged into one [`SkinnedMesh`] with one
+//!   [`Skin`], in node order, then primitive order.
+//! - The [`Skeleton`] holds the nodes those need: every joint (or rigid mesh node) and all its
+//!   ancestors, so plain nodes between joints and animated nodes above the skin count.
+//!   Joint `j` is glTF node [`Model::node`]`(j)`; joints need not be in hierarchy order.
+//! - Each animation is a [`Clip`]: translation, rotation and scale channels with LINEAR, STEP
+//!   or CUBICSPLINE samplers and their own key times; normalised integer rotations are
+//!   converted. Channels of nodes nothing skinned depends on are left out.
+//! - `JOINTS_0` as bytes or shorts, `WEIGHTS_0` as floats or normalised bytes or shorts. A
+//!   joint index past the skin's joints is an error where its weight is not zero (the
+//!   specification asks for 0 in unused slots; other values there are read as 0).
+//!
+//! What is not supported is named ([`LoadError::Unsupported`]), never skipped silently: morph
+//! targets, more than four influences (`JOINTS_1`), extensions that change geometry or
+//! animation (mesh quantization, Draco, meshopt, animation pointers, GPU instancing) and any
+//! extension in `extensionsRequired`, URIs other than `data:` and relative files. With
+//! [`LoadOptions::ignore_unsupported`] the first three are skipped instead and listed in
+//! [`Model::ignored`].
+
+mod accessor;
+mod buffers;
+mod error;
+mod model;
+
+pub use error::LoadError;
+
+use crate::anim::{Clip, Skeleton, Skin, SkinnedMesh, Trs};
+use std::path::{Path, PathBuf};
+
+/// How a model is loaded.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct LoadOptions {
+    /// Skip unsupported features that can be skipped (morph targets, more than four
+    /// influences, geometry extensions) and list them in [`Model::ignored`], instead of
+    /// failing.
+    pub ignore_unsupported: bool,
+}
+
+/// Counts of what a model holds.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Summary {
+    /// Nodes of the file.
+    pub nodes: usize,
+    /// Mesh instances merged (skinned and rigid).
+    pub meshes: usize,
+    /// Primitives merged.
+    pub primitives: usize,
+    /// Skins used.
+    pub skins: usize,
+    /// Joints of the merged skin (a rigid mesh adds one).
+    pub joints: usize,
+    /// Vertices of skinned primitives.
+    pub skinned_vertices: usize,
+    /// Vertices of rigid (unskinned) primitives.
+    pub rigid_vertices: usize,
+}
+
+/// A loaded glTF character.
+#[derive(Clone, Debug)]
+pub struct Model {
+    path: PathBuf,
+    nodes: Vec<usize>,
+    names: Vec<Option<String>>,
+    skeleton: Skeleton,
+    rest: Vec<Trs>,
+    skin: Skin,
+    mesh: SkinnedMesh,
+    clips: Vec<Clip>,
+    ignored: Vec<String>,
+    summary: Summary,
+}
+
+impl Model {
+    /// Loads `path` (`.glb` or `.gltf`; external buffers relative to it).
+    pub fn open(path: &Path) -> Result<Model, LoadError> {
+        Model::open_with(path, LoadOptions::default())
+    }
+
+    /// [`Model::open`] with options.
+    pub fn open_with(path: &Path, opts: LoadOptions) -> Result<Model, LoadError> {
+        let bytes = std::fs::read(path).map_err(|source| LoadError::Io {
+            path: path.to_path_buf(),
+            what: "reading the file".into(),
+            source,
+        })?;
+        model::build(&bytes, None, path, opts)
+    }
+
+    /// Loads a model from memory; external buffers are read relative to `base` (none when
+    /// `None`: only GLB and `data:` buffers then).
+    pub fn from_slice(bytes: &[u8], base: Option<&Path>, opts: LoadOptions) -> Result<Model, LoadError> {
+        let path = Path::new("<memory>");
+        let base = base.unwrap_or(Path::new("/nonexistent-base-for-in-memory-models"));
+        model::build(bytes, Some(base), path, opts)
+    }
+
+    /// The file it was loaded from.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// The joint hierarchy of the nodes the skins need.
+    pub fn skeleton(&self) -> &Skeleton {
+        &self.skeleton
+    }
+
+    /// The rest pose (each node's TRS, matrices decomposed).
+    pub fn rest(&self) -> &[Trs] {
+        &self.rest
+    }
+
+    /// The glTF node of skeleton joint `j`.
+    pub fn node(&self, j: usize) -> Option<usize> {
+        self.nodes.get(j).copied()
+    }
+
+    /// The name of skeleton joint `j`'s node.
+    pub fn joint_name(&self, j: usize) -> Option<&str> {
+        self.names.get(j).and_then(|n| n.as_deref())
+    }
+
+    /// The merged skin.
+    pub fn skin(&self) -> &Skin {
+        &self.skin
+    }
+
+    /// The merged mesh in its bind pose.
+    pub fn mesh(&self) -> &SkinnedMesh {
+        &self.mesh
+    }
+
+    /// Every animation, in file order.
+    pub fn clips(&self) -> &[Clip] {
+        &self.clips
+    }
+
+    /// The clip named `which`, or the one at index `which` (a name wins when a clip is named
+    /// like a number).
+    pub fn clip(&self, which: &str) -> Option<(usize, &Clip)> {
+        if let Some(found) = self
+            .clips
+            .iter()
+            .enumerate()
+            .find(|(_, c)| c.name() == Some(which))
+        {
+            return Some(found);
+        }
+        let i: usize = which.parse().ok()?;
+        self.clips.get(i).map(|c| (i, c))
+    }
+
+    /// Unsupported features skipped with [`LoadOptions::ignore_unsupported`].
+    pub fn ignored(&self) -> &[String] {
+        &self.ignored
+    }
+
+    /// Counts of what was loaded.
+    pub fn summary(&self) -> Summary {
+        self.summary
+    }
+}

@@ -1,0 +1,322 @@
+//! glTF loading: models written by the tests (serde_json, not the loader's crate) as .glb,
+//! .gltf with an external .bin and with a data URI; u8 and u16 joints, float and normalised
+//! weights, sparse positions, a rigid mesh, two clips; skinned on the device against the f64
+//! reference of the character the file was written from. Unsupported features are named.
+mod characters;
+mod common;
+
+use characters::gltf::{write, Write, RIGID};
+use characters::*;
+use common::*;
+use glam::{DVec3, Vec3};
+use vkxform::cpu::clip as cc;
+use vkxform::gltf::{LoadError, LoadOptions, Model};
+use vkxform::{ClipOptions, Interpolation};
+
+const SHAPE: Shape = Shape {
+    nodes: 30,
+    vertices: 403,
+    scale: true,
+    interpolations: ALL,
+};
+
+fn worst(got: &[Vec3], want: &[DVec3], per: usize) -> f64 {
+    got.chunks(per)
+        .zip(want.chunks(per))
+        .map(|(g, w)| {
+            let extent = w.iter().fold(1e-30f64, |m, p| m.max(p.abs().max_element()));
+            g.iter()
+                .zip(w)
+                .map(|(g, w)| (g.as_dvec3() - *w).abs().max_element())
+                .fold(0.0, f64::max)
+                / extent
+        })
+        .fold(0.0, f64::max)
+}
+
+/// Skins the loaded model on the device and compares with the f64 reference of the character
+/// it was written from (whose node numbering, skeleton and clip the loader had to recover).
+fn check_against_character(model: &Model, ch: &Character) {
+    let Some(gpu) = gpu() else { return };
+    let (idx, clip) = model.clip("test").unwrap();
+    assert_eq!(idx, 0);
+    assert_eq!(model.clip("1").unwrap().1.name(), Some("slide"));
+    let times = ch.times(5, 11);
+    let opts = ClipOptions::default();
+    let skin = gpu
+        .upload_skin(model.skeleton(), model.skin(), model.mesh())
+        .unwrap();
+    let got = gpu
+        .evaluate_clip(&gpu.upload_clip(clip).unwrap(), &skin, &times, opts)
+        .unwrap();
+    let v = ch.positions.len();
+    // The reference: the character's own skeleton, skin and clip, with the mesh as loaded
+    // (its weights may be quantised).
+    let mesh = model.mesh();
+    let skinned: Vec<usize> = (0..mesh.len()).filter(|i| *i < v).collect();
+    let want = cc::exact::evaluate_clip(
+        &ch.clip(),
+        &ch.skeleton(),
+        &ch.skin(),
+        &sub_mesh(mesh, v, ch),
+        &times,
+        opts,
+        false,
+    )
+    .unwrap();
+    let got_skinned: Vec<Vec3> = (0..times.len())
+        .flat_map(|c| skinned.iter().map(move |i| (c, *i)))
+        .map(|(c, i)| got[c * mesh.len() + i])
+        .collect();
+    let e = worst(&got_skinned, &want, v);
+    println!("loaded model against the character's f64 reference: {e:.2e}");
+    assert!(e < 1e-6, "{e:e}");
+}
+
+/// The first `v` vertices of the loaded mesh (the skinned ones) with the character's joint count.
+fn sub_mesh(mesh: &vkxform::SkinnedMesh, v: usize, ch: &Character) -> vkxform::SkinnedMesh {
+    let idx: Vec<[u16; 4]> = (0..v).map(|i| mesh.joint_indices().get(i)).collect();
+    vkxform::SkinnedMesh::new(
+        mesh.positions()[..v].to_vec(),
+        mesh.normals().map(|n| n[..v].to_vec()),
+        vkxform::JointStorage::U16(idx),
+        mesh.weights()[..v].to_vec(),
+        ch.skin_joints.len(),
+    )
+    .unwrap()
+}
+
+#[test]
+fn glb_with_u16_joints_and_float_weights() {
+    let ch = character(1, SHAPE);
+    let files = write(&ch, Write::default());
+    let model = Model::from_slice(&files.glb(), None, LoadOptions::default()).unwrap();
+    let s = model.summary();
+    assert_eq!(
+        (s.skinned_vertices, s.rigid_vertices, s.skins, s.primitives),
+        (403, 0, 1, 2)
+    );
+    assert_eq!(model.skin().len(), ch.skin_joints.len());
+    assert!(matches!(
+        model.mesh().joint_indices(),
+        vkxform::JointIndices::U16(_)
+    ));
+    assert!(model.mesh().normals().is_some());
+    assert_eq!(model.clips().len(), 2);
+    assert!(model.ignored().is_empty());
+    check_against_character(&model, &ch);
+}
+
+#[test]
+fn gltf_with_an_external_bin_u8_joints_and_normalised_weights() {
+    let ch = character(2, SHAPE);
+    let files = write(
+        &ch,
+        Write {
+            u8_joints: true,
+            u8_weights: true,
+            ..Write::default()
+        },
+    );
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("my model.bin"), &files.bin).unwrap();
+    let path = dir.path().join("model.gltf");
+    std::fs::write(&path, files.gltf_with_uri("my%20model.bin")).unwrap();
+    let model = Model::open(&path).unwrap();
+    assert!(matches!(
+        model.mesh().joint_indices(),
+        vkxform::JointIndices::U8(_)
+    ));
+    // Normalised bytes: k / 255.
+    let w = model.mesh().weights()[1];
+    assert!((w.x * 255.0 - (w.x * 255.0).round()).abs() < 1e-3, "{w}");
+    check_against_character(&model, &ch);
+    std::fs::remove_file(dir.path().join("my model.bin")).unwrap();
+    match Model::open(&path).unwrap_err() {
+        LoadError::Io { what, .. } => assert!(what.contains("buffer 0"), "{what}"),
+        other => panic!("{other}"),
+    }
+}
+
+#[test]
+fn gltf_with_a_data_uri_sparse_positions_and_a_rigid_mesh() {
+    let ch = character(3, SHAPE);
+    let on = ch.skin_joints[2];
+    let files = write(
+        &ch,
+        Write {
+            sparse_positions: true,
+            rigid_on: Some(on),
+            ..Write::default()
+        },
+    );
+    let model = Model::from_slice(&files.gltf_embedded(), None, LoadOptions::default()).unwrap();
+    assert_eq!(model.summary().rigid_vertices, 3);
+    assert_eq!(model.mesh().len(), 406);
+    assert!(model.mesh().normals().is_none(), "the rigid mesh has no normals");
+    check_against_character(&model, &ch);
+    // The rigid mesh follows its node: translated by 0.5 in y below the node.
+    let Some(gpu) = gpu() else { return };
+    let times = [0.3f32];
+    let skin = gpu
+        .upload_skin(model.skeleton(), model.skin(), model.mesh())
+        .unwrap();
+    let got = gpu
+        .evaluate_clip(
+            &gpu.upload_clip(model.clip("test").unwrap().1).unwrap(),
+            &skin,
+            &times,
+            ClipOptions::default(),
+        )
+        .unwrap();
+    let world =
+        cc::evaluate_clip_model(&ch.clip(), &ch.skeleton(), &times, ClipOptions::default()).unwrap()[on];
+    for (k, p) in RIGID.iter().enumerate() {
+        let want = world.transform_point3(*p + Vec3::new(0.0, 0.5, 0.0));
+        assert!(got[403 + k].abs_diff_eq(want, 1e-4), "{} vs {want}", got[403 + k]);
+    }
+}
+
+#[test]
+fn cubic_step_and_linear_channels_load_with_their_interpolation() {
+    for only in [&[Interpolation::CubicSpline][..], &[Interpolation::Step][..]] {
+        let only: &'static [Interpolation] = if only[0] == Interpolation::Step {
+            &[Interpolation::Step]
+        } else {
+            &[Interpolation::CubicSpline]
+        };
+        let ch = character(
+            4,
+            Shape {
+                interpolations: only,
+                ..SHAPE
+            },
+        );
+        let model =
+            Model::from_slice(&write(&ch, Write::default()).glb(), None, LoadOptions::default()).unwrap();
+        check_against_character(&model, &ch);
+    }
+}
+
+fn unsupported(e: LoadError) -> String {
+    match e {
+        LoadError::Unsupported { feature, .. } => feature,
+        other => panic!("expected Unsupported, got {other}"),
+    }
+}
+
+#[test]
+fn unsupported_features_are_named() {
+    let ch = character(
+        6,
+        Shape {
+            nodes: 10,
+            vertices: 20,
+            ..SHAPE
+        },
+    );
+    let glb = |w: Write| write(&ch, w).glb();
+    let morph = glb(Write {
+        morph_target: true,
+        ..Write::default()
+    });
+    let f = unsupported(Model::from_slice(&morph, None, LoadOptions::default()).unwrap_err());
+    assert!(f.contains("morph targets"), "{f}");
+    let m = Model::from_slice(
+        &morph,
+        None,
+        LoadOptions {
+            ignore_unsupported: true,
+        },
+    )
+    .unwrap();
+    assert!(
+        m.ignored().iter().any(|i| i.contains("morph targets")),
+        "{:?}",
+        m.ignored()
+    );
+    let f = unsupported(
+        Model::from_slice(
+            &glb(Write {
+                second_influences: true,
+                ..Write::default()
+            }),
+            None,
+            LoadOptions::default(),
+        )
+        .unwrap_err(),
+    );
+    assert!(f.contains("JOINTS_1"), "{f}");
+    let f = unsupported(
+        Model::from_slice(
+            &glb(Write {
+                required_extension: Some("KHR_draco_mesh_compression"),
+                ..Write::default()
+            }),
+            None,
+            LoadOptions {
+                ignore_unsupported: true,
+            },
+        )
+        .unwrap_err(),
+    );
+    assert!(f.contains("KHR_draco_mesh_compression"), "{f}");
+    let files = write(&ch, Write::default());
+    let f = unsupported(
+        Model::from_slice(
+            &files.gltf_with_uri("https://example.com/model.bin"),
+            None,
+            LoadOptions::default(),
+        )
+        .unwrap_err(),
+    );
+    assert!(f.contains("https"), "{f}");
+}
+
+#[test]
+fn bad_data_is_named_by_its_gltf_object() {
+    let ch = character(
+        7,
+        Shape {
+            nodes: 10,
+            vertices: 20,
+            ..SHAPE
+        },
+    );
+    let files = write(&ch, Write::default());
+    let invalid = |json: &serde_json::Value| match Model::from_slice(
+        &characters::gltf::Files {
+            json: json.clone(),
+            bin: files.bin.clone(),
+        }
+        .glb(),
+        None,
+        LoadOptions::default(),
+    )
+    .unwrap_err()
+    {
+        LoadError::Invalid { what, reason, .. } => format!("{what}: {reason}"),
+        other => panic!("expected Invalid, got {other}"),
+    };
+    let mut j = files.json.clone();
+    let pos = j["meshes"][0]["primitives"][0]["attributes"]["POSITION"]
+        .as_u64()
+        .unwrap() as usize;
+    j["accessors"][pos]["count"] = serde_json::json!(100_000);
+    let m = invalid(&j);
+    assert!(
+        m.contains(&format!("accessor {pos}")) && m.contains("POSITION"),
+        "{m}"
+    );
+    let mut j = files.json.clone();
+    j["skins"][0]["joints"] = serde_json::json!(ch.skin_joints[..3]);
+    let m = invalid(&j);
+    assert!(
+        m.contains("vertex") && m.contains("past the skin's 3 joints"),
+        "{m}"
+    );
+    match Model::from_slice(b"{\"asset\": 1}", None, LoadOptions::default()).unwrap_err() {
+        LoadError::Malformed { .. } => {}
+        other => panic!("{other}"),
+    }
+}
