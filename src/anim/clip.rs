@@ -255,6 +255,26 @@ impl Clip {
         &self.tracks
     }
 
+    /// The interpolations of the animated tracks (those of more than one key), each once.
+    pub fn interpolations_used(&self) -> Vec<Interpolation> {
+        let n = self.joints();
+        let offsets = [
+            self.tracks.rotations().offsets(),
+            self.tracks.translations().offsets(),
+            self.tracks.scales().offsets(),
+        ];
+        let mut used = Vec::new();
+        for (p, o) in offsets.iter().enumerate() {
+            for j in 0..n {
+                let i = self.interpolation[p * n + j];
+                if o[j + 1] - o[j] > 1 && !used.contains(&i) {
+                    used.push(i);
+                }
+            }
+        }
+        used
+    }
+
     /// The interpolation of track `j` of `property` (0 rotation, 1 translation, 2 scale).
     pub(crate) fn interpolation(&self, property: usize, j: usize) -> Interpolation {
         self.interpolation[property * self.joints() + j]

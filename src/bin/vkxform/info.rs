@@ -7,6 +7,8 @@ use vkxform::DeviceInfo;
 /// Arguments of `vkxform info`.
 #[derive(Args)]
 pub struct InfoArgs {
+    /// A glTF model (.glb or .gltf): list its clips, joints and vertices instead of devices.
+    model: Option<std::path::PathBuf>,
     /// Print JSON instead of text.
     #[arg(long)]
     json: bool,
@@ -56,6 +58,9 @@ fn print_device(d: &DeviceInfo, reason: &str) {
 
 /// Runs `vkxform info`.
 pub fn run(args: &InfoArgs) -> CliResult {
+    if let Some(model) = &args.model {
+        return crate::model_info::run(model, args.json);
+    }
     let options = crate::gpu_options(args.device.as_deref())?;
     let (devices, choice) = vkxform::enumerate_devices(&options)?;
     if args.json {

@@ -1,8 +1,12 @@
-//! `vkxform`: list Vulkan devices, benchmark the transforms, transform point files.
+//! `vkxform`: list Vulkan devices, benchmark the transforms, transform point files, play glTF
+//! animation clips.
 
+mod animate;
 mod apply;
 mod bench;
 mod info;
+mod model_info;
+mod npy_out;
 mod signals;
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
@@ -18,12 +22,15 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// List every Vulkan device, its limits, and which one vkxform would choose and why.
+    /// List every Vulkan device, its limits, and which one vkxform would choose and why; or,
+    /// given a glTF model, its clips, joints and vertices.
     Info(info::InfoArgs),
     /// Measure GPU transforms against glam (one thread and all cores) and a memcpy.
     Bench(bench::BenchArgs),
     /// Transform every point of a PLY, NPY or xyz32 file on the GPU (transforms in the order given).
     Apply(apply::ApplyArgs),
+    /// Play a glTF clip on the GPU and write every frame's skinned vertices to a .npy array.
+    Animate(animate::AnimateArgs),
 }
 
 /// Exit code when no Vulkan device is usable, or the arguments or environment cannot be used.
@@ -36,6 +43,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Info(a) => info::run(&a),
         Command::Bench(a) => bench::run(&a),
+        Command::Animate(a) => animate::run(&a),
         Command::Apply(a) => match matches.subcommand_matches("apply") {
             Some(m) => apply::run(&a, m),
             None => Err("internal error: no matches for `apply`".into()),
