@@ -43,6 +43,7 @@ pub const OPERATIONS: &[Operation] = &[
     hierarchy::LOCAL_TO_MODEL_TRS,
     skin::SKIN_POINTS,
     skin::SKIN_NORMALS,
+    skin::SKIN_UPLOADED_POINTS,
     clip::EVALUATE_CLIP,
     clip::EVALUATE_CLIP_WITH_NORMALS,
     clip::EVALUATE_CLIP_JOINTS,

@@ -23,6 +23,7 @@ use crate::error::{check_len, Error, Result};
 use crate::exec::call::{Constant, Launch};
 use crate::exec::spec::{check, constant, output, spirv, uniform, KernelSpec, Modes};
 use crate::ops::forms::forms;
+use crate::resident::{GpuBuffer, GpuSkin};
 use glam::{Mat4, Vec3, Vec4};
 
 /// Skinning of positions and/or normals.
@@ -244,12 +245,101 @@ fn normals_launch<'a>(
     )
 }
 
+fn uploaded_launch<'a>(
+    gpu: &Gpu,
+    skin: &'a GpuSkin<'_>,
+    joint_matrices: &'a GpuBuffer<'_, Mat4>,
+    opts: SkinOptions,
+) -> Result<Launch<'a>> {
+    for (name, g) in [("skin", skin.gpu()), ("joint_matrices", joint_matrices.gpu())] {
+        if !std::ptr::eq(g, gpu) {
+            return Err(Error::invalid(name, None, "belongs to another Gpu"));
+        }
+    }
+    // The few matrices are checked on the host, as for host slices.
+    let joints = joints_per_instance(&joint_matrices.read()?, opts)?;
+    if joints != skin.joints && skin.vertices > 0 {
+        return Err(Error::invalid(
+            "joint_matrices",
+            None,
+            format!(
+                "holds {joints} matrices per instance but the skin has {} joints",
+                skin.joints
+            ),
+        ));
+    }
+    let v = skin.vertices;
+    let items = v
+        .checked_mul(opts.instances)
+        .filter(|n| u32::try_from(*n).is_ok())
+        .ok_or_else(|| Error::invalid("opts.instances", None, "instances x vertices exceeds u32::MAX"))?;
+    let params = SkinParams {
+        vertices: v as u32,
+        joints: joints as u32,
+        q0: 0,
+        c_first: 0,
+        out0: 0,
+    };
+    let hook = move |start: usize, p: &mut [u8]| {
+        let chunk = SkinParams {
+            q0: start as u32,
+            ..params
+        };
+        let bytes = bytemuck::bytes_of(&chunk);
+        p[..bytes.len()].copy_from_slice(bytes);
+    };
+    let palette_bytes = 64 * joint_matrices.len() as u64;
+    let uniform_palette = palette_is_uniform(gpu, palette_bytes);
+    let palette_binding = if uniform_palette {
+        const { SKIN.binding("joint_palette") }
+    } else {
+        const { SKIN.binding("joint_matrices") }
+    };
+    let padded = v.next_multiple_of(4) as u64;
+    Ok(Launch {
+        constants: vec![
+            Constant::resident(
+                const { SKIN.binding("bind_positions") },
+                skin.positions.raw(),
+                12 * padded,
+            ),
+            Constant::resident(
+                const { SKIN.binding("joint_indices") },
+                skin.joint_indices.raw(),
+                4 * skin.joint_indices.len() as u64,
+            ),
+            Constant::resident(const { SKIN.binding("weights") }, skin.weights.raw(), 16 * padded),
+            Constant::resident(palette_binding, joint_matrices.raw(), palette_bytes),
+        ],
+        per_chunk: Some(Box::new(hook)),
+        items: Some(items),
+        ..Launch::plain().params(&params).modes(SkinModes {
+            method: opts.method,
+            u8_indices: skin.u8_indices,
+            positions: true,
+            normals: false,
+            uniform_palette,
+            aligned: v % 4 == 0,
+        })
+    })
+}
+
 forms! {
     /// Skins bind-pose positions: `out[c * vertices + v]` is vertex `v` moved by instance
     /// `c`'s joint matrices, blended as `opts.method` says (see the module doc). glTF's
     /// `sum_j w_j * jointMatrix_j * v`, with `jointMatrix = jointModel * inverseBind`.
     generate SKIN_POINTS: skin_points, skin_points_into, skin_points_buf;
     kernel SKIN, launch points_launch(bind_positions: &[Vec3], joint_indices: JointIndices<'_>, weights: &[Vec4], joint_matrices: &[Mat4], opts: SkinOptions);
+    -> Vec3 => "dst", counted as "instances x vertices"
+}
+
+forms! {
+    /// [`Gpu::skin_points`] of a mesh uploaded with [`Gpu::upload_skin`], with joint matrices
+    /// already on the device (e.g. from [`Gpu::evaluate_clip_joints_buf`] or a renderer): only
+    /// the result moves. The matrices are read back and checked as for host slices (they are
+    /// few); the mesh was checked when uploaded.
+    generate SKIN_UPLOADED_POINTS: skin_uploaded_points, skin_uploaded_points_into, skin_uploaded_points_buf;
+    kernel SKIN, launch uploaded_launch(skin: &GpuSkin<'_>, joint_matrices: &GpuBuffer<'_, Mat4>, opts: SkinOptions);
     -> Vec3 => "dst", counted as "instances x vertices"
 }
 

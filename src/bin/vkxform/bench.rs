@@ -20,10 +20,15 @@ use vkxform::{cpu, Gpu, RotationTracks, SampleOptions};
 /// Arguments of `vkxform bench`.
 #[derive(Args)]
 pub struct BenchArgs {
-    /// Operations: affine, rotate, rigid, slerp, sample, sample_uneven, copy, all
-    /// (comma-separated; the registered operation's name, e.g. transform_points, works too). `sample` samples 1,000 rotation tracks of 1,000 evenly spaced keys
+    /// Operations: affine, rotate, rigid, slerp, sample, sample_uneven, copy, skin, hierarchy,
+    /// clip, clip_joints, all (comma-separated; the registered operation's name, e.g.
+    /// transform_points, works too). `sample` samples 1,000 rotation tracks of 1,000 evenly spaced keys
     /// each at n / 1,000 times (n samples in all), `sample_uneven` the same with unevenly spaced
     /// keys; `copy` copies n points between two device buffers, the device's bandwidth ceiling.
+    /// `skin`: n vertices x 4 influences of 64 joints; `hierarchy`: n / 100 poses of 100 joints;
+    /// `clip`: 100 characters of 64 joints and n / 100 vertices each, one frame (n = 500K is
+    /// 5,000 vertices each); `clip_joints`: n / 100 poses of 100 joints, sampled, composed and
+    /// times their inverse bind matrices (n = 100K is 1,000 poses).
     #[arg(long, default_value = "all")]
     op: String,
     /// Sizes, comma-separated, with optional K/M suffix (decimal: 1M = 1,000,000).
@@ -87,6 +92,26 @@ const SCENARIOS: &[Scenario] = &[
         operation: "",
         run: bench_copy,
     },
+    Scenario {
+        name: "skin",
+        operation: "skin_uploaded_points",
+        run: crate::bench_anim::bench_skin,
+    },
+    Scenario {
+        name: "hierarchy",
+        operation: "local_to_model",
+        run: crate::bench_anim::bench_hierarchy,
+    },
+    Scenario {
+        name: "clip",
+        operation: "evaluate_clip",
+        run: crate::bench_anim::bench_clip,
+    },
+    Scenario {
+        name: "clip_joints",
+        operation: "evaluate_clip_joints",
+        run: crate::bench_anim::bench_clip_joints,
+    },
 ];
 
 /// The scenarios `--op` names (scenario or operation names, comma-separated, or `all`).
@@ -114,7 +139,7 @@ fn scenarios(op: &str) -> CliResult<Vec<&'static Scenario>> {
 
 /// One measured path.
 #[derive(Serialize, Clone)]
-struct Row {
+pub(crate) struct Row {
     op: String,
     n: usize,
     path: &'static str,
@@ -186,6 +211,10 @@ fn bytes_per_item(op: &str) -> u64 {
         "rigid" => 180,
         "slerp" => 188,
         "sample" | "sample_uneven" => 112,
+        "skin" => 160,
+        "hierarchy" => 400,
+        "clip" => 120,
+        "clip_joints" => 800,
         _ => 96,
     }
 }
@@ -226,7 +255,7 @@ fn check_memory(ops: &[&str], sizes: &[usize]) -> CliResult {
 }
 
 /// A host vector of `n` copies of `v`, or an error instead of an abort when memory is short.
-fn host_vec<T: Clone>(n: usize, v: T) -> CliResult<Vec<T>> {
+pub(crate) fn host_vec<T: Clone>(n: usize, v: T) -> CliResult<Vec<T>> {
     let mut out = Vec::new();
     out.try_reserve_exact(n).map_err(|e| {
         format!(
@@ -259,7 +288,7 @@ const ERR_SAMPLES: usize = 1_000_000;
 
 /// The largest `err(i)` (0 when none is larger) over every `(len / cap).max(1)`-th index of
 /// `0..len`: about `cap` items at most.
-fn max_sampled(len: usize, cap: usize, err: impl Fn(usize) -> f64) -> f64 {
+pub(crate) fn max_sampled(len: usize, cap: usize, err: impl Fn(usize) -> f64) -> f64 {
     let step = (len / cap).max(1);
     (0..len).step_by(step).map(err).fold(0.0, f64::max)
 }
@@ -281,7 +310,7 @@ const PAUSE: std::time::Duration = std::time::Duration::from_millis(20);
 type Path<'a> = (&'static str, Option<f64>, Box<dyn FnMut() -> CliResult + 'a>);
 
 /// The paths of one operation and size, timed together by [`Measured::finish`].
-struct Measured<'a> {
+pub(crate) struct Measured<'a> {
     rows: &'a mut Vec<Row>,
     op: &'static str,
     n: usize,
@@ -291,7 +320,7 @@ struct Measured<'a> {
 }
 
 impl<'a> Measured<'a> {
-    fn new(rows: &'a mut Vec<Row>, op: &'static str, n: usize, bytes: u64, runs: usize) -> Self {
+    pub(crate) fn new(rows: &'a mut Vec<Row>, op: &'static str, n: usize, bytes: u64, runs: usize) -> Self {
         Measured {
             rows,
             op,
@@ -302,14 +331,14 @@ impl<'a> Measured<'a> {
         }
     }
 
-    fn add<F: FnMut() -> CliResult + 'a>(&mut self, path: &'static str, err: Option<f64>, f: F) {
+    pub(crate) fn add<F: FnMut() -> CliResult + 'a>(&mut self, path: &'static str, err: Option<f64>, f: F) {
         self.paths.push((path, err, Box::new(f)));
     }
 
     /// Adds the memcpy ceiling (one thread copying `bytes / 2` bytes: read + write = bytes),
     /// warms every path up once, then runs `runs` interleaved rounds and records each path's
     /// median, min and max.
-    fn finish(mut self) -> CliResult {
+    pub(crate) fn finish(mut self) -> CliResult {
         let len = (self.bytes / 2) as usize;
         let src = host_vec(len, 1u8)?;
         let mut dst = host_vec(len, 0u8)?;

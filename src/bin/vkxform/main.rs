@@ -4,6 +4,7 @@
 mod animate;
 mod apply;
 mod bench;
+mod bench_anim;
 mod info;
 mod model_info;
 mod npy_out;
