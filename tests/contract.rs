@@ -3,6 +3,7 @@
 //! call never panics, fails exactly when the CPU reference fails, with the same argument and
 //! index, leaves `out` untouched when it fails, and otherwise matches the reference where the
 //! reference is finite.
+mod characters;
 mod common;
 
 use common::*;
@@ -519,8 +520,229 @@ fn every_operation_keeps_the_bad_input_contract() {
         .map_err(|e| e.to_string())
     });
 
+    characters_keep_the_contract(gpu, cases, &mut covered);
+
     for op in OPERATIONS {
         assert!(covered.contains(&op.name), "`{}` has no property here", op.name);
     }
     assert_no_validation_errors(gpu);
+}
+
+/// Skeletons, skinning and clip evaluation under the same contract.
+fn characters_keep_the_contract(gpu: &Gpu, cases: u32, covered: &mut Vec<&'static str>) {
+    use vkxform::cpu::{clip as cc, hierarchy as ch, skin as csk};
+    use vkxform::{ClipOptions, Extrapolation, JointIndices, Skeleton, SkinOptions, Trs};
+    let skeleton = Skeleton::new(&[Some(2), None, Some(1), Some(2)]).unwrap();
+
+    covered.push("local_to_model");
+    run(gpu, "local_to_model", cases, |gpu, r| {
+        r.run(&prop::collection::vec(mat(), 0usize..40), |locals| {
+            check(
+                "local_to_model",
+                || gpu.local_to_model(&skeleton, &locals),
+                |o| gpu.local_to_model_into(&skeleton, &locals, o),
+                || ch::local_to_model(&skeleton, &locals),
+                mat_cmp,
+                1e-4,
+            )
+        })
+        .map_err(|e| e.to_string())
+    });
+
+    covered.push("local_to_model_trs");
+    run(gpu, "local_to_model_trs", cases, |gpu, r| {
+        let trs = (vec3(), quat(), vec3()).prop_map(|(t, q, s)| Trs::new(t, q, s));
+        r.run(&prop::collection::vec(trs, 0usize..40), |locals| {
+            check(
+                "local_to_model_trs",
+                || gpu.local_to_model_trs(&skeleton, &locals),
+                |o| gpu.local_to_model_trs_into(&skeleton, &locals, o),
+                || ch::local_to_model_trs(&skeleton, &locals),
+                mat_cmp,
+                1e-4,
+            )
+        })
+        .map_err(|e| e.to_string())
+    });
+
+    // Influences: mostly valid, sometimes an index past the joints or a bad weight.
+    let influence = (
+        prop::array::uniform4(prop_oneof![12 => 0u16..5, 1 => 5u16..300]),
+        prop::array::uniform4(prop_oneof![12 => 0.0f32..1.0, 1 => float()]),
+    );
+    let skin_case = (
+        1usize..3,
+        0usize..3,
+        prop::collection::vec((vec3(), influence), 0usize..30),
+        prop::collection::vec(mat(), 0usize..12),
+    );
+    for normals in [false, true] {
+        let name = if normals { "skin_normals" } else { "skin_points" };
+        covered.push(name);
+        run(gpu, name, cases, |gpu, r| {
+            r.run(&skin_case, |(instances, method, verts, mats)| {
+                let p: Vec<Vec3> = verts.iter().map(|v| v.0).collect();
+                let idx: Vec<[u16; 4]> = verts.iter().map(|v| v.1 .0).collect();
+                let w: Vec<Vec4> = verts.iter().map(|v| Vec4::from(v.1 .1)).collect();
+                let opts = SkinOptions {
+                    instances,
+                    method: if method == 2 {
+                        vkxform::SkinMethod::DualQuaternion
+                    } else {
+                        vkxform::SkinMethod::Linear
+                    },
+                };
+                let ji = JointIndices::U16(&idx);
+                if normals {
+                    // Normals of arbitrary (ill-conditioned) matrices: the contract is the errors.
+                    check(
+                        name,
+                        || gpu.skin_normals(&p, ji, &w, &mats, opts),
+                        |o| gpu.skin_normals_into(&p, ji, &w, &mats, opts, o),
+                        || csk::skin_normals(&p, ji, &w, &mats, opts),
+                        vec3_cmp,
+                        3.0,
+                    )
+                } else {
+                    check(
+                        name,
+                        || gpu.skin_points(&p, ji, &w, &mats, opts),
+                        |o| gpu.skin_points_into(&p, ji, &w, &mats, opts, o),
+                        || csk::skin_points(&p, ji, &w, &mats, opts),
+                        vec3_cmp,
+                        1e-4,
+                    )
+                }
+            })
+            .map_err(|e| e.to_string())
+        });
+    }
+
+    let shape = characters::Shape {
+        nodes: 8,
+        vertices: 12,
+        scale: true,
+        interpolations: characters::ALL,
+    };
+    let c = characters::character(60, shape);
+    let (skel, skin, clip, mesh) = (c.skeleton(), c.skin(), c.clip(), c.mesh(false));
+    let gskin = gpu.upload_skin(&skel, &skin, &mesh).unwrap();
+    let gclip = gpu.upload_clip(&clip).unwrap();
+    covered.push("skin_uploaded_points");
+    run(gpu, "skin_uploaded_points", cases, |gpu, r| {
+        r.run(
+            &(1usize..4, prop::collection::vec(mat(), 0usize..40)),
+            |(instances, mats)| {
+                let opts = SkinOptions {
+                    instances,
+                    ..SkinOptions::default()
+                };
+                let buf = gpu.buffer_from(&mats).unwrap();
+                // The host checks of the matrices, then the joint count (the mesh was checked when
+                // uploaded).
+                let reference = || {
+                    if mats.len() % instances != 0 {
+                        return Err(Error::invalid("joint_matrices", None, "not whole instances"));
+                    }
+                    for (i, m) in mats.iter().enumerate() {
+                        vkxform::affine::check_affine(m, "joint_matrices", Some(i))?;
+                    }
+                    if mats.len() / instances != skin.len() {
+                        return Err(Error::invalid(
+                            "joint_matrices",
+                            None,
+                            "per-instance count differs from the skin",
+                        ));
+                    }
+                    csk::skin_points(
+                        mesh.positions(),
+                        mesh.joint_indices(),
+                        mesh.weights(),
+                        &mats,
+                        opts,
+                    )
+                };
+                check(
+                    "skin_uploaded_points",
+                    || gpu.skin_uploaded_points(&gskin, &buf, opts),
+                    |o| gpu.skin_uploaded_points_into(&gskin, &buf, opts, o),
+                    reference,
+                    vec3_cmp,
+                    1e-4,
+                )
+            },
+        )
+        .map_err(|e| e.to_string())
+    });
+
+    let times = prop::collection::vec(prop_oneof![12 => -1.0f32..4.0, 1 => float()], 0usize..20);
+    let ext = prop_oneof![Just(Extrapolation::Clamp), Just(Extrapolation::Loop)];
+    macro_rules! clip_case {
+        ($name:literal, $op:ident, $into:ident, $cpu:expr, $cmp:expr) => {{
+            covered.push($name);
+            run(gpu, $name, cases, |gpu, r| {
+                r.run(&(times.clone(), ext.clone()), |(t, extrapolation)| {
+                    let opts = ClipOptions {
+                        extrapolation,
+                        ..ClipOptions::default()
+                    };
+                    check(
+                        $name,
+                        || gpu.$op(&gclip, &gskin, &t, opts),
+                        |o| gpu.$into(&gclip, &gskin, &t, opts, o),
+                        || $cpu(&t, opts),
+                        $cmp,
+                        1e-4,
+                    )
+                })
+                .map_err(|e| e.to_string())
+            });
+        }};
+    }
+    clip_case!(
+        "evaluate_clip",
+        evaluate_clip,
+        evaluate_clip_into,
+        |t: &[f32], o| cc::evaluate_clip(&clip, &skel, &skin, &mesh, t, o),
+        vec3_cmp
+    );
+    clip_case!(
+        "evaluate_clip_joints",
+        evaluate_clip_joints,
+        evaluate_clip_joints_into,
+        |t: &[f32], o| cc::evaluate_clip_joints(&clip, &skel, &skin, t, o),
+        mat_cmp
+    );
+    clip_case!(
+        "evaluate_clip_model",
+        evaluate_clip_model,
+        evaluate_clip_model_into,
+        |t: &[f32], o| cc::evaluate_clip_model(&clip, &skel, t, o),
+        mat_cmp
+    );
+    // Positions and normals together: the positions half under the contract, the normals
+    // checked to come with them.
+    covered.push("evaluate_clip_with_normals");
+    run(gpu, "evaluate_clip_with_normals", cases, |gpu, r| {
+        r.run(&times, |t| {
+            let opts = ClipOptions::default();
+            let got = gpu.evaluate_clip_with_normals(&gclip, &gskin, &t, opts);
+            let want = cc::evaluate_clip_with_normals(&clip, &skel, &skin, &mesh, &t, opts);
+            match (got, want) {
+                (Ok((gp, gn)), Ok((wp, wn))) => {
+                    prop_assert!(vec3_cmp(&gp, &wp) <= 1e-4 && vec3_cmp(&gn, &wn) <= 1e-3);
+                }
+                (Err(g), Err(w)) => prop_assert_eq!(named(&g)?, named(&w)?),
+                (g, w) => {
+                    return Err(TestCaseError::fail(format!(
+                        "device {:?} but reference {:?}",
+                        g.is_ok(),
+                        w.is_ok()
+                    )))
+                }
+            }
+            Ok(())
+        })
+        .map_err(|e| e.to_string())
+    });
 }

@@ -1,16 +1,17 @@
 //! Every registered operation x every form x memory strategy x shader variant x zero-copy on
 //! and off, on random data against the CPU reference; and a bad element named identically by
 //! every form, with the caller's buffers untouched.
+mod characters;
 mod common;
 
 use common::*;
 use glam::{Mat3, Mat4, Quat, Vec3, Vec4};
 use rand::Rng;
 use std::collections::BTreeSet;
-use vkxform::cpu::{quat as cq, sample as cs, slerp as csl};
+use vkxform::cpu::{clip as cc, hierarchy as ch, quat as cq, sample as cs, skin as csk, slerp as csl};
 use vkxform::{
-    cpu, Error, Gpu, GpuOptions, MemoryStrategy, RotationTracks, SampleOptions, ShaderVariant,
-    TransformTracks, Vec3Tracks, OPERATIONS,
+    cpu, ClipOptions, Error, Gpu, GpuOptions, JointIndices, MemoryStrategy, RotationTracks, SampleOptions,
+    ShaderVariant, Skeleton, SkinOptions, TransformTracks, Trs, Vec3Tracks, OPERATIONS,
 };
 
 /// Items per case: not a multiple of any kernel unit, and enough for zero-copy to import the
@@ -266,6 +267,127 @@ fn all_operations(gpu: &Gpu, seen: &mut Seen) {
         into: |o| gpu.sample_tracks_at_into(&rt, &track, &time, opts, &mut o),
         buf: |dst| gpu.sample_tracks_at_buf(&rt, &btrack, &btime, opts, &mut dst));
     assert!(quat_rel(&got, &cs::sample_tracks_at(&rt, &track, &time, opts).unwrap()) < 2e-6);
+    characters_in_every_form(gpu, seen);
+}
+
+/// 17 joints x 59 poses, and 17 vertices x 59 instances: N items in all.
+const JOINTS: usize = 17;
+const POSES: usize = N / JOINTS;
+
+fn chain(n: usize) -> Skeleton {
+    // Shuffled: joint j hangs below joint (j + 5) % n for every j but the root, 0.
+    let parents: Vec<Option<usize>> = (0..n).map(|j| (j != 0).then(|| (j * 7 + 3) % j)).collect();
+    Skeleton::new(&parents).unwrap()
+}
+
+fn characters_in_every_form(gpu: &Gpu, seen: &mut Seen) {
+    let mut r = rng(44);
+    let s = chain(JOINTS);
+    let trs: Vec<Trs> = (0..N)
+        .map(|_| {
+            Trs::new(
+                random_points(r.gen(), 1, 1.0)[0],
+                random_quat(&mut r),
+                Vec3::splat(r.gen_range(0.8..1.2)),
+            )
+        })
+        .collect();
+    let locals: Vec<Mat4> = trs.iter().map(Trs::to_mat4).collect();
+    let blocals = gpu.buffer_from(&locals).unwrap();
+    let want = ch::local_to_model(&s, &locals).unwrap();
+    let got = forms!(seen, "local_to_model", gpu, plain: gpu.local_to_model(&s, &locals),
+        into: |o| gpu.local_to_model_into(&s, &locals, &mut o),
+        in_place: (d = locals.clone()) => gpu.local_to_model_in_place(&s, &mut d),
+        buf: |dst| gpu.local_to_model_buf(&s, &blocals, &mut dst));
+    assert!(max_rel(floats(&got), floats(&want)) < 1e-5);
+    let btrs = gpu.buffer_from(&trs).unwrap();
+    let got = forms!(seen, "local_to_model_trs", gpu, plain: gpu.local_to_model_trs(&s, &trs),
+        into: |o| gpu.local_to_model_trs_into(&s, &trs, &mut o),
+        buf: |dst| gpu.local_to_model_trs_buf(&s, &btrs, &mut dst));
+    assert!(max_rel(floats(&got), floats(&ch::local_to_model_trs(&s, &trs).unwrap())) < 1e-5);
+
+    let shape = characters::Shape {
+        nodes: 9,
+        vertices: JOINTS,
+        scale: true,
+        interpolations: characters::ALL,
+    };
+    let c = characters::character(45, shape);
+    let (skel, skin, clip, mesh) = (c.skeleton(), c.skin(), c.clip(), c.mesh(true));
+    let k = skin.len();
+    let times = c.times(46, POSES);
+    let opts = SkinOptions {
+        instances: POSES,
+        ..SkinOptions::default()
+    };
+    let mats = cc::evaluate_clip_joints(&clip, &skel, &skin, &times, ClipOptions::default()).unwrap();
+    let (p, idx, w) = (mesh.positions(), mesh.joint_indices(), mesh.weights());
+    let n = mesh.normals().unwrap();
+    let want = csk::skin_points(p, idx, w, &mats, opts).unwrap();
+    let got = forms!(seen, "skin_points", gpu, plain: gpu.skin_points(p, idx, w, &mats, opts),
+        into: |o| gpu.skin_points_into(p, idx, w, &mats, opts, &mut o),
+        buf: |dst| gpu.skin_points_buf(p, idx, w, &mats, opts, &mut dst));
+    assert!(max_rel(floats(&got), floats(&want)) < 1e-5);
+    let got = forms!(seen, "skin_normals", gpu, plain: gpu.skin_normals(n, idx, w, &mats, opts),
+        into: |o| gpu.skin_normals_into(n, idx, w, &mats, opts, &mut o),
+        buf: |dst| gpu.skin_normals_buf(n, idx, w, &mats, opts, &mut dst));
+    assert!(
+        max_rel(
+            floats(&got),
+            floats(&csk::skin_normals(n, idx, w, &mats, opts).unwrap())
+        ) < 1e-4
+    );
+    let gskin = gpu.upload_skin(&skel, &skin, &mesh).unwrap();
+    let bmats = gpu.buffer_from(&mats).unwrap();
+    let got = forms!(seen, "skin_uploaded_points", gpu, plain: gpu.skin_uploaded_points(&gskin, &bmats, opts),
+        into: |o| gpu.skin_uploaded_points_into(&gskin, &bmats, opts, &mut o),
+        buf: |dst| gpu.skin_uploaded_points_buf(&gskin, &bmats, opts, &mut dst));
+    assert!(max_rel(floats(&got), floats(&want)) < 1e-5);
+
+    let gclip = gpu.upload_clip(&clip).unwrap();
+    let copts = ClipOptions::default();
+    let got = forms!(seen, "evaluate_clip", gpu, plain: gpu.evaluate_clip(&gclip, &gskin, &times, copts),
+        into: |o| gpu.evaluate_clip_into(&gclip, &gskin, &times, copts, &mut o),
+        buf: |dst| gpu.evaluate_clip_buf(&gclip, &gskin, &times, copts, &mut dst));
+    assert!(
+        max_rel(
+            floats(&got),
+            floats(&cc::evaluate_clip(&clip, &skel, &skin, &mesh, &times, copts).unwrap())
+        ) < 1e-5
+    );
+    let (gp, gn) = gpu
+        .evaluate_clip_with_normals(&gclip, &gskin, &times, copts)
+        .unwrap();
+    assert_eq!(gp, got);
+    let (wp, wn) = cc::evaluate_clip_with_normals(&clip, &skel, &skin, &mesh, &times, copts).unwrap();
+    assert!(max_rel(floats(&gp), floats(&wp)) < 1e-5 && max_rel(floats(&gn), floats(&wn)) < 1e-4);
+    let (mut ip, mut inn) = (vec![Vec3::ZERO; gp.len()], vec![Vec3::ZERO; gp.len()]);
+    gpu.evaluate_clip_with_normals_into(&gclip, &gskin, &times, copts, &mut ip, &mut inn)
+        .unwrap();
+    assert!(ip == gp && inn == gn);
+    let (mut bp, mut bn) = (gpu.buffer(gp.len()).unwrap(), gpu.buffer(gp.len()).unwrap());
+    gpu.evaluate_clip_with_normals_buf(&gclip, &gskin, &times, copts, &mut bp, &mut bn)
+        .unwrap();
+    assert!(bp.read().unwrap() == gp && bn.read().unwrap() == gn);
+    seen.entry("evaluate_clip_with_normals").or_default().extend([
+        "evaluate_clip_with_normals",
+        "evaluate_clip_with_normals_into",
+        "evaluate_clip_with_normals_buf",
+    ]);
+    let got = forms!(seen, "evaluate_clip_joints", gpu, plain: gpu.evaluate_clip_joints(&gclip, &gskin, &times, copts),
+        into: |o| gpu.evaluate_clip_joints_into(&gclip, &gskin, &times, copts, &mut o),
+        buf: |dst| gpu.evaluate_clip_joints_buf(&gclip, &gskin, &times, copts, &mut dst));
+    assert!(max_rel(floats(&got), floats(&mats)) < 1e-5);
+    assert_eq!(got.len(), times.len() * k);
+    let got = forms!(seen, "evaluate_clip_model", gpu, plain: gpu.evaluate_clip_model(&gclip, &gskin, &times, copts),
+        into: |o| gpu.evaluate_clip_model_into(&gclip, &gskin, &times, copts, &mut o),
+        buf: |dst| gpu.evaluate_clip_model_buf(&gclip, &gskin, &times, copts, &mut dst));
+    assert!(
+        max_rel(
+            floats(&got),
+            floats(&cc::evaluate_clip_model(&clip, &skel, &times, copts).unwrap())
+        ) < 1e-5
+    );
 }
 
 /// A bad element in the imported head and in the copied tail, named alike by every form.
@@ -337,6 +459,38 @@ fn bad_elements(gpu: &Gpu) {
         bad!(("track", Some(at)), "sample_tracks_at", gpu, plain: gpu.sample_tracks_at(&rt, &track, &time, opts),
             into: |o| gpu.sample_tracks_at_into(&rt, &track, &time, opts, &mut o),
             buf: |dst| gpu.sample_tracks_at_buf(&rt, &btrack, &btime, opts, &mut dst));
+        let s = chain(JOINTS);
+        let mut locals: Vec<Mat4> = (0..N).map(|_| random_affine(&mut r)).collect();
+        locals[at].y_axis.w = 0.5;
+        let blocals = gpu.buffer_from(&locals).unwrap();
+        bad!(("locals", Some(at)), "local_to_model", gpu, plain: gpu.local_to_model(&s, &locals),
+            into: |o| gpu.local_to_model_into(&s, &locals, &mut o),
+            in_place: (d = locals.clone()) => gpu.local_to_model_in_place(&s, &mut d),
+            buf: |dst| gpu.local_to_model_buf(&s, &blocals, &mut dst));
+        let mut trs = vec![Trs::IDENTITY; N];
+        trs[at].rotation = zero;
+        let btrs = gpu.buffer_from(&trs).unwrap();
+        bad!(("locals", Some(at)), "local_to_model_trs", gpu, plain: gpu.local_to_model_trs(&s, &trs),
+            into: |o| gpu.local_to_model_trs_into(&s, &trs, &mut o),
+            buf: |dst| gpu.local_to_model_trs_buf(&s, &btrs, &mut dst));
+        // Vertex at % 17 of the 17 x 59 instances has a negative weight.
+        let v = at % JOINTS;
+        let pos = random_points(3, JOINTS, 1.0);
+        let idx = vec![[0u16, 1, 0, 0]; JOINTS];
+        let mut w = vec![glam::Vec4::new(0.5, 0.5, 0.0, 0.0); JOINTS];
+        w[v].y = -0.25;
+        let mats = vec![Mat4::IDENTITY; 2 * POSES];
+        let so = SkinOptions {
+            instances: POSES,
+            ..SkinOptions::default()
+        };
+        let ji = JointIndices::U16(&idx);
+        bad!(("weights", Some(v)), "skin_points", gpu, plain: gpu.skin_points(&pos, ji, &w, &mats, so),
+            into: |o| gpu.skin_points_into(&pos, ji, &w, &mats, so, &mut o),
+            buf: |dst| gpu.skin_points_buf(&pos, ji, &w, &mats, so, &mut dst));
+        bad!(("weights", Some(v)), "skin_normals", gpu, plain: gpu.skin_normals(&pos, ji, &w, &mats, so),
+            into: |o| gpu.skin_normals_into(&pos, ji, &w, &mats, so, &mut o),
+            buf: |dst| gpu.skin_normals_buf(&pos, ji, &w, &mats, so, &mut dst));
     }
 }
 
