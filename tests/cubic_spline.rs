@@ -40,7 +40,7 @@ fn tracks<K>(seed: u64, n: usize, key: impl Fn(&mut rand_pcg::Pcg64) -> K) -> Ve
 }
 
 fn rotations(seed: u64, n: usize) -> RotationTracks {
-    let parts = tracks(seed, n, |r| random_quat(r));
+    let parts = tracks(seed, n, random_quat);
     RotationTracks::with_tangents(parts.iter().map(|(t, k, a, b)| (&t[..], &k[..], &a[..], &b[..]))).unwrap()
 }
 

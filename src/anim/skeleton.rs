@@ -168,11 +168,9 @@ fn depths(parents: &[Option<usize>]) -> Result<Vec<u32>> {
             }
         };
         // `path` runs from `start` up to the topmost joint whose depth was unknown.
-        let mut d = base;
-        for &p in path.iter().rev() {
+        for (d, &p) in (base..).zip(path.iter().rev()) {
             depth[p] = d;
             on_path[p] = false;
-            d += 1;
         }
         path.clear();
     }

@@ -122,8 +122,8 @@ pub(crate) fn check_influences(
     weights: &[Vec4],
     joints: usize,
 ) -> Result<()> {
-    for v in 0..weights.len().min(joint_indices.len()) {
-        check_vertex(joint_indices.get(v), weights[v], joints, v)?;
+    for (v, w) in weights.iter().enumerate().take(joint_indices.len()) {
+        check_vertex(joint_indices.get(v), *w, joints, v)?;
     }
     Ok(())
 }

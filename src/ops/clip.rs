@@ -453,7 +453,8 @@ pub(crate) fn map_times(times: &[f32], start: f32, end: f32, ext: Extrapolation)
     let period = end - start;
     match ext {
         Extrapolation::Clamp => times.to_vec(),
-        Extrapolation::Loop if !(period > 0.0) => vec![start; times.len()],
+        // A clip of no length (or one key) is its first pose at every time.
+        Extrapolation::Loop if period.is_nan() || period <= 0.0 => vec![start; times.len()],
         Extrapolation::Loop => times
             .iter()
             .map(|&t| {

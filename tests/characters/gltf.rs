@@ -120,10 +120,10 @@ pub fn write(ch: &Character, w: Write) -> Files {
             })
         })
         .collect();
-    for j in 0..n {
+    for (j, node) in nodes.iter_mut().enumerate() {
         let children: Vec<usize> = (0..n).filter(|c| ch.parents[*c] == Some(j)).collect();
         if !children.is_empty() {
-            nodes[j]["children"] = json!(children);
+            node["children"] = json!(children);
         }
     }
     let mut roots: Vec<usize> = (0..n).filter(|j| ch.parents[*j].is_none()).collect();

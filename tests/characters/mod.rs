@@ -102,6 +102,7 @@ pub fn character(seed: u64, shape: Shape) -> Character {
     let model = rest_model(&parents, &rest);
     let inverse_bind: Vec<Mat4> = skin_joints.iter().map(|j| model[*j].inverse()).collect();
     let mut channels = Vec::new();
+    #[allow(clippy::needless_range_loop)]
     for node in 0..n {
         for property in 0..3 {
             if property == 2 && !shape.scale {
@@ -128,7 +129,7 @@ pub fn character(seed: u64, shape: Shape) -> Character {
                         .collect();
                     let tan = |r: &mut Pcg64| {
                         (0..keys)
-                            .map(|_| Quat::from_vec4(Vec4::from(vec3(r, 0.6).extend(r.gen_range(-0.6..0.6)))))
+                            .map(|_| Quat::from_vec4(vec3(r, 0.6).extend(r.gen_range(-0.6..0.6))))
                             .collect::<Vec<_>>()
                     };
                     ChannelData::Rotation(if cubic {
