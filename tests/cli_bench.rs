@@ -48,10 +48,24 @@ fn json_has_every_op_and_path_with_errors_within_bounds() {
         ("sample", [1000, 2000]),
         ("sample_uneven", [1000, 2000]),
         ("copy", [1000, 2003]),
+        ("skin", [1000, 2003]),
+        // Whole poses of 100 joints, or 100 characters.
+        ("hierarchy", [1000, 2000]),
+        ("clip", [1000, 2000]),
+        ("clip_joints", [1000, 2000]),
     ] {
         for n in sizes {
-            // A copy has no plain-slice GPU form.
-            for path in PATHS.into_iter().filter(|p| op != "copy" || *p != "gpu_plain") {
+            // A copy has no plain-slice GPU form; clip_joints times both hierarchy schemes too.
+            let schemes = if op == "clip_joints" {
+                &["gpu_walk", "gpu_level"][..]
+            } else {
+                &[]
+            };
+            for path in PATHS
+                .into_iter()
+                .filter(|p| op != "copy" || *p != "gpu_plain")
+                .chain(schemes.iter().copied())
+            {
                 let row = results
                     .iter()
                     .find(|r| r["op"] == op && r["n"] == n && r["path"] == path)
@@ -75,7 +89,11 @@ fn json_has_every_op_and_path_with_errors_within_bounds() {
             }
         }
     }
-    assert_eq!(results.len(), 6 * 2 * PATHS.len() + 2 * (PATHS.len() - 1), "{v}");
+    assert_eq!(
+        results.len(),
+        9 * 2 * PATHS.len() + 2 * (PATHS.len() - 1) + 2 * (PATHS.len() + 2),
+        "{v}"
+    );
 }
 
 #[test]

@@ -320,3 +320,58 @@ fn bad_data_is_named_by_its_gltf_object() {
         other => panic!("{other}"),
     }
 }
+
+/// Writes a model and this library's skinned positions for the optional three.js cross-check
+/// (`scripts/threejs-crosscheck/`): `VKXFORM_CROSSCHECK_DIR=DIR cargo test --release --test
+/// gltf_load -- --ignored write_threejs_crosscheck`.
+#[test]
+#[ignore = "writes files for the optional three.js cross-check"]
+fn write_threejs_crosscheck() {
+    let Some(gpu) = gpu() else { return };
+    let dir =
+        std::path::PathBuf::from(std::env::var("VKXFORM_CROSSCHECK_DIR").expect("VKXFORM_CROSSCHECK_DIR"));
+    let mut ch = character(
+        11,
+        Shape {
+            nodes: 40,
+            vertices: 2_000,
+            ..SHAPE
+        },
+    );
+    // three.js gives vertices of no influence full weight on their first joint (this library
+    // keeps them in the bind pose), and its clips start at 0: make both agree.
+    for (w, i) in ch.weights.iter_mut().zip(&mut ch.joints) {
+        if *w == glam::Vec4::ZERO {
+            *w = glam::Vec4::X;
+            i[0] = 0;
+        }
+    }
+    let start = ch.clip().start();
+    for (_, data) in &mut ch.channels {
+        let times = match data {
+            vkxform::ChannelData::Rotation(c) => &mut c.times,
+            vkxform::ChannelData::Translation(c) | vkxform::ChannelData::Scale(c) => &mut c.times,
+        };
+        times.iter_mut().for_each(|t| *t -= start);
+    }
+    let glb = write(&ch, Write::default()).glb();
+    std::fs::write(dir.join("model.glb"), &glb).unwrap();
+    let model = Model::from_slice(&glb, None, LoadOptions::default()).unwrap();
+    let clip = model.clip("test").unwrap().1;
+    let d = clip.duration();
+    let times: Vec<f32> = (0..=40).map(|k| d * k as f32 / 36.0).collect();
+    let skin = gpu
+        .upload_skin(model.skeleton(), model.skin(), model.mesh())
+        .unwrap();
+    let got = gpu
+        .evaluate_clip(
+            &gpu.upload_clip(clip).unwrap(),
+            &skin,
+            &times,
+            ClipOptions::default(),
+        )
+        .unwrap();
+    let flat: Vec<f32> = got.iter().flat_map(|p| p.to_array()).collect();
+    let json = serde_json::json!({"times": times, "vertices": model.mesh().len(), "positions": flat, "end": clip.end()});
+    std::fs::write(dir.join("expected.json"), serde_json::to_vec(&json).unwrap()).unwrap();
+}
