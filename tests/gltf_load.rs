@@ -372,6 +372,6 @@ fn write_threejs_crosscheck() {
         )
         .unwrap();
     let flat: Vec<f32> = got.iter().flat_map(|p| p.to_array()).collect();
-    let json = serde_json::json!({"times": times, "vertices": model.mesh().len(), "positions": flat, "end": clip.end()});
+    let json = serde_json::json!({"times": times, "vertices": model.mesh().len(), "positions": flat});
     std::fs::write(dir.join("expected.json"), serde_json::to_vec(&json).unwrap()).unwrap();
 }

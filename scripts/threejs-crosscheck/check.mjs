@@ -23,6 +23,8 @@ new GLTFLoader().parse(buffer, '', (gltf) => {
   let worst = 0, extent = 0, count = 0;
   const v = new THREE.Vector3();
   for (let k = 0; k < expected.times.length; k++) {
+    // A finished LoopOnce action stays paused, and setTime would then hold it at 0: reset it.
+    action.reset().play();
     mixer.setTime(expected.times[k]);
     gltf.scene.updateMatrixWorld(true);
     let base = k * expected.vertices;
@@ -30,11 +32,12 @@ new GLTFLoader().parse(buffer, '', (gltf) => {
       m.skeleton.update();
       const pos = m.geometry.attributes.position;
       for (let i = 0; i < pos.count; i++, base++) {
-        // applyBoneTransform gives the skinned vertex in the mesh's bind space, which is the
-        // glTF result when the bind matrix is the identity (GLTFLoader binds before the scene's
-        // world matrices exist), the mesh node's own transform ignored as the spec says.
+        // applyBoneTransform gives the skinned vertex in the mesh's own space (its bind
+        // matrix inverse is the mesh's inverse world matrix in three.js's attached bind mode):
+        // back to world space, it is the glTF result, the mesh node's transform cancelled as
+        // the spec says.
         v.fromBufferAttribute(pos, i);
-        m.applyBoneTransform(i, v);
+        m.applyBoneTransform(i, v).applyMatrix4(m.matrixWorld);
         const e = expected.positions.slice(3 * base, 3 * base + 3);
         worst = Math.max(worst, Math.abs(v.x - e[0]), Math.abs(v.y - e[1]), Math.abs(v.z - e[2]));
         extent = Math.max(extent, Math.abs(e[0]), Math.abs(e[1]), Math.abs(e[2]));
