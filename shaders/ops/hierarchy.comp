@@ -9,7 +9,8 @@
 //
 // INPUT 0 reads matrices (`src`), each checked to be finite and affine (check 0); INPUT 1 reads
 // translation, rotation, scale (`trs`: three vec4, the last lane padding), each checked to be
-// finite with a non-zero rotation (check 1).
+// finite with a non-zero rotation (check 1); INPUT 2 reads affine matrices made on the device
+// (sampled poses), their affine part only and unchecked.
 #extension GL_GOOGLE_include_directive : require
 #include "common.glsl"
 #include "quat.glsl"
@@ -22,7 +23,7 @@ layout(push_constant) uniform Push {
 } pc;
 
 layout(constant_id = 1) const uint SCHEME = 0u;
-layout(constant_id = 2) const uint INPUT = 0u;
+layout(constant_id = 2) const uint INPUT = 0u; // 0 checked matrices, 1 TRS, 2 sampled matrices
 
 layout(std430, set = 0, binding = 1) readonly buffer Parents { uint parents[]; };
 layout(std430, set = 0, binding = 2) readonly buffer Order { uint order[]; };
@@ -34,6 +35,10 @@ const uint NO_PARENT = 0xFFFFFFFFu;
 
 // The local transform of item i, with its check.
 mat4 local_of(uint i) {
+    if (INPUT == 2u) {
+        return mat4(vec4(src[i][0].xyz, 0.0), vec4(src[i][1].xyz, 0.0), vec4(src[i][2].xyz, 0.0),
+                    vec4(src[i][3].xyz, 1.0));
+    }
     if (INPUT == 0u) {
         mat4 m = src[i];
         bool bad = abs(m[0].w) > AFFINE_TOLERANCE || abs(m[1].w) > AFFINE_TOLERANCE
@@ -57,11 +62,19 @@ mat4 local_of(uint i) {
     return mat4(vec4(r[0] * s.x, 0.0), vec4(r[1] * s.y, 0.0), vec4(r[2] * s.z, 0.0), vec4(t.xyz, 1.0));
 }
 
+// The affine part of a model matrix written before: the bottom row is (0, 0, 0, 1) for the
+// products of affine locals, and reading twelve components instead of sixteen matters on CPU
+// devices, where each invocation's read is its own gather.
+mat4 model_of(uint i) {
+    return mat4(vec4(dst[i][0].xyz, 0.0), vec4(dst[i][1].xyz, 0.0), vec4(dst[i][2].xyz, 0.0),
+                vec4(dst[i][3].xyz, 1.0));
+}
+
 // Model matrix of joint j of the pose whose items start at `first`.
 void compose(uint first, uint j) {
     uint p = parents[j];
     mat4 local = local_of(first + j);
-    dst[first + j] = p == NO_PARENT ? local : dst[first + p] * local;
+    dst[first + j] = p == NO_PARENT ? local : model_of(first + p) * local;
 }
 
 void main() {

@@ -41,7 +41,13 @@ void main() {
     }
     uint c = i / pc.joints;
     uint k = i - c * pc.joints;
-    mat4 m = model[c * pc.nodes + joint_nodes[k]] * inverse_bind[k];
+    // The affine parts only (twelve components each: every read is a gather on CPU devices).
+    uint a = c * pc.nodes + joint_nodes[k];
+    mat4 world = mat4(vec4(model[a][0].xyz, 0.0), vec4(model[a][1].xyz, 0.0),
+                      vec4(model[a][2].xyz, 0.0), vec4(model[a][3].xyz, 1.0));
+    mat4 ibm = inverse_bind[k];
+    mat4 m = world * mat4(vec4(ibm[0].xyz, 0.0), vec4(ibm[1].xyz, 0.0), vec4(ibm[2].xyz, 0.0),
+                          vec4(ibm[3].xyz, 1.0));
     if (RIGID != 0u && !rigid(m)) {
         report_bad(0u, i);
     }

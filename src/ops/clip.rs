@@ -18,7 +18,7 @@ use crate::exec::sequence::{Bound, Command, Dispatch, SequenceFault, SequenceSta
 use crate::exec::spec::{check, constant, output, spirv, KernelSpec, Modes};
 use crate::mem::{DeviceBuffer, Placement};
 use crate::ops::forms::Operation;
-use crate::ops::hierarchy::{HierarchyModes, HierarchyParams, Scheme, HIERARCHY};
+use crate::ops::hierarchy::{HierarchyModes, HierarchyParams, Locals, Scheme, HIERARCHY};
 use crate::ops::sample::{SampleModes, SampleParams, SAMPLE};
 use crate::ops::skin::{palette_is_uniform, SkinModes, SkinParams, SKIN};
 use crate::resident::{GpuBuffer, GpuClip, GpuSkin};
@@ -683,7 +683,7 @@ impl Plan {
                     &HIERARCHY,
                     HierarchyModes {
                         scheme: Scheme::Walk,
-                        trs: false,
+                        locals: Locals::Sampled,
                     },
                     &hparams(0, 0),
                     b * n,
@@ -697,7 +697,7 @@ impl Plan {
                         &HIERARCHY,
                         HierarchyModes {
                             scheme: Scheme::Level,
-                            trs: false,
+                            locals: Locals::Sampled,
                         },
                         &hparams(a, e),
                         b * (e - a) as usize,

@@ -62,16 +62,31 @@ pub(crate) enum Scheme {
     Level,
 }
 
+/// What the locals are.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Locals {
+    /// Matrices from the caller, checked.
+    Matrices,
+    /// TRS from the caller, checked.
+    Trs,
+    /// Affine matrices made on the device (sampled poses): read without checks.
+    Sampled,
+}
+
 /// Modes of [`HIERARCHY`].
 pub(crate) struct HierarchyModes {
     pub(crate) scheme: Scheme,
-    /// TRS locals instead of matrices.
-    pub(crate) trs: bool,
+    pub(crate) locals: Locals,
 }
 
 impl Modes for HierarchyModes {
     fn values(&self) -> [u32; 4] {
-        [(self.scheme == Scheme::Level).into(), self.trs.into(), 0, 0]
+        let locals = match self.locals {
+            Locals::Matrices => 0,
+            Locals::Trs => 1,
+            Locals::Sampled => 2,
+        };
+        [(self.scheme == Scheme::Level).into(), locals, 0, 0]
     }
 }
 
@@ -103,7 +118,7 @@ fn walk_launch<'a>(skeleton: &'a Skeleton, trs: bool) -> Launch<'a> {
             })
             .modes(HierarchyModes {
                 scheme: Scheme::Walk,
-                trs,
+                locals: if trs { Locals::Trs } else { Locals::Matrices },
             })
     }
 }
