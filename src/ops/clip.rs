@@ -829,17 +829,26 @@ fn bound_raw(binding: u32, buffer: vk::Buffer, offset: u64, range: u64) -> Bound
 ///
 /// The walk runs one invocation per pose through all its joints in one dispatch; the level
 /// scheme spreads each level's joints over invocations but needs a dispatch (and a barrier)
-/// per level. On lavapipe the walk was faster at every measured shape with at least a few
-/// dozen instances (see `BENCHMARKS.md`); with fewer instances than two workgroups' worth of
-/// invocations it leaves threads idle, and levels win where they are wide.
+/// per level. On lavapipe (the wide variant) the walk was faster at every shape measured, from
+/// 10 to 10,000 poses of 100 joints in 14 levels (0.6 against 0.9 ms at 10 poses, 9.9 against
+/// 15.9 ms at 1,000; see `BENCHMARKS.md`): a dispatch costs about as much as walking a few
+/// hundred joints there, and the walk's loads of a pose stay in one thread's cache. On GPUs
+/// (the lane variant) a walk of few poses leaves most of the device idle, so levels are used
+/// until there are enough poses to fill it.
 fn auto_scheme(gpu: &Gpu, instances: usize, joints: usize, levels: usize) -> Scheme {
-    let lanes = 2 * gpu.pipelines().local_size() as usize;
-    if instances >= lanes || levels <= 1 || joints / levels.max(1) < 2 {
-        Scheme::Walk
-    } else {
+    if gpu.pipelines().variant() == crate::context::options::ShaderVariant::Wide || levels <= 1 {
+        return Scheme::Walk;
+    }
+    let wide_levels = joints / levels.max(1) >= 2;
+    if instances < WALK_MIN_POSES_ON_GPUS && wide_levels {
         Scheme::Level
+    } else {
+        Scheme::Walk
     }
 }
+
+/// Poses from which GPUs walk: enough invocations to occupy a large GPU's lanes.
+const WALK_MIN_POSES_ON_GPUS: usize = 8192;
 
 /// Copies of this batch's results into staging, where device memory is not mapped.
 fn staging_copies(
