@@ -8,7 +8,7 @@ mod common;
 
 use characters::*;
 use common::*;
-use glam::{DMat4, DVec3, Mat4, Vec3};
+use glam::{DMat4, Mat4, Vec3};
 use vkxform::cpu::clip as cc;
 use vkxform::{ClipOptions, Error, Extrapolation, GpuOptions, HierarchyScheme, Interpolation, SkinMethod};
 
@@ -18,21 +18,6 @@ const SHAPE: Shape = Shape {
     scale: true,
     interpolations: ALL,
 };
-
-/// Largest |got - want| relative to each instance's extent.
-fn worst(got: &[Vec3], want: &[DVec3], per: usize) -> f64 {
-    got.chunks(per)
-        .zip(want.chunks(per))
-        .map(|(g, w)| {
-            let extent = w.iter().fold(1e-30f64, |m, p| m.max(p.abs().max_element()));
-            g.iter()
-                .zip(w)
-                .map(|(g, w)| (g.as_dvec3() - *w).abs().max_element())
-                .fold(0.0, f64::max)
-                / extent
-        })
-        .fold(0.0, f64::max)
-}
 
 fn worst_mats(got: &[Mat4], want: &[DMat4], per: usize) -> f64 {
     got.chunks(per)
@@ -75,9 +60,9 @@ fn skinned_positions_normals_and_matrices_match_the_f64_reference() {
                 let want =
                     cc::exact::evaluate_clip(&clip, &skeleton, &skin, &mesh, &times, opts, false).unwrap();
                 let got = gpu.evaluate_clip(&gclip, &gskin, &times, opts).unwrap();
-                let e = worst(&got, &want, mesh.len());
+                let e = worst_of_extent(&got, &want, mesh.len());
                 let glam = cc::evaluate_clip(&clip, &skeleton, &skin, &mesh, &times, opts).unwrap();
-                let eg = worst(&glam, &want, mesh.len());
+                let eg = worst_of_extent(&glam, &want, mesh.len());
                 println!(
                     "{hierarchy:?} {extrapolation:?} u8={u8_indices}: positions {e:.2e} (glam {eg:.2e})"
                 );
@@ -108,7 +93,7 @@ fn skinned_positions_normals_and_matrices_match_the_f64_reference() {
             .unwrap();
         assert_eq!(p, gpu.evaluate_clip(&gclip, &gskin, &times, opts).unwrap());
         let want_n = cc::exact::evaluate_clip(&clip, &skeleton, &skin, &mesh, &times, opts, true).unwrap();
-        let e = worst(&n, &want_n, mesh.len());
+        let e = worst_of_extent(&n, &want_n, mesh.len());
         println!("normals {e:.2e}");
         // Normals are as well conditioned as the blended matrix: here scales of 0.6 to 1.4.
         assert!(e < 1e-5, "normals {e:e}");
@@ -136,7 +121,7 @@ fn every_form_and_dual_quaternions() {
     };
     let want = cc::exact::evaluate_clip(&clip, &skeleton, &skin, &mesh, &times, opts, false).unwrap();
     let got = gpu.evaluate_clip(&gclip, &gskin, &times, opts).unwrap();
-    let e = worst(&got, &want, mesh.len());
+    let e = worst_of_extent(&got, &want, mesh.len());
     println!("dual quaternions: {e:.2e}");
     assert!(e < 1e-6, "{e:e}");
     let mut into = vec![Vec3::ZERO; got.len()];
@@ -174,7 +159,7 @@ fn every_form_and_dual_quaternions() {
         .skin_points(mesh.positions(), mesh.joint_indices(), mesh.weights(), &joints, m)
         .unwrap();
     assert!(
-        worst(
+        worst_of_extent(
             &separate,
             &got.iter().map(|v| v.as_dvec3()).collect::<Vec<_>>(),
             mesh.len()
@@ -256,7 +241,7 @@ fn repeated_frames_allocate_nothing_and_batches_agree() {
         gpu.evaluate_clip_buf(&gclip, &gskin, &times, opts, &mut dst)
             .unwrap();
         let got = dst.read().unwrap();
-        let e = worst(
+        let e = worst_of_extent(
             &got,
             &want.iter().map(|v| v.as_dvec3()).collect::<Vec<_>>(),
             mesh.len(),
@@ -294,7 +279,7 @@ fn each_interpolation_alone_and_the_rest_pose() {
         let gskin = gpu.upload_skin(&skeleton, &skin, &mesh).unwrap();
         let opts = ClipOptions::default();
         let want = cc::exact::evaluate_clip(&clip, &skeleton, &skin, &mesh, &times, opts, false).unwrap();
-        let e = worst(
+        let e = worst_of_extent(
             &gpu.evaluate_clip(&gclip, &gskin, &times, opts).unwrap(),
             &want,
             mesh.len(),

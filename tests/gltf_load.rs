@@ -8,7 +8,7 @@ mod common;
 use characters::gltf::{write, Write, RIGID};
 use characters::*;
 use common::*;
-use glam::{DVec3, Vec3};
+use glam::Vec3;
 use vkxform::cpu::clip as cc;
 use vkxform::gltf::{LoadError, LoadOptions, Model};
 use vkxform::{ClipOptions, Interpolation};
@@ -19,20 +19,6 @@ const SHAPE: Shape = Shape {
     scale: true,
     interpolations: ALL,
 };
-
-fn worst(got: &[Vec3], want: &[DVec3], per: usize) -> f64 {
-    got.chunks(per)
-        .zip(want.chunks(per))
-        .map(|(g, w)| {
-            let extent = w.iter().fold(1e-30f64, |m, p| m.max(p.abs().max_element()));
-            g.iter()
-                .zip(w)
-                .map(|(g, w)| (g.as_dvec3() - *w).abs().max_element())
-                .fold(0.0, f64::max)
-                / extent
-        })
-        .fold(0.0, f64::max)
-}
 
 /// Skins the loaded model on the device and compares with the f64 reference of the character
 /// it was written from (whose node numbering, skeleton and clip the loader had to recover).
@@ -68,7 +54,7 @@ fn check_against_character(model: &Model, ch: &Character) {
         .flat_map(|c| skinned.iter().map(move |i| (c, *i)))
         .map(|(c, i)| got[c * mesh.len() + i])
         .collect();
-    let e = worst(&got_skinned, &want, v);
+    let e = worst_of_extent(&got_skinned, &want, v);
     println!("loaded model against the character's f64 reference: {e:.2e}");
     assert!(e < 1e-6, "{e:e}");
 }

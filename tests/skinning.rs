@@ -4,7 +4,7 @@
 mod common;
 
 use common::*;
-use glam::{DMat3, DVec3, DVec4, Mat4, Vec3, Vec4};
+use glam::{DMat3, DVec4, Mat4, Vec3, Vec4};
 use rand::Rng;
 use vkxform::cpu::skin as cs;
 use vkxform::{Error, GpuOptions, JointIndices, SkinMethod, SkinOptions};
@@ -59,22 +59,6 @@ fn joint_matrices(seed: u64, n: usize, rigid: bool) -> Vec<Mat4> {
         .collect()
 }
 
-/// Largest |got - want| relative to the extent of each instance's reference (largest
-/// coordinate magnitude).
-fn worst(got: &[Vec3], want: &[DVec3], vertices: usize) -> f64 {
-    got.chunks(vertices)
-        .zip(want.chunks(vertices))
-        .map(|(g, w)| {
-            let extent = w.iter().fold(1e-30f64, |m, p| m.max(p.abs().max_element()));
-            g.iter()
-                .zip(w)
-                .map(|(g, w)| (g.as_dvec3() - *w).abs().max_element())
-                .fold(0.0, f64::max)
-                / extent
-        })
-        .fold(0.0, f64::max)
-}
-
 /// Condition number (Frobenius) of the blended 3x3 of one vertex, in f64.
 fn condition(m: &[Mat4], idx: [u16; 4], w: Vec4) -> f64 {
     let w = w.as_dvec4();
@@ -105,9 +89,9 @@ fn linear_and_dual_quaternion_match_the_f64_reference() {
         for idx in [JointIndices::U16(&idx16), JointIndices::U8(&idx8)] {
             let want = cs::exact::skin(&p, idx, &w, &m, opts, false).unwrap();
             let got = gpu.skin_points(&p, idx, &w, &m, opts).unwrap();
-            let e = worst(&got, &want, v);
+            let e = worst_of_extent(&got, &want, v);
             let glam = cs::skin_points(&p, idx, &w, &m, opts).unwrap();
-            let eg = worst(&glam, &want, v);
+            let eg = worst_of_extent(&glam, &want, v);
             println!("{method:?} positions: {e:.2e} relative to the extent (glam {eg:.2e})");
             assert!(e < 1e-6 && eg < 1e-6, "{method:?}: {e:e}, glam {eg:e}");
             assert_eq!(glam, cs::par::skin_points(&p, idx, &w, &m, opts).unwrap());
@@ -215,7 +199,7 @@ fn several_chunks_give_the_same_result() {
         return;
     };
     let got = gpu.skin_points(&p, (&idx).into(), &w, &m, opts).unwrap();
-    let e = worst(&got, &want.iter().map(|v| v.as_dvec3()).collect::<Vec<_>>(), v);
+    let e = worst_of_extent(&got, &want.iter().map(|v| v.as_dvec3()).collect::<Vec<_>>(), v);
     assert!(e < 1e-6, "{e:e}");
     assert_no_validation_errors(&gpu);
 }

@@ -148,6 +148,38 @@ pub(crate) fn check_vertex(idx: [u16; 4], w: Vec4, joints: usize, v: usize) -> R
     Ok(())
 }
 
+/// Checks that a skin's joints lie in `skeleton` (named `skin`, the skin joint) and, with a
+/// mesh, that its influences index the skin's joints.
+pub(crate) fn check_character(skeleton: &Skeleton, skin: &Skin, mesh: Option<&SkinnedMesh>) -> Result<()> {
+    if let Some(k) = skin.joints().iter().position(|j| *j as usize >= skeleton.len()) {
+        return Err(Error::invalid(
+            "skin",
+            Some(k),
+            format!(
+                "joint {} is past the skeleton's {} joints",
+                skin.joints()[k],
+                skeleton.len()
+            ),
+        ));
+    }
+    if let Some(mesh) = mesh {
+        check_influences(mesh.joint_indices(), mesh.weights(), skin.len())?;
+    }
+    Ok(())
+}
+
+/// Checks that a clip animates the joints of a skeleton of `joints` joints (named `clip`).
+pub(crate) fn check_clip_joints(clip_joints: usize, joints: usize) -> Result<()> {
+    if clip_joints != joints {
+        return Err(Error::invalid(
+            "clip",
+            None,
+            format!("animates {clip_joints} joints but the skin's skeleton has {joints}"),
+        ));
+    }
+    Ok(())
+}
+
 /// Checks that `m` is a rotation times a positive uniform scale with a translation, as
 /// dual-quaternion skinning needs; `argument` and `index` name it in the error.
 pub(crate) fn check_rigid(m: &Mat4, argument: &str, index: Option<usize>) -> Result<()> {

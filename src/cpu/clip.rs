@@ -3,7 +3,7 @@
 //! skinning matrices and skinning, with the same errors, on one thread, on all cores
 //! ([`par`]), and in f64 from the same f32 keys ([`exact`]).
 
-use crate::anim::skin::{check_influences, check_rigid};
+use crate::anim::skin::{check_character, check_clip_joints, check_rigid};
 use crate::anim::{Clip, Skeleton, Skin, SkinMethod, SkinnedMesh};
 use crate::clip::{map_times, ClipOptions};
 use crate::cpu::hierarchy::{compose_f64, compose_poses, par::compose_all};
@@ -16,37 +16,13 @@ use rayon::prelude::*;
 
 /// Checks of every form, in the device's order; the times on the clip's time line.
 fn checked_times(clip: &Clip, skeleton: &Skeleton, times: &[f32], opts: ClipOptions) -> Result<Vec<f32>> {
-    if clip.joints() != skeleton.len() {
-        return Err(Error::invalid(
-            "clip",
-            None,
-            format!(
-                "animates {} joints but the skin's skeleton has {}",
-                clip.joints(),
-                skeleton.len()
-            ),
-        ));
-    }
+    check_clip_joints(clip.joints(), skeleton.len())?;
     check_sample_times("times", times)?;
     Ok(map_times(times, clip.start(), clip.end(), opts.extrapolation))
 }
 
 fn checked_skin(skeleton: &Skeleton, skin: &Skin, mesh: Option<&SkinnedMesh>) -> Result<()> {
-    if let Some(k) = skin.joints().iter().position(|j| *j as usize >= skeleton.len()) {
-        return Err(Error::invalid(
-            "skin",
-            Some(k),
-            format!(
-                "joint {} is past the skeleton's {} joints",
-                skin.joints()[k],
-                skeleton.len()
-            ),
-        ));
-    }
-    if let Some(mesh) = mesh {
-        check_influences(mesh.joint_indices(), mesh.weights(), skin.len())?;
-    }
-    Ok(())
+    check_character(skeleton, skin, mesh)
 }
 
 /// The local T * R * S of joint `j` at (mapped) time `t`.

@@ -133,24 +133,82 @@ fn checked(
     Ok(joints)
 }
 
-/// Skins `data` (positions, or normals with `normal`) into `out`, on one thread.
-#[allow(clippy::too_many_arguments)]
-fn skin_into(
-    data: &[Vec3],
-    joint_indices: JointIndices<'_>,
-    weights: &[Vec4],
-    joint_matrices: &[Mat4],
-    joints: usize,
+/// The inputs of one skinning call.
+#[derive(Clone, Copy)]
+struct Inputs<'a> {
+    /// Positions or normals, and the argument name they came as.
+    data: (&'static str, &'a [Vec3]),
+    joint_indices: JointIndices<'a>,
+    weights: &'a [Vec4],
+    joint_matrices: &'a [Mat4],
     opts: SkinOptions,
-    normal: bool,
-    out: &mut [Vec3],
-) {
+}
+
+/// Checks `x` and skins it into `out` (`instances * vertices` long), on one thread or in
+/// parallel blocks of 4,096 vertices; the same results either way.
+fn skin_into(x: Inputs<'_>, normal: bool, parallel: bool, out: &mut [Vec3]) -> Result<()> {
+    let (name, data) = x.data;
+    let joints = checked(name, data, x.joint_indices, x.weights, x.joint_matrices, x.opts)?;
+    check_len(
+        "out",
+        out.len(),
+        "instances x vertices",
+        data.len() * x.opts.instances,
+    )?;
     let n = data.len();
-    for (c, out) in out.chunks_mut(n.max(1)).enumerate() {
-        let m = &joint_matrices[c * joints..(c + 1) * joints];
-        for (v, o) in out.iter_mut().enumerate() {
-            *o = skin_one(m, joint_indices.get(v), weights[v], data[v], opts.method, normal);
+    if n == 0 {
+        return Ok(());
+    }
+    let one = |c: usize, v: usize| {
+        let m = &x.joint_matrices[c * joints..(c + 1) * joints];
+        skin_one(
+            m,
+            x.joint_indices.get(v),
+            x.weights[v],
+            data[v],
+            x.opts.method,
+            normal,
+        )
+    };
+    const BLOCK: usize = 4096;
+    if parallel {
+        out.par_chunks_mut(n).enumerate().for_each(|(c, out)| {
+            out.par_chunks_mut(BLOCK).enumerate().for_each(|(b, block)| {
+                for (k, o) in block.iter_mut().enumerate() {
+                    *o = one(c, b * BLOCK + k);
+                }
+            });
+        });
+    } else {
+        for (c, out) in out.chunks_mut(n).enumerate() {
+            for (v, o) in out.iter_mut().enumerate() {
+                *o = one(c, v);
+            }
         }
+    }
+    Ok(())
+}
+
+/// [`skin_into`] into a new vector.
+fn skinned(x: Inputs<'_>, normal: bool, parallel: bool) -> Result<Vec<Vec3>> {
+    let mut out = vec![Vec3::ZERO; x.data.1.len() * x.opts.instances];
+    skin_into(x, normal, parallel, &mut out)?;
+    Ok(out)
+}
+
+fn positions<'a>(
+    bind_positions: &'a [Vec3],
+    joint_indices: JointIndices<'a>,
+    weights: &'a [Vec4],
+    joint_matrices: &'a [Mat4],
+    opts: SkinOptions,
+) -> Inputs<'a> {
+    Inputs {
+        data: ("bind_positions", bind_positions),
+        joint_indices,
+        weights,
+        joint_matrices,
+        opts,
     }
 }
 
@@ -162,16 +220,11 @@ pub fn skin_points(
     joint_matrices: &[Mat4],
     opts: SkinOptions,
 ) -> Result<Vec<Vec3>> {
-    let mut out = vec![Vec3::ZERO; bind_positions.len() * opts.instances];
-    skin_points_into(
-        bind_positions,
-        joint_indices,
-        weights,
-        joint_matrices,
-        opts,
-        &mut out,
-    )?;
-    Ok(out)
+    skinned(
+        positions(bind_positions, joint_indices, weights, joint_matrices, opts),
+        false,
+        false,
+    )
 }
 
 /// [`skin_points`] into `out` (`instances * vertices` long).
@@ -183,31 +236,8 @@ pub fn skin_points_into(
     opts: SkinOptions,
     out: &mut [Vec3],
 ) -> Result<()> {
-    let joints = checked(
-        "bind_positions",
-        bind_positions,
-        joint_indices,
-        weights,
-        joint_matrices,
-        opts,
-    )?;
-    check_len(
-        "out",
-        out.len(),
-        "instances x vertices",
-        bind_positions.len() * opts.instances,
-    )?;
-    skin_into(
-        bind_positions,
-        joint_indices,
-        weights,
-        joint_matrices,
-        joints,
-        opts,
-        false,
-        out,
-    );
-    Ok(())
+    let x = positions(bind_positions, joint_indices, weights, joint_matrices, opts);
+    skin_into(x, false, false, out)
 }
 
 /// Skinned normals, glam on one thread.
@@ -218,26 +248,11 @@ pub fn skin_normals(
     joint_matrices: &[Mat4],
     opts: SkinOptions,
 ) -> Result<Vec<Vec3>> {
-    let joints = checked(
-        "bind_normals",
-        bind_normals,
-        joint_indices,
-        weights,
-        joint_matrices,
-        opts,
-    )?;
-    let mut out = vec![Vec3::ZERO; bind_normals.len() * opts.instances];
-    skin_into(
-        bind_normals,
-        joint_indices,
-        weights,
-        joint_matrices,
-        joints,
-        opts,
-        true,
-        &mut out,
-    );
-    Ok(out)
+    let x = Inputs {
+        data: ("bind_normals", bind_normals),
+        ..positions(bind_normals, joint_indices, weights, joint_matrices, opts)
+    };
+    skinned(x, true, false)
 }
 
 /// The same on all cores (rayon, blocks of vertices); identical results.
@@ -252,16 +267,11 @@ pub mod par {
         joint_matrices: &[Mat4],
         opts: SkinOptions,
     ) -> Result<Vec<Vec3>> {
-        let mut out = vec![Vec3::ZERO; bind_positions.len() * opts.instances];
-        skin_points_into(
-            bind_positions,
-            joint_indices,
-            weights,
-            joint_matrices,
-            opts,
-            &mut out,
-        )?;
-        Ok(out)
+        skinned(
+            positions(bind_positions, joint_indices, weights, joint_matrices, opts),
+            false,
+            true,
+        )
     }
 
     /// [`super::skin_points_into`] on all cores.
@@ -273,59 +283,8 @@ pub mod par {
         opts: SkinOptions,
         out: &mut [Vec3],
     ) -> Result<()> {
-        let joints = checked(
-            "bind_positions",
-            bind_positions,
-            joint_indices,
-            weights,
-            joint_matrices,
-            opts,
-        )?;
-        check_len(
-            "out",
-            out.len(),
-            "instances x vertices",
-            bind_positions.len() * opts.instances,
-        )?;
-        par_skin(
-            bind_positions,
-            joint_indices,
-            weights,
-            joint_matrices,
-            joints,
-            opts,
-            false,
-            out,
-        );
-        Ok(())
-    }
-
-    /// Skins in parallel blocks of 4,096 vertices.
-    #[allow(clippy::too_many_arguments)]
-    pub(crate) fn par_skin(
-        data: &[Vec3],
-        joint_indices: JointIndices<'_>,
-        weights: &[Vec4],
-        joint_matrices: &[Mat4],
-        joints: usize,
-        opts: SkinOptions,
-        normal: bool,
-        out: &mut [Vec3],
-    ) {
-        let n = data.len();
-        if n == 0 {
-            return;
-        }
-        const BLOCK: usize = 4096;
-        out.par_chunks_mut(n).enumerate().for_each(|(c, out)| {
-            let m = &joint_matrices[c * joints..(c + 1) * joints];
-            out.par_chunks_mut(BLOCK).enumerate().for_each(|(b, block)| {
-                for (k, o) in block.iter_mut().enumerate() {
-                    let v = b * BLOCK + k;
-                    *o = skin_one(m, joint_indices.get(v), weights[v], data[v], opts.method, normal);
-                }
-            });
-        });
+        let x = positions(bind_positions, joint_indices, weights, joint_matrices, opts);
+        skin_into(x, false, true, out)
     }
 }
 

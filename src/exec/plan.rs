@@ -72,7 +72,8 @@ pub(crate) struct Plan {
     pub(crate) constant_bytes: u64,
 }
 
-fn gcd(a: u64, b: u64) -> u64 {
+/// Greatest common divisor (1 for `a = b = 0`).
+pub(crate) fn gcd(a: u64, b: u64) -> u64 {
     if b == 0 {
         a.max(1)
     } else {
@@ -80,7 +81,8 @@ fn gcd(a: u64, b: u64) -> u64 {
     }
 }
 
-fn lcm(a: u64, b: u64) -> u64 {
+/// Least common multiple.
+pub(crate) fn lcm(a: u64, b: u64) -> u64 {
     a / gcd(a, b) * b
 }
 

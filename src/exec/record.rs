@@ -29,6 +29,51 @@ pub(crate) unsafe fn barrier(
     unsafe { d.cmd_pipeline_barrier(cmd, src.0, dst.0, vk::DependencyFlags::empty(), &mb, &[], &[]) };
 }
 
+/// Records dispatches of the bound pipeline for `units` invocations, split where they need more
+/// workgroups than one dispatch allows: each part gets its first invocation as `base` in the
+/// push constants (`push` holds the rest), with a barrier between parts, since a kernel may
+/// read what an earlier item of the same call wrote.
+///
+/// # Safety
+/// `cmd` must be recording with a compute pipeline and its descriptor set bound.
+pub(crate) unsafe fn dispatch_units(
+    gpu: &Gpu,
+    cmd: vk::CommandBuffer,
+    push: &mut [u8; PUSH_BYTES],
+    units: usize,
+) {
+    use vk::AccessFlags as A;
+    use vk::PipelineStageFlags as S;
+    let d = gpu.device();
+    let local = gpu.pipelines().local_size() as usize;
+    let per_dispatch = gpu.limits().max_groups as usize * local;
+    let mut base = 0;
+    while base < units {
+        // SAFETY: as the caller vouched.
+        unsafe {
+            if base > 0 {
+                barrier(
+                    d,
+                    cmd,
+                    (S::COMPUTE_SHADER, A::SHADER_WRITE),
+                    (S::COMPUTE_SHADER, A::SHADER_READ | A::SHADER_WRITE),
+                );
+            }
+            let this = (units - base).min(per_dispatch);
+            push[0..4].copy_from_slice(&(base as u32).to_ne_bytes());
+            d.cmd_push_constants(
+                cmd,
+                gpu.pipelines().layout(),
+                vk::ShaderStageFlags::COMPUTE,
+                0,
+                push,
+            );
+            d.cmd_dispatch(cmd, this.div_ceil(local) as u32, 1, 1);
+            base += this;
+        }
+    }
+}
+
 /// Points every binding of the slot's descriptor set at this chunk's data: streams in the slot
 /// or in place, constants, and the status buffer for bindings the call leaves out.
 fn write_descriptors(
@@ -190,9 +235,7 @@ pub(crate) fn record_chunk(
             &[slot.set],
             &[],
         );
-        let local = gpu.pipelines().local_size() as usize;
         let units = padded / unit;
-        let per_dispatch = gpu.limits().max_groups as usize * local;
         let mut push = [0u8; PUSH_BYTES];
         push[4..8].copy_from_slice(&(len as u32).to_ne_bytes());
         let params = call.params.bytes();
@@ -200,28 +243,7 @@ pub(crate) fn record_chunk(
         if let Some(hook) = call.per_chunk {
             hook(start, &mut push[PUSH_HEADER_BYTES..]);
         }
-        let mut base = 0;
-        while base < units {
-            if base > 0 {
-                barrier(
-                    d,
-                    cmd,
-                    (S::COMPUTE_SHADER, A::SHADER_WRITE),
-                    (S::COMPUTE_SHADER, A::SHADER_READ | A::SHADER_WRITE),
-                );
-            }
-            let this = (units - base).min(per_dispatch);
-            push[0..4].copy_from_slice(&(base as u32).to_ne_bytes());
-            d.cmd_push_constants(
-                cmd,
-                gpu.pipelines().layout(),
-                vk::ShaderStageFlags::COMPUTE,
-                0,
-                &push,
-            );
-            d.cmd_dispatch(cmd, this.div_ceil(local) as u32, 1, 1);
-            base += this;
-        }
+        dispatch_units(gpu, cmd, &mut push, units);
         let host_outputs: Vec<u32> = call
             .outputs
             .iter()

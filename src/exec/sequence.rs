@@ -14,7 +14,7 @@ use crate::context::Gpu;
 use crate::error::{Error, Result, VkContext};
 use crate::exec::call::Params;
 use crate::exec::pipelines::{PUSH_BYTES, PUSH_HEADER_BYTES};
-use crate::exec::record::barrier;
+use crate::exec::record::{barrier, dispatch_units};
 use crate::exec::spec::{KernelSpec, Modes, MAX_CHECKS, MAX_UNIFORMS, UNIFORM_BASE};
 use crate::mem::retire::{Retired, Retiree};
 use crate::mem::{DeviceBuffer, Placement};
@@ -420,8 +420,6 @@ impl Gpu {
             self.pipelines().items_per_invocation(x.kernel) as usize
         };
         let units = x.items.div_ceil(unit);
-        let local = self.pipelines().local_size() as usize;
-        let per_dispatch = self.limits().max_groups as usize * local;
         let mut push = [0u8; PUSH_BYTES];
         push[4..8].copy_from_slice(&(x.items as u32).to_ne_bytes());
         let params = x.params.bytes();
@@ -437,20 +435,7 @@ impl Gpu {
                 &[set],
                 &[],
             );
-            let mut base = 0;
-            while base < units {
-                let this = (units - base).min(per_dispatch);
-                push[0..4].copy_from_slice(&(base as u32).to_ne_bytes());
-                d.cmd_push_constants(
-                    cmd,
-                    self.pipelines().layout(),
-                    vk::ShaderStageFlags::COMPUTE,
-                    0,
-                    &push,
-                );
-                d.cmd_dispatch(cmd, this.div_ceil(local) as u32, 1, 1);
-                base += this;
-            }
+            dispatch_units(self, cmd, &mut push, units);
         }
         Ok(())
     }

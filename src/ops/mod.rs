@@ -7,6 +7,8 @@
 
 pub mod affine;
 pub mod clip;
+pub(crate) mod clip_plan;
+pub(crate) mod clip_sequence;
 pub(crate) mod forms;
 pub mod hierarchy;
 pub mod interpolate;

@@ -1,11 +1,11 @@
 //! What clip evaluation keeps on the device between frames: a clip's tracks ([`GpuClip`]) and a
 //! skeleton with its skin and mesh ([`GpuSkin`]), uploaded once.
 
-use crate::anim::skin::check_influences;
+use crate::anim::skin::check_character;
 use crate::anim::{Clip, JointIndices, Skeleton, Skin, SkinnedMesh};
 use crate::context::Gpu;
-use crate::error::{Error, Result};
-use crate::ops::clip::ClipScratch;
+use crate::error::Result;
+use crate::ops::clip_sequence::ClipScratch;
 use crate::ops::sample::interpolation_code;
 use crate::resident::{GpuBuffer, GpuTracks};
 use crate::tracks::Interpolation;
@@ -100,18 +100,7 @@ impl Gpu {
     /// influences are checked against the skin's joints (errors as [`SkinnedMesh::new`]), and
     /// the skin's joints against the skeleton (`skin`).
     pub fn upload_skin(&self, skeleton: &Skeleton, skin: &Skin, mesh: &SkinnedMesh) -> Result<GpuSkin<'_>> {
-        if let Some(k) = skin.joints().iter().position(|j| *j as usize >= skeleton.len()) {
-            return Err(Error::invalid(
-                "skin",
-                Some(k),
-                format!(
-                    "joint {} is past the skeleton's {} joints",
-                    skin.joints()[k],
-                    skeleton.len()
-                ),
-            ));
-        }
-        check_influences(mesh.joint_indices(), mesh.weights(), skin.len())?;
+        check_character(skeleton, skin, Some(mesh))?;
         let words: Vec<u32> = match mesh.joint_indices() {
             JointIndices::U8(v) => v.iter().map(|i| u32::from_le_bytes(*i)).collect(),
             JointIndices::U16(v) => v

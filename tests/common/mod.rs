@@ -125,3 +125,21 @@ pub fn assert_within(what: &str, i: usize, got: Vec3, want: glam::DVec3, bound: 
         "{what}[{i}]: got {got}, want {want}, |diff| {diff} exceeds allowed {b}"
     );
 }
+
+/// Largest |got - want| of each group of `per` points, relative to the group's extent (its
+/// largest coordinate magnitude): how skinned positions are measured against the f64
+/// references.
+pub fn worst_of_extent(got: &[Vec3], want: &[glam::DVec3], per: usize) -> f64 {
+    assert_eq!(got.len(), want.len());
+    got.chunks(per.max(1))
+        .zip(want.chunks(per.max(1)))
+        .map(|(g, w)| {
+            let extent = w.iter().fold(1e-30f64, |m, p| m.max(p.abs().max_element()));
+            g.iter()
+                .zip(w)
+                .map(|(g, w)| (g.as_dvec3() - *w).abs().max_element())
+                .fold(0.0, f64::max)
+                / extent
+        })
+        .fold(0.0, f64::max)
+}
