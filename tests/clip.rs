@@ -302,3 +302,43 @@ fn each_interpolation_alone_and_the_rest_pose() {
         assert!(g.abs_diff_eq(*p, 2e-5 * p.length().max(1.0)), "{g} vs {p}");
     }
 }
+
+/// A frame whose wait runs past the timeout is `Error::Timeout`, leaves `out` as it was, and
+/// its working memory waits in the retirement list; the next frame and dropping everything work.
+#[test]
+fn a_timed_out_frame_is_an_error_and_nothing_is_freed_early() {
+    let Some(gpu) = gpu_with(GpuOptions {
+        timeout: std::time::Duration::from_nanos(1),
+        ..test_options()
+    }) else {
+        return;
+    };
+    let ch = character(
+        13,
+        Shape {
+            vertices: 20_000,
+            ..SHAPE
+        },
+    );
+    let (skeleton, skin, clip, mesh) = (ch.skeleton(), ch.skin(), ch.clip(), ch.mesh(false));
+    let gclip = gpu.upload_clip(&clip).unwrap();
+    let gskin = gpu.upload_skin(&skeleton, &skin, &mesh).unwrap();
+    let times = ch.times(14, 50);
+    let mut out = vec![Vec3::splat(7.0); times.len() * mesh.len()];
+    let mut timeouts = 0;
+    for _ in 0..2 {
+        match gpu.evaluate_clip_into(&gclip, &gskin, &times, ClipOptions::default(), &mut out) {
+            Err(Error::Timeout { .. }) => {
+                assert!(out.iter().all(|v| *v == Vec3::splat(7.0)));
+                timeouts += 1;
+            }
+            Ok(()) => out.fill(Vec3::splat(7.0)),
+            Err(other) => panic!("{other}"),
+        }
+    }
+    // A million skinned vertices take far longer than a nanosecond.
+    assert!(timeouts > 0);
+    drop(gskin);
+    drop(gclip);
+    drop(gpu);
+}

@@ -95,13 +95,19 @@ impl ClipScratch<'_> {
 
 impl Drop for ClipScratch<'_> {
     fn drop(&mut self) {
+        let buffers = self.buffers();
+        let state = self.state.take();
+        if buffers.is_empty() && state.is_none() {
+            // Retired after a timeout: the retirement list frees it all.
+            return;
+        }
         // Every run waited for its work, except one that timed out (then the scratch was
         // retired instead); other timed-out work may still run on buffers bound next to ours.
         self.gpu.settle_after_timeout();
-        if let Some(s) = self.state.take() {
+        if let Some(s) = state {
             s.destroy(self.gpu);
         }
-        for b in self.buffers() {
+        for b in buffers {
             self.gpu.free_buffer(b);
         }
     }
