@@ -36,6 +36,10 @@
 //!   Unreal, ROS...) and handedness; [`basis`]: change of basis between child and parent.
 //! - [`local_origin`]: f64 points (UTM-sized coordinates) through the f32 device without
 //!   losing millimetres.
+//! - [`anim`], [`hierarchy`], [`skin`] and [`clip`]: skeletons, local joint transforms to
+//!   model space, skinning (linear and dual-quaternion) of many instances at once, and the
+//!   fused evaluation of animation clips into skinned vertices ([`GpuClip`], [`GpuSkin`]).
+//! - [`gltf`] (feature `gltf`): characters from glTF files, for the above.
 //! - [`GpuBuffer`]: data that stays on the device; every operation has a `_buf` form.
 //!   [`GpuTracks`] keeps keyframe tracks on the device between samplings.
 //! - [`cpu`]: the same operations with glam (one thread and rayon), f64 references and bounds.
@@ -54,12 +58,15 @@
 
 #![warn(missing_docs)]
 
+pub mod anim;
 pub mod axes;
 pub mod basis;
 mod context;
 pub mod cpu;
 mod error;
 mod exec;
+#[cfg(feature = "gltf")]
+pub mod gltf;
 #[cfg(feature = "io")]
 pub mod io;
 mod mem;
@@ -68,6 +75,10 @@ mod resident;
 pub mod row_vector;
 pub mod tracks;
 
+pub use anim::{
+    Channel, ChannelData, Clip, JointIndices, JointStorage, Skeleton, Skin, SkinMethod, SkinOptions,
+    SkinnedMesh, Trs,
+};
 pub use axes::{Axes, AxisChange, Handedness};
 pub use context::{
     access_rule, choose_device, enumerate_devices, parse_size, AccessPath, Choice, CpuBelow, DeviceInfo,
@@ -77,11 +88,13 @@ pub use context::{
 };
 pub use error::{Error, Result, INSTALL_HINT};
 pub use ops::affine::AFFINE_TOLERANCE;
+pub use ops::clip::{ClipOptions, HierarchyScheme};
 pub use ops::local_origin::{LocalOrigin, LocalOriginTransform};
 pub use ops::{
-    affine, coords, interpolate, layouts, local_origin, quat, sample, vectors, Operation, OPERATIONS,
+    affine, clip, coords, hierarchy, interpolate, layouts, local_origin, quat, sample, skin, vectors,
+    Operation, OPERATIONS,
 };
-pub use resident::{GpuBuffer, GpuTracks};
+pub use resident::{GpuBuffer, GpuClip, GpuSkin, GpuTracks};
 pub use tracks::{
     Extrapolation, Interpolation, RotationTracks, SampleOptions, Tracks, TransformTracks, Vec3Tracks,
 };

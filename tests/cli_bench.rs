@@ -26,10 +26,14 @@ const PATHS: [&str; 7] = [
 ];
 
 /// A copy between device buffers has no plain or `_into` form and nothing to allocate; the
-/// round trip of `submit` moves nothing.
+/// round trip of `submit` moves nothing; the character scenarios time the plain and resident
+/// forms (and `clip_joints` both hierarchy schemes too).
 fn paths(op: &str) -> Vec<&'static str> {
+    const CHARACTER: [&str; 5] = ["gpu_plain", "gpu_resident", "glam_1t", "glam_rayon", "memcpy"];
     match op {
         "submit" => vec!["gpu_resident"],
+        "skin" | "hierarchy" | "clip" => CHARACTER.to_vec(),
+        "clip_joints" => CHARACTER.into_iter().chain(["gpu_walk", "gpu_level"]).collect(),
         "copy" => PATHS
             .into_iter()
             .filter(|p| !["gpu_plain", "gpu_into", "glam_1t_alloc"].contains(p))
@@ -76,6 +80,11 @@ fn json_has_every_op_and_path_with_errors_within_bounds() {
         ("spherical", [1000, 2003]),
         ("copy", [1000, 2003]),
         ("submit", [1000, 2003]),
+        ("skin", [1000, 2003]),
+        // Whole poses of 100 joints, or 100 characters.
+        ("hierarchy", [1000, 2000]),
+        ("clip", [1000, 2000]),
+        ("clip_joints", [1000, 2000]),
     ] {
         for n in sizes {
             for path in paths(op) {

@@ -120,6 +120,11 @@ vec4 quat_nlerp_arc(vec4 a, vec4 b, float t, bool any_t) {
     return blend_unit(a, b - a, 1.0, t, any_t);
 }
 
+// q / |q| for a q of moderate length (a spline's value near unit length).
+vec4 normalize4(vec4 q) {
+    return q * inversesqrt(dot(q, q));
+}
+
 // SLERP and NLERP of track keys, whose hemispheres were fixed when the tracks were built, at a
 // local parameter t in [0, 1).
 vec4 quat_slerp(vec4 a, vec4 b, float t) {

@@ -104,11 +104,14 @@ pub mod bound {
 }
 
 pub mod axes;
+pub mod clip;
 pub mod coords;
+pub mod hierarchy;
 pub mod layouts;
 pub mod local_origin;
 pub mod quat;
 pub mod sample;
+pub mod skin;
 pub mod slerp;
 pub mod trig;
 pub mod vectors;

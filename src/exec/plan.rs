@@ -6,6 +6,7 @@ use crate::context::Gpu;
 use crate::error::{Error, Result};
 use crate::exec::call::{Call, ConstantData};
 use crate::exec::slots::{Slot, STATUS_BYTES};
+use crate::exec::spec::UNIFORM_BASE;
 use crate::mem::align_up;
 use ash::vk;
 
@@ -71,7 +72,8 @@ pub(crate) struct Plan {
     pub(crate) constant_bytes: u64,
 }
 
-fn gcd(a: u64, b: u64) -> u64 {
+/// Greatest common divisor (1 for `a = b = 0`).
+pub(crate) fn gcd(a: u64, b: u64) -> u64 {
     if b == 0 {
         a.max(1)
     } else {
@@ -79,7 +81,8 @@ fn gcd(a: u64, b: u64) -> u64 {
     }
 }
 
-fn lcm(a: u64, b: u64) -> u64 {
+/// Least common multiple.
+pub(crate) fn lcm(a: u64, b: u64) -> u64 {
     a / gcd(a, b) * b
 }
 
@@ -143,11 +146,24 @@ impl Gpu {
         let nbind = call.max_binding() as usize;
         // The tables are the kernels' own; a call outside its kernel's table is a defect.
         debug_assert!(
-            nbind <= call.kernel.bindings.len(),
-            "`{}`: binding {nbind} is outside the kernel's table",
+            call.streams()
+                .map(|s| s.0)
+                .chain(call.constants.iter().map(|c| c.binding))
+                .all(|b| call.kernel.binding_spec(b).is_some()),
+            "`{}`: a binding is outside the kernel's table",
             call.kernel.name
         );
         for c in &call.constants {
+            if c.binding >= UNIFORM_BASE && c.len() > limits.max_uniform_bytes {
+                return Err(Error::Unsupported {
+                    what: format!(
+                        "`{}`: {} bytes of uniform data exceed the device's maxUniformBufferRange of {} bytes",
+                        call.kernel.name,
+                        c.len(),
+                        limits.max_uniform_bytes
+                    ),
+                });
+            }
             if c.len() > limits.max_binding_bytes {
                 return Err(Error::Unsupported {
                     what: format!(
@@ -171,7 +187,7 @@ impl Gpu {
         }
         // Resident buffers are bound at `chunk start * stride`, which must be a multiple of
         // minStorageBufferOffsetAlignment: make chunks a multiple of the items that takes.
-        let mut unit = u64::from(self.pipelines().items_per_invocation(call.kernel));
+        let mut unit = u64::from(call.unit(self));
         let mut host_strides = strides.clone();
         for (b, stride, resident) in call.streams() {
             if resident.is_some() {

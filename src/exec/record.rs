@@ -9,6 +9,7 @@ use crate::exec::constants::Uploaded;
 use crate::exec::pipelines::{PUSH_BYTES, PUSH_HEADER_BYTES};
 use crate::exec::plan::ChunkLayout;
 use crate::exec::slots::Slot;
+use crate::exec::spec::{MAX_UNIFORMS, UNIFORM_BASE};
 use ash::vk;
 
 /// A global memory barrier between two (stage, access) scopes.
@@ -28,6 +29,51 @@ pub(crate) unsafe fn barrier(
     unsafe { d.cmd_pipeline_barrier(cmd, src.0, dst.0, vk::DependencyFlags::empty(), &mb, &[], &[]) };
 }
 
+/// Records dispatches of the bound pipeline for `units` invocations, split where they need more
+/// workgroups than one dispatch allows: each part gets its first invocation as `base` in the
+/// push constants (`push` holds the rest), with a barrier between parts, since a kernel may
+/// read what an earlier item of the same call wrote.
+///
+/// # Safety
+/// `cmd` must be recording with a compute pipeline and its descriptor set bound.
+pub(crate) unsafe fn dispatch_units(
+    gpu: &Gpu,
+    cmd: vk::CommandBuffer,
+    push: &mut [u8; PUSH_BYTES],
+    units: usize,
+) {
+    use vk::AccessFlags as A;
+    use vk::PipelineStageFlags as S;
+    let d = gpu.device();
+    let local = gpu.pipelines().local_size() as usize;
+    let per_dispatch = gpu.limits().max_groups as usize * local;
+    let mut base = 0;
+    while base < units {
+        // SAFETY: as the caller vouched.
+        unsafe {
+            if base > 0 {
+                barrier(
+                    d,
+                    cmd,
+                    (S::COMPUTE_SHADER, A::SHADER_WRITE),
+                    (S::COMPUTE_SHADER, A::SHADER_READ | A::SHADER_WRITE),
+                );
+            }
+            let this = (units - base).min(per_dispatch);
+            push[0..4].copy_from_slice(&(base as u32).to_ne_bytes());
+            d.cmd_push_constants(
+                cmd,
+                gpu.pipelines().layout(),
+                vk::ShaderStageFlags::COMPUTE,
+                0,
+                push,
+            );
+            d.cmd_dispatch(cmd, this.div_ceil(local) as u32, 1, 1);
+            base += this;
+        }
+    }
+}
+
 /// Where one binding of a chunk lives: a buffer (with its device address, 0 without), the byte
 /// offset of the chunk's first item in it, and the bytes to bind.
 #[derive(Clone, Copy)]
@@ -42,6 +88,7 @@ struct Bound {
 /// constants, and the status buffer for bindings the call leaves out (the kernel does not
 /// read them in this mode).
 fn locate(
+    gpu: &Gpu,
     call: &Call<'_>,
     layout: &ChunkLayout,
     slot: &Slot,
@@ -61,25 +108,17 @@ fn locate(
         offset: r.offset + offset,
         range,
     };
+    let total = gpu.pipelines().bindings();
     let mut bound = vec![status];
-    for b in 1..=layout.offsets.len() as u32 {
+    for b in 1..total {
         let k = b as usize - 1;
         let resident = call.streams().find(|s| s.0 == b).and_then(|(_, stride, r)| {
             r.map(|r| in_place(r, (start * stride) as u64, (padded * stride) as u64))
         });
-        let constant = call
-            .constants
-            .iter()
-            .find(|c| c.binding == b)
-            .and_then(|c| match c.data {
-                ConstantData::Resident(r, len) => Some(in_place(r, 0, len.max(4))),
-                ConstantData::Host(_) => constants
-                    .and_then(|u| u.range(b))
-                    .map(|(r, len)| in_place(r, 0, len)),
-            });
+        let constant = constant_at(call, constants, b);
         bound.push(match resident.or(constant) {
             Some(place) => place,
-            None if layout.strides[k] == 0 => status,
+            None if k >= layout.offsets.len() || layout.strides[k] == 0 => status,
             None => Bound {
                 buffer: slot.device.handle(),
                 address: slot.device.address(),
@@ -91,20 +130,39 @@ fn locate(
     bound
 }
 
-/// Points the slot's descriptor set at `bound`; the layout's remaining bindings at the status
-/// buffer.
-fn write_descriptors(gpu: &Gpu, slot: &Slot, bound: &[Bound]) {
-    let total = gpu.pipelines().bindings() as usize;
+/// Where the call's constant at binding `b` lives, if it has one there.
+fn constant_at(call: &Call<'_>, constants: Option<&Uploaded>, b: u32) -> Option<Bound> {
+    let c = call.constants.iter().find(|c| c.binding == b)?;
+    let (buffer, address, offset, range) = match c.data {
+        ConstantData::Resident(r, len) => (r.buffer, r.address, r.offset, len.max(4)),
+        ConstantData::Host(_) => {
+            let (r, len) = constants?.range(b)?;
+            (r.buffer, r.address, r.offset, len)
+        }
+    };
+    Some(Bound {
+        buffer,
+        address,
+        offset,
+        range,
+    })
+}
+
+/// Points the slot's descriptor set at `bound` (one per storage binding of the layout) and its
+/// uniform bindings at the call's uniform constants; uniform bindings the call leaves out at
+/// the status buffer.
+fn write_descriptors(gpu: &Gpu, call: &Call<'_>, constants: Option<&Uploaded>, slot: &Slot, bound: &[Bound]) {
     let info = |b: &Bound| {
         vk::DescriptorBufferInfo::default()
             .buffer(b.buffer)
             .offset(b.offset)
             .range(b.range)
     };
-    let infos: Vec<_> = (0..total)
-        .map(|i| info(bound.get(i).unwrap_or(&bound[0])))
+    let infos: Vec<_> = bound.iter().map(info).collect();
+    let uniforms: Vec<_> = (UNIFORM_BASE..UNIFORM_BASE + MAX_UNIFORMS)
+        .map(|b| info(&constant_at(call, constants, b).unwrap_or(bound[0])))
         .collect();
-    let writes: Vec<_> = infos
+    let mut writes: Vec<_> = infos
         .iter()
         .enumerate()
         .map(|(b, info)| {
@@ -115,6 +173,13 @@ fn write_descriptors(gpu: &Gpu, slot: &Slot, bound: &[Bound]) {
                 .buffer_info(std::slice::from_ref(info))
         })
         .collect();
+    writes.extend(uniforms.iter().enumerate().map(|(u, info)| {
+        vk::WriteDescriptorSet::default()
+            .dst_set(slot.set)
+            .dst_binding(UNIFORM_BASE + u as u32)
+            .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
+            .buffer_info(std::slice::from_ref(info))
+    }));
     // SAFETY: the set belongs to the slot this call holds, and its last use has finished.
     unsafe { gpu.device().update_descriptor_sets(&writes, &[]) };
 }
@@ -131,12 +196,12 @@ pub(crate) fn record_chunk(
 ) -> Result<()> {
     let during = "recording a chunk";
     let d = gpu.device();
-    let unit = gpu.pipelines().items_per_invocation(call.kernel) as usize;
+    let unit = call.unit(gpu) as usize;
     let padded = len.div_ceil(unit) * unit;
-    let bound = locate(call, layout, slot, start, padded, constants.as_deref());
+    let bound = locate(gpu, call, layout, slot, start, padded, constants.as_deref());
     let device_address = gpu.pipelines().uses_device_address(call.kernel);
     if !device_address {
-        write_descriptors(gpu, slot, &bound);
+        write_descriptors(gpu, call, constants.as_deref(), slot, &bound);
     }
     let pipeline = gpu.pipelines().get(d, call.kernel, call.modes)?;
     let cmd = slot.cmd;
@@ -204,9 +269,7 @@ pub(crate) fn record_chunk(
                 &[],
             );
         }
-        let local = gpu.pipelines().local_size() as usize;
         let units = padded / unit;
-        let per_dispatch = gpu.limits().max_groups as usize * local;
         let mut push = [0u8; PUSH_BYTES];
         push[4..8].copy_from_slice(&(len as u32).to_ne_bytes());
         if device_address {
@@ -224,28 +287,7 @@ pub(crate) fn record_chunk(
         if let Some(hook) = call.per_chunk {
             hook(start, &mut push[params_at..]);
         }
-        let mut base = 0;
-        while base < units {
-            if base > 0 {
-                barrier(
-                    d,
-                    cmd,
-                    (S::COMPUTE_SHADER, A::SHADER_WRITE),
-                    (S::COMPUTE_SHADER, A::SHADER_READ | A::SHADER_WRITE),
-                );
-            }
-            let this = (units - base).min(per_dispatch);
-            push[0..4].copy_from_slice(&(base as u32).to_ne_bytes());
-            d.cmd_push_constants(
-                cmd,
-                gpu.pipelines().layout(),
-                vk::ShaderStageFlags::COMPUTE,
-                0,
-                &push,
-            );
-            d.cmd_dispatch(cmd, this.div_ceil(local) as u32, 1, 1);
-            base += this;
-        }
+        dispatch_units(gpu, cmd, &mut push, units);
         let host_outputs: Vec<u32> = call
             .outputs
             .iter()

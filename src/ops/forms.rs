@@ -202,6 +202,7 @@ impl Gpu {
                 outputs,
                 constants: launch.constants.clone(),
                 per_chunk: launch.per_chunk.as_deref(),
+                unit: launch.unit,
             },
             atomic,
         )
@@ -246,6 +247,9 @@ macro_rules! forms {
             return Ok(());
         }
     };
+    // What a `generate` operation's count is called in length errors.
+    (@counted) => { "tracks x times" };
+    (@counted $what:literal) => { $what };
 
     (
         $(#[$doc:meta])*
@@ -388,7 +392,7 @@ macro_rules! forms {
         $(#[$doc:meta])*
         generate $info:ident: $plain:ident, $into:ident, $buf:ident;
         kernel $k:path, launch $launch:ident ($($u:ident: $ut:ty),*);
-        -> $ot:ty => $ob:literal $(; cpu $cpu:path)?
+        -> $ot:ty => $ob:literal $(, counted as $what:literal)? $(; cpu $cpu:path)?
     ) => {
         /// The operation's entry in the registry.
         pub(crate) const $info: $crate::ops::forms::Operation = $crate::ops::forms::Operation {
@@ -415,7 +419,7 @@ macro_rules! forms {
             pub fn $into(&self, $($u: $ut,)* out: &mut [$ot]) -> $crate::Result<()> {
                 let launch = $launch(self, $($u),*)?;
                 let n = launch.items.unwrap_or(0);
-                $crate::error::check_len("out", out.len(), "tracks x times", n)?;
+                $crate::error::check_len("out", out.len(), $crate::ops::forms::forms!(@counted $($what)?), n)?;
                 $crate::ops::forms::forms!(@cpu_into self, n, stringify!($plain), out, [$($cpu)?], ($($u),*));
                 let output = $crate::ops::forms::host_output(const { $k.binding($ob) }, out);
                 self.run_form(&$k, &launch, n, Vec::new(), output, true)
@@ -425,7 +429,7 @@ macro_rules! forms {
             pub fn $buf(&self, $($u: $ut,)* dst: &mut $crate::GpuBuffer<'_, $ot>) -> $crate::Result<()> {
                 let launch = $launch(self, $($u),*)?;
                 let n = launch.items.unwrap_or(0);
-                $crate::error::check_len("dst", dst.len(), "tracks x times", n)?;
+                $crate::error::check_len("dst", dst.len(), $crate::ops::forms::forms!(@counted $($what)?), n)?;
                 $crate::ops::forms::check_owner(self, &[("dst", dst.gpu())])?;
                 let output = $crate::ops::forms::buffer_output(const { $k.binding($ob) }, dst);
                 self.run_form(&$k, &launch, n, Vec::new(), output, false)

@@ -7,13 +7,18 @@
 
 pub mod affine;
 pub mod axes;
+pub mod clip;
+pub(crate) mod clip_plan;
+pub(crate) mod clip_sequence;
 pub mod coords;
 pub(crate) mod forms;
+pub mod hierarchy;
 pub mod interpolate;
 pub mod layouts;
 pub mod local_origin;
 pub mod quat;
 pub mod sample;
+pub mod skin;
 pub mod vectors;
 
 use crate::exec::spec::KernelSpec;
@@ -67,6 +72,15 @@ pub const OPERATIONS: &[Operation] = &[
     local_origin::ROTATE_VECTORS_F64,
     local_origin::ROTATE_VECTORS_F64_EACH,
     local_origin::TRANSFORM_POINTS_RIGID_F64_EACH,
+    hierarchy::LOCAL_TO_MODEL,
+    hierarchy::LOCAL_TO_MODEL_TRS,
+    skin::SKIN_POINTS,
+    skin::SKIN_NORMALS,
+    skin::SKIN_UPLOADED_POINTS,
+    clip::EVALUATE_CLIP,
+    clip::EVALUATE_CLIP_WITH_NORMALS,
+    clip::EVALUATE_CLIP_JOINTS,
+    clip::EVALUATE_CLIP_MODEL,
 ];
 
 /// Every kernel the operations use, once each.

@@ -21,11 +21,16 @@ use vkxform::{cpu, Gpu, RotationTracks, SampleOptions};
 #[derive(Args)]
 pub struct BenchArgs {
     /// Operations: affine, affine_vec4, affine_soa, rotate, rotate_vec4, rotate_soa, rigid,
-    /// slerp, sample, sample_uneven, spherical, copy, submit, all (comma-separated; the
-    /// registered operation's name, e.g. transform_points, works too). `submit` times one
-    /// workgroup of a kernel that does nothing: the floor every call pays. `sample` samples 1,000 rotation tracks of 1,000 evenly spaced keys
+    /// slerp, sample, sample_uneven, spherical, copy, submit, skin, hierarchy, clip, clip_joints,
+    /// all (comma-separated; the registered operation's name, e.g. transform_points, works too).
+    /// `submit` times one workgroup of a kernel that does nothing: the floor every call pays.
+    /// `sample` samples 1,000 rotation tracks of 1,000 evenly spaced keys
     /// each at n / 1,000 times (n samples in all), `sample_uneven` the same with unevenly spaced
     /// keys; `copy` copies n points between two device buffers, the device's bandwidth ceiling.
+    /// `skin`: n vertices x 4 influences of 64 joints; `hierarchy`: n / 100 poses of 100 joints;
+    /// `clip`: 100 characters of 64 joints and n / 100 vertices each, one frame (n = 500K is
+    /// 5,000 vertices each); `clip_joints`: n / 100 poses of 100 joints, sampled, composed and
+    /// times their inverse bind matrices (n = 100K is 1,000 poses).
     #[arg(long, default_value = "all")]
     op: String,
     /// Sizes, comma-separated, with optional K/M suffix (decimal: 1M = 1,000,000).
@@ -129,6 +134,26 @@ const SCENARIOS: &[Scenario] = &[
         name: "submit",
         operation: "",
         run: bench_submit,
+    },
+    Scenario {
+        name: "skin",
+        operation: "skin_uploaded_points",
+        run: crate::bench_anim::bench_skin,
+    },
+    Scenario {
+        name: "hierarchy",
+        operation: "local_to_model",
+        run: crate::bench_anim::bench_hierarchy,
+    },
+    Scenario {
+        name: "clip",
+        operation: "evaluate_clip",
+        run: crate::bench_anim::bench_clip,
+    },
+    Scenario {
+        name: "clip_joints",
+        operation: "evaluate_clip_joints",
+        run: crate::bench_anim::bench_clip_joints,
     },
 ];
 
@@ -249,6 +274,10 @@ fn bytes_per_item(op: &str) -> u64 {
         "rigid" => 180,
         "slerp" => 188,
         "sample" | "sample_uneven" => 112,
+        "skin" => 160,
+        "hierarchy" => 400,
+        "clip" => 120,
+        "clip_joints" => 800,
         _ => 96,
     }
 }
