@@ -19,11 +19,12 @@ pub(crate) fn align_up(x: u64, a: u64) -> u64 {
 }
 
 /// A zero-filled `Vec` of `n` elements for results, or [`crate::Error::OutOfMemory`] when the
-/// host cannot hold it. Large ones ask Linux for transparent huge pages first, so that filling
-/// them costs a few hundred page faults instead of one per 4 KiB, and are then faulted in on all
-/// cores before the device writes them: faults taken while the device writes the results
-/// (lavapipe's worker threads, when the `Vec` is imported) cost far more (256 MB of sampled
-/// quaternions: 590 ms for the call against 380 ms).
+/// host cannot hold it. Large ones are faulted in on all cores before the device writes them:
+/// faults taken while the device writes the results (lavapipe's worker threads, when the `Vec`
+/// is imported) cost far more (256 MB of sampled quaternions: 590 ms for the call against
+/// 380 ms). Transparent huge pages are not asked for: where the system compacts memory for
+/// them on demand (`defrag = madvise`, the default), a first call of that size took 3-4.7 s
+/// with them against 1.2 s without, and later calls were no faster.
 pub(crate) fn output_vec<T: bytemuck::Zeroable + bytemuck::Pod>(n: usize) -> crate::Result<Vec<T>> {
     let out_of_memory = || crate::Error::OutOfMemory {
         kind: "host",
@@ -45,20 +46,6 @@ pub(crate) fn output_vec<T: bytemuck::Zeroable + bytemuck::Pod>(n: usize) -> cra
     // SAFETY: `p` was allocated by the global allocator with the layout of `n` elements of `T`,
     // all zero, which is a valid `T` (`Zeroable`).
     let mut v = unsafe { Vec::from_raw_parts(p.cast::<T>(), n, n) };
-    #[cfg(target_os = "linux")]
-    {
-        const HUGE: usize = 2 << 20;
-        let bytes = std::mem::size_of_val(v.as_slice());
-        if bytes >= 2 * HUGE {
-            let start = (v.as_ptr() as usize).next_multiple_of(HUGE);
-            let end = (v.as_ptr() as usize + bytes) / HUGE * HUGE;
-            if end > start {
-                // SAFETY: advice only, on pages inside the vector's own allocation; failure
-                // (e.g. huge pages disabled) changes nothing.
-                unsafe { libc::madvise(start as *mut libc::c_void, end - start, libc::MADV_HUGEPAGE) };
-            }
-        }
-    }
     const PREFAULT_FROM: usize = 4 << 20;
     let bytes: &mut [u8] = bytemuck::cast_slice_mut(v.as_mut_slice());
     if bytes.len() >= PREFAULT_FROM {
