@@ -8,6 +8,7 @@
 //! keep them after the keys in the same array: for key `k` of `n` in all, `in` at
 //! `keys[n + 2k]` and `out` at `keys[n + 2k + 1]`, so the device binds one array either way.
 
+use crate::resident::cache::DeviceCopies;
 use glam::{Quat, Vec3, Vec4};
 use std::sync::OnceLock;
 
@@ -58,6 +59,13 @@ pub struct SampleOptions {
 /// same range of `keys`. Built by [`RotationTracks::new`] or [`Vec3Tracks::new`], which
 /// establish the invariants: every track has at least one key, its times are finite and strictly
 /// increasing with a finite span, and its keys are valid for the channel.
+///
+/// Tracks never change once built. A [`crate::Gpu`] that samples rotation tracks through a
+/// plain call ([`crate::Gpu::sample_tracks`], [`crate::Gpu::sample_tracks_at`] and their forms)
+/// keeps their device copy for the next call with the same value; the copy is freed when the
+/// last clone of the value is dropped (at the `Gpu`'s next use of its copies) or with the `Gpu`,
+/// whichever comes first. Clones share those copies; a value built from another (e.g. by an
+/// [`crate::AxisChange`] conversion) has its own. Equality compares contents only.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Tracks<K> {
     offsets: Vec<u32>,
@@ -65,6 +73,9 @@ pub struct Tracks<K> {
     /// The keys, then (with tangents) an in- and an out-tangent per key.
     keys: Vec<K>,
     tangents: TangentKind,
+    /// Copies on the devices that sampled these tracks (shared by clones; never part of
+    /// equality).
+    device: DeviceCopies,
 }
 
 /// Which tracks of a set carry tangents.
@@ -119,6 +130,7 @@ impl Tracks<Quat> {
             times,
             keys,
             tangents: TangentKind::None,
+            device: DeviceCopies::new(),
         })
     }
 
@@ -204,6 +216,7 @@ where
         times,
         keys,
         tangents: kind,
+        device: DeviceCopies::new(),
     })
 }
 
@@ -240,6 +253,7 @@ impl Tracks<Vec3> {
             times,
             keys,
             tangents: TangentKind::None,
+            device: DeviceCopies::new(),
         })
     }
 
@@ -265,6 +279,7 @@ impl<K: Copy> Tracks<K> {
             times: self.times.clone(),
             keys: self.keys.iter().map(f).collect(),
             tangents: self.tangents,
+            device: DeviceCopies::new(),
         }
     }
 }
@@ -301,6 +316,11 @@ impl<K> Tracks<K> {
         (self.tangents != TangentKind::None).then(|| &self.keys[self.times.len()..])
     }
 
+    /// The identity under which `Gpu`s keep their copies of these tracks.
+    pub(crate) fn device_copies(&self) -> &DeviceCopies {
+        &self.device
+    }
+
     /// Keys, then tangents: the array the device binds.
     pub(crate) fn storage(&self) -> &[K] {
         &self.keys
@@ -332,6 +352,9 @@ impl<K> Tracks<K> {
 
 /// Rotation, translation and scale channels for the same set of tracks
 /// (e.g. joints); each channel has its own key times.
+///
+/// As [`Tracks`], immutable, and kept on the device between plain calls
+/// ([`crate::Gpu::sample_poses`] and its forms); clones share the device copies.
 #[derive(Clone, Debug)]
 pub struct TransformTracks {
     rotations: RotationTracks,
@@ -339,6 +362,8 @@ pub struct TransformTracks {
     scales: Vec3Tracks,
     /// The three channels in one flat set, built on first use by the device.
     packed: OnceLock<PackedTransforms>,
+    /// Copies of the packed set on the devices that sampled it (shared by clones).
+    device: DeviceCopies,
 }
 
 impl PartialEq for TransformTracks {
@@ -394,6 +419,7 @@ impl TransformTracks {
             translations,
             scales,
             packed: OnceLock::new(),
+            device: DeviceCopies::new(),
         })
     }
 
@@ -438,6 +464,11 @@ impl TransformTracks {
             }
             packed
         })
+    }
+
+    /// The identity under which `Gpu`s keep their copies of the packed set.
+    pub(crate) fn device_copies(&self) -> &DeviceCopies {
+        &self.device
     }
 
     /// Whether any channel has tangent storage.

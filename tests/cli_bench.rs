@@ -34,6 +34,16 @@ fn paths(op: &str) -> Vec<&'static str> {
         "submit" => vec!["gpu_resident"],
         "skin" | "hierarchy" | "clip" => CHARACTER.to_vec(),
         "clip_joints" => CHARACTER.into_iter().chain(["gpu_walk", "gpu_level"]).collect(),
+        "sample" | "sample_uneven" => PATHS
+            .into_iter()
+            .flat_map(|p| {
+                if p == "gpu_plain" {
+                    vec![p, "gpu_plain_again"]
+                } else {
+                    vec![p]
+                }
+            })
+            .collect(),
         "copy" => PATHS
             .into_iter()
             .filter(|p| !["gpu_plain", "gpu_into", "glam_1t_alloc"].contains(p))

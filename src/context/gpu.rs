@@ -82,6 +82,8 @@ pub struct Gpu {
     floor: std::sync::OnceLock<f64>,
     /// Per operation, the item count below which the CPU reference is faster (`CpuBelow::Auto`).
     cpu_crossovers: Mutex<std::collections::HashMap<&'static str, usize>>,
+    /// Device copies of host tracks sampled by plain calls, kept for the next call.
+    track_cache: crate::resident::cache::TrackCache,
 }
 
 impl std::fmt::Debug for Gpu {
@@ -271,6 +273,7 @@ impl Gpu {
             round_trip: Mutex::new(None),
             floor: std::sync::OnceLock::new(),
             cpu_crossovers: Mutex::new(std::collections::HashMap::new()),
+            track_cache: Default::default(),
         })
     }
 
@@ -323,6 +326,11 @@ impl Gpu {
     /// Device memory: allocation, counters, mapping rules.
     pub(crate) fn memory(&self) -> &Memory {
         &self.memory
+    }
+
+    /// The device copies of host tracks kept between plain calls.
+    pub(crate) fn track_cache(&self) -> &crate::resident::cache::TrackCache {
+        &self.track_cache
     }
 
     /// Limits the executor works within.
@@ -522,8 +530,10 @@ impl Gpu {
         self.memory.direct()
     }
 
-    /// Device memory held now and at peak.
+    /// Device memory held now and at peak. Device copies of tracks that were dropped are freed
+    /// first (see [`Gpu::sample_tracks`]), so `current` counts only copies still in use.
     pub fn memory_stats(&self) -> MemoryStats {
+        self.collect_track_copies();
         let (current, peak, imported, blocks) = self.memory.stats();
         MemoryStats {
             current,
@@ -562,6 +572,7 @@ impl Drop for Gpu {
             for r in self.retired.take_all() {
                 self.release(r);
             }
+            self.track_cache.destroy(self);
             if let Some(rt) = self.round_trip_slot().take() {
                 rt.destroy(self);
             }

@@ -142,6 +142,23 @@ impl<'a> Constant<'a> {
         }
     }
 
+    /// The first `bytes` of a device buffer that the call holds by other means (see
+    /// [`Launch::hold`]), bound in place at `binding`.
+    pub(crate) fn held(binding: u32, (buffer, address, bytes): (vk::Buffer, u64, u64)) -> Self {
+        Constant {
+            binding,
+            data: ConstantData::Resident(
+                Resident {
+                    buffer,
+                    address,
+                    offset: 0,
+                    memory: None,
+                },
+                bytes,
+            ),
+        }
+    }
+
     /// Bytes the binding spans.
     pub(crate) fn len(&self) -> u64 {
         match self.data {
@@ -170,6 +187,10 @@ pub(crate) struct Launch<'a> {
     /// kernel (0: the kernel's own). A kernel that walks a whole group of items (one pose of a
     /// skeleton's joints) sets the group size, so that chunks and imports cut whole groups.
     pub(crate) unit: u32,
+    /// Device copies of host data that `constants` bind, kept alive for the call (held, never
+    /// read).
+    #[allow(dead_code)]
+    pub(crate) hold: Option<std::sync::Arc<crate::resident::cache::TrackCopy>>,
 }
 
 impl<'a> Launch<'a> {
@@ -182,6 +203,7 @@ impl<'a> Launch<'a> {
             per_chunk: None,
             items: None,
             unit: 0,
+            hold: None,
         }
     }
 

@@ -12,11 +12,13 @@ use crate::error::{Error, Result};
 use crate::exec::call::{Constant, Launch};
 use crate::exec::spec::{constant, input, output, spirv, CheckSpec, KernelSpec, Modes};
 use crate::ops::forms::forms;
+use crate::resident::cache::{DeviceCopies, TrackCopy};
 use crate::resident::GpuTracks;
 use crate::tracks::{
     check_sample_times, Extrapolation, Interpolation, RotationTracks, SampleOptions, TransformTracks,
 };
-use glam::{Mat4, Quat};
+use glam::{Mat4, Quat, Vec4};
+use std::sync::Arc;
 
 /// Samples tracks: every track at every sample time (the grid), or one (track, time) pair per
 /// item. Tracks are flat: track k owns `times[offsets[k] .. offsets[k + 1]]` and the same
@@ -120,13 +122,72 @@ fn host_tracks<'a>(offsets: &'a [u32], times: &'a [f32], keys: &'a [u8]) -> Trac
     ]
 }
 
-fn rotation_tracks(t: &RotationTracks) -> TrackBindings<'_> {
-    host_tracks(t.offsets(), t.times(), bytemuck::cast_slice(t.storage()))
+/// The cached device copy as the kernel's constant bindings.
+fn copy_tracks<'a>(c: &TrackCopy) -> TrackBindings<'a> {
+    let [offsets, times, keys] = c.bindings();
+    [
+        Constant::held(const { SAMPLE.binding("offsets") }, offsets),
+        Constant::held(const { SAMPLE.binding("times") }, times),
+        Constant::held(const { SAMPLE.binding("keys") }, keys),
+    ]
 }
 
-fn transform_tracks(t: &TransformTracks) -> TrackBindings<'_> {
+/// Host tracks bound from this `Gpu`'s copy of them (made on first use), or uploaded for the
+/// call where `cached` is false or the copy does not fit the cache; with the copy to hold.
+fn cached_tracks<'a>(
+    gpu: &Gpu,
+    cached: bool,
+    copies: &DeviceCopies,
+    arrays: (&'a [u32], &'a [f32], &'a [Vec4]),
+) -> Result<(TrackBindings<'a>, Option<Arc<TrackCopy>>)> {
+    let copy = if cached {
+        gpu.track_copy(copies, || arrays)?
+    } else {
+        None
+    };
+    Ok(match copy {
+        Some(c) => (copy_tracks(&c), Some(c)),
+        None => {
+            let (offsets, times, keys) = arrays;
+            (host_tracks(offsets, times, bytemuck::cast_slice(keys)), None)
+        }
+    })
+}
+
+fn rotation_tracks<'a>(
+    gpu: &Gpu,
+    cached: bool,
+    t: &'a RotationTracks,
+) -> Result<(TrackBindings<'a>, Option<Arc<TrackCopy>>)> {
+    let keys: &[Vec4] = bytemuck::cast_slice::<Quat, Vec4>(t.storage());
+    cached_tracks(gpu, cached, t.device_copies(), (t.offsets(), t.times(), keys))
+}
+
+fn transform_tracks<'a>(
+    gpu: &Gpu,
+    cached: bool,
+    t: &'a TransformTracks,
+) -> Result<(TrackBindings<'a>, Option<Arc<TrackCopy>>)> {
+    if cached {
+        // The packed set is built only where a copy is made from it.
+        if let Some(c) = gpu.track_copy(t.device_copies(), || {
+            let p = t.packed();
+            (&p.offsets[..], &p.times[..], &p.keys[..])
+        })? {
+            return Ok((copy_tracks(&c), Some(c)));
+        }
+    }
     let p = t.packed();
-    host_tracks(&p.offsets, &p.times, bytemuck::cast_slice(&p.keys))
+    Ok((
+        host_tracks(&p.offsets, &p.times, bytemuck::cast_slice(&p.keys)),
+        None,
+    ))
+}
+
+/// Whether a plain call of `items` items on `op` keeps the tracks on the device: not where it
+/// runs on the CPU reference.
+fn keeps_copy(gpu: &Gpu, op: &'static str, items: Option<usize>) -> bool {
+    items.is_none_or(|n| gpu.cpu_path(op, n).is_none())
 }
 
 fn uploaded_tracks<'a>(gpu: &Gpu, t: &'a GpuTracks<'_>) -> Result<TrackBindings<'a>> {
@@ -195,33 +256,38 @@ fn grid<'a>(
 }
 
 fn tracks_launch<'a>(
-    _: &Gpu,
+    gpu: &Gpu,
     tracks: &'a RotationTracks,
     times: &'a [f32],
     opts: SampleOptions,
 ) -> Result<Launch<'a>> {
-    grid(
+    // Validated before anything is uploaded.
+    check_sample_times("times", times)?;
+    require_tangents(opts, tracks.has_tangents())?;
+    let cached = keeps_copy(gpu, "sample_tracks", tracks.len().checked_mul(times.len()));
+    let (bindings, hold) = rotation_tracks(gpu, cached, tracks)?;
+    let launch = grid(
         tracks.len(),
-        (rotation_tracks(tracks), tracks.has_tangents()),
+        (bindings, tracks.has_tangents()),
         times,
         opts,
         false,
-    )
+    )?;
+    Ok(Launch { hold, ..launch })
 }
 
 fn poses_launch<'a>(
-    _: &Gpu,
+    gpu: &Gpu,
     tracks: &'a TransformTracks,
     times: &'a [f32],
     opts: SampleOptions,
 ) -> Result<Launch<'a>> {
-    grid(
-        tracks.len(),
-        (transform_tracks(tracks), tracks.has_tangents()),
-        times,
-        opts,
-        true,
-    )
+    check_sample_times("times", times)?;
+    require_tangents(opts, tracks.has_tangents())?;
+    let cached = keeps_copy(gpu, "sample_poses", tracks.len().checked_mul(times.len()));
+    let (bindings, hold) = transform_tracks(gpu, cached, tracks)?;
+    let launch = grid(tracks.len(), (bindings, tracks.has_tangents()), times, opts, true)?;
+    Ok(Launch { hold, ..launch })
 }
 
 fn uploaded_launch<'a>(
@@ -261,15 +327,19 @@ fn uploaded_poses_launch<'a>(
     )
 }
 
-fn at_launch<'a>(_: &Gpu, tracks: &'a RotationTracks, opts: SampleOptions) -> Result<Launch<'a>> {
+fn at_launch<'a>(gpu: &Gpu, tracks: &'a RotationTracks, opts: SampleOptions) -> Result<Launch<'a>> {
     require_tangents(opts, tracks.has_tangents())?;
+    // The item count is not known here: a call on the CPU reference under `CpuBelow` may
+    // still make the copy.
+    let (bindings, hold) = rotation_tracks(gpu, keeps_copy(gpu, "sample_tracks_at", None), tracks)?;
     let params = SampleParams {
         ntracks: tracks.len() as u32,
         i0: 0,
         j0: 0,
     };
     Ok(Launch {
-        constants: rotation_tracks(tracks).to_vec(),
+        constants: bindings.to_vec(),
+        hold,
         ..Launch::plain().params(&params).modes(SampleModes {
             opts,
             poses: false,

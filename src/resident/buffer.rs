@@ -173,6 +173,11 @@ impl<'g, T: bytemuck::Pod> GpuBuffer<'g, T> {
             .expect("a GpuBuffer holds its buffer until dropped")
     }
 
+    /// The device buffer, which the caller now frees (with [`Gpu::free_buffer`]).
+    pub(crate) fn into_raw(mut self) -> DeviceBuffer {
+        self.buffer.take().expect("a live buffer has its memory")
+    }
+
     /// The buffer bound in place from its first element.
     pub(crate) fn resident(&self) -> Resident<'_> {
         Resident::of(self.raw())

@@ -2,6 +2,7 @@
 //! characters ([`GpuClip`], [`GpuSkin`]).
 
 mod buffer;
+pub(crate) mod cache;
 mod character;
 mod tracks;
 

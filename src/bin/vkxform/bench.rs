@@ -2,7 +2,9 @@
 //!
 //! Paths per operation and size: `gpu_plain` (host slices in, a new `Vec` out), `gpu_resident`
 //! (inputs and output in `GpuBuffer`s already on the device; for sampling, the tracks uploaded
-//! as `GpuTracks` and the output), `glam_1t` (glam on one thread, into a preallocated buffer),
+//! as `GpuTracks` and the output; for sampling, `gpu_plain` samples a tracks value the device
+//! has not seen yet and `gpu_plain_again` the same value again, which binds the device copy
+//! the first call kept), `glam_1t` (glam on one thread, into a preallocated buffer),
 //! `glam_rayon` (the same on all cores) and `memcpy` (one thread copying as many bytes as the
 //! operation reads, into a preallocated buffer: the memory ceiling). Times are medians of `--runs` after one warm-up of every path. The runs are
 //! interleaved (round r runs every path once, starting from a different one each round), so a
@@ -723,8 +725,21 @@ fn bench_sample(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>, uneven: b
     let mut dst = gpu.buffer::<Quat>(n)?;
     let mut into = host_vec(n, Quat::IDENTITY)?;
     let mut out = host_vec(n, Quat::IDENTITY)?;
+    // `gpu_plain` gets a tracks value the device has not seen in every run (the keys are
+    // packed and copied), `gpu_plain_again` the same value every time (its kept copy is bound).
+    // The fresh values stay alive to the end, so that no copy is freed inside a timed run.
+    let mut fresh: Vec<RotationTracks> = (0..=runs)
+        .map(|_| vkxform::AxisChange::IDENTITY.convert_rotation_tracks(&tracks))
+        .collect();
+    let mut seen: Vec<RotationTracks> = Vec::with_capacity(fresh.len());
     let mut ms = Measured::new(rows, op, n, 16 * n as u64, runs);
     ms.add("gpu_plain", Some(err), || {
+        let t = fresh.pop().ok_or("sample: more runs than fresh tracks values")?;
+        std::hint::black_box(gpu.sample_tracks(&t, &sample_times, opts)?);
+        seen.push(t);
+        Ok(())
+    });
+    ms.add("gpu_plain_again", Some(err), || {
         std::hint::black_box(gpu.sample_tracks(&tracks, &sample_times, opts)?);
         Ok(())
     });
@@ -801,7 +816,7 @@ fn print_table(report: &Report) {
     }
     println!();
     println!(
-        "| {:<13} | {:>11} | {:<13} | {:>10} | {:>8} | {:>6} | {:>8} | {:>8} | {:>10} |",
+        "| {:<13} | {:>11} | {:<15} | {:>10} | {:>8} | {:>6} | {:>8} | {:>8} | {:>10} |",
         "op", "n", "path", "median ms", "Mpts/s", "GB/s", "vs glam", "% memcpy", "max err"
     );
     println!(
@@ -831,7 +846,7 @@ fn print_table(report: &Report) {
             .map(|e| format!("{e:.2e}"))
             .unwrap_or_else(|| "-".into());
         println!(
-            "| {:<13} | {:>11} | {:<13} | {:>10.2} | {:>8.1} | {:>6.2} | {:>8} | {:>8} | {:>10} |",
+            "| {:<13} | {:>11} | {:<15} | {:>10.2} | {:>8.1} | {:>6.2} | {:>8} | {:>8} | {:>10} |",
             r.op,
             r.n,
             r.path,
