@@ -94,7 +94,7 @@ pub use ops::{
     affine, clip, coords, hierarchy, interpolate, layouts, local_origin, quat, sample, skin, vectors,
     Operation, OPERATIONS,
 };
-pub use resident::{GpuBuffer, GpuClip, GpuSkin, GpuTracks};
+pub use resident::{GpuBuffer, GpuClip, GpuSkin, GpuTracks, Sequence, SequenceBuilder, Times, Value};
 pub use tracks::{
     Extrapolation, Interpolation, RotationTracks, SampleOptions, Tracks, TransformTracks, Vec3Tracks,
 };

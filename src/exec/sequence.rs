@@ -129,6 +129,9 @@ pub(crate) struct SequenceState {
     /// Host-visible: `MAX_CHECKS` first-bad indices per dispatch, `stride` bytes apart.
     status: Option<DeviceBuffer>,
     stride: u64,
+    /// The command buffer and descriptor sets hold a run's commands, so that a run of the
+    /// same commands may submit them as they are.
+    recorded: bool,
 }
 
 impl std::fmt::Debug for SequenceState {
@@ -189,6 +192,7 @@ impl Gpu {
             sets: Vec::new(),
             status: None,
             stride,
+            recorded: false,
         };
         let result = (|| -> Result<()> {
             let status = self.create_buffer(
@@ -262,6 +266,18 @@ impl Gpu {
         state: &mut SequenceState,
         commands: &[Command],
     ) -> std::result::Result<(), SequenceFault> {
+        self.run_sequence_again(state, commands, false)
+    }
+
+    /// [`Gpu::run_sequence`]; with `same`, the caller vouches that `commands` (buffers,
+    /// parameters and all) are those of the state's last run, which are then submitted as
+    /// recorded, without writing descriptors or recording again.
+    pub(crate) fn run_sequence_again(
+        &self,
+        state: &mut SequenceState,
+        commands: &[Command],
+        same: bool,
+    ) -> std::result::Result<(), SequenceFault> {
         let dispatches: Vec<&Dispatch> = commands
             .iter()
             .filter_map(|c| match c {
@@ -281,11 +297,15 @@ impl Gpu {
         // its last run has finished (every run waits).
         unsafe { std::ptr::write_bytes(p.as_ptr(), 0xFF, status.size() as usize) };
         self.flush(status)?;
-        for d in &dispatches {
-            self.pipelines().get(self.device(), d.kernel, d.modes)?;
+        if !(same && state.recorded) {
+            state.recorded = false;
+            for d in &dispatches {
+                self.pipelines().get(self.device(), d.kernel, d.modes)?;
+            }
+            self.write_sequence_descriptors(state, &dispatches);
+            self.record_sequence(state, commands)?;
+            state.recorded = true;
         }
-        self.write_sequence_descriptors(state, &dispatches);
-        self.record_sequence(state, commands)?;
         let during = "running a command sequence";
         // SAFETY: the fence is this state's and not in use (its last wait succeeded or it is new).
         unsafe { self.device().reset_fences(&[state.fence]) }.ctx("vkResetFences", during)?;
@@ -376,11 +396,9 @@ impl Gpu {
         unsafe {
             d.reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty())
                 .ctx("vkResetCommandBuffer", during)?;
-            d.begin_command_buffer(
-                cmd,
-                &vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
-            )
-            .ctx("vkBeginCommandBuffer", during)?;
+            // Not one-time: a run of the same commands submits the buffer again.
+            d.begin_command_buffer(cmd, &vk::CommandBufferBeginInfo::default())
+                .ctx("vkBeginCommandBuffer", during)?;
             // Earlier submissions may have written (or read) these buffers.
             barrier(d, cmd, (stages, writes), (stages, uses));
             let mut k = 0;
