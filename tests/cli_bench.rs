@@ -34,6 +34,7 @@ fn paths(op: &str) -> Vec<&'static str> {
         "submit" => vec!["gpu_resident"],
         "skin" | "hierarchy" | "clip" => CHARACTER.to_vec(),
         "clip_joints" => CHARACTER.into_iter().chain(["gpu_walk", "gpu_level"]).collect(),
+        "sequence" => vec!["gpu_sequence", "gpu_resident", "gpu_plain", "glam_1t", "memcpy"],
         "sample" | "sample_uneven" => PATHS
             .into_iter()
             .flat_map(|p| {
@@ -95,6 +96,8 @@ fn json_has_every_op_and_path_with_errors_within_bounds() {
         ("hierarchy", [1000, 2000]),
         ("clip", [1000, 2000]),
         ("clip_joints", [1000, 2000]),
+        // Whole characters of 64 joints.
+        ("sequence", [960, 1984]),
     ] {
         for n in sizes {
             for path in paths(op) {

@@ -24,7 +24,7 @@ use vkxform::{cpu, Gpu, RotationTracks, SampleOptions};
 pub struct BenchArgs {
     /// Operations: affine, affine_vec4, affine_soa, rotate, rotate_vec4, rotate_soa, rigid,
     /// slerp, sample, sample_uneven, spherical, copy, submit, skin, hierarchy, clip, clip_joints,
-    /// all (comma-separated; the registered operation's name, e.g. transform_points, works too).
+    /// sequence, all (comma-separated; the registered operation's name, e.g. transform_points, works too).
     /// `submit` times one workgroup of a kernel that does nothing: the floor every call pays.
     /// `sample` samples 1,000 rotation tracks of 1,000 evenly spaced keys
     /// each at n / 1,000 times (n samples in all), `sample_uneven` the same with unevenly spaced
@@ -32,7 +32,9 @@ pub struct BenchArgs {
     /// `skin`: n vertices x 4 influences of 64 joints; `hierarchy`: n / 100 poses of 100 joints;
     /// `clip`: 100 characters of 64 joints and n / 100 vertices each, one frame (n = 500K is
     /// 5,000 vertices each); `clip_joints`: n / 100 poses of 100 joints, sampled, composed and
-    /// times their inverse bind matrices (n = 100K is 1,000 poses).
+    /// times their inverse bind matrices (n = 100K is 1,000 poses); `sequence`: n / 64
+    /// characters of 64 joints sampled and composed, as one recorded sequence against the same
+    /// calls one by one (n = 6,400 is 100 characters).
     #[arg(long, default_value = "all")]
     op: String,
     /// Sizes, comma-separated, with optional K/M suffix (decimal: 1M = 1,000,000).
@@ -157,6 +159,11 @@ const SCENARIOS: &[Scenario] = &[
         operation: "evaluate_clip_joints",
         run: crate::bench_anim::bench_clip_joints,
     },
+    Scenario {
+        name: "sequence",
+        operation: "",
+        run: crate::bench_anim::bench_sequence,
+    },
 ];
 
 /// The scenarios `--op` names (scenario or operation names, comma-separated, or `all`).
@@ -280,6 +287,7 @@ fn bytes_per_item(op: &str) -> u64 {
         "hierarchy" => 400,
         "clip" => 120,
         "clip_joints" => 800,
+        "sequence" => 400,
         _ => 96,
     }
 }

@@ -301,3 +301,63 @@ pub fn bench_clip_joints(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) 
     });
     ms.finish()
 }
+
+/// `sequence`: n / 64 characters of 64 joints (n = 6,400 is 100 characters), one frame: every
+/// joint's pose sampled at the character's time, then composed to model space, and the model
+/// matrices read back. `gpu_sequence` runs both steps as one recorded sequence (one submission,
+/// one wait, the sampled poses staying on the device), `gpu_resident` calls the `_buf` forms
+/// one by one on the same device data, `gpu_plain` the plain forms one by one.
+pub fn bench_sequence(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResult {
+    let c = character(64, 0, 23)?;
+    let characters = (n / 64).max(1);
+    let n = characters * 64;
+    let tracks = c.clip.tracks();
+    let opts = vkxform::SampleOptions::default();
+    let times: Vec<f32> = (0..characters)
+        .map(|i| 2.0 * i as f32 / characters as f32)
+        .collect();
+    let uploaded = gpu.upload_transform_tracks(tracks)?;
+    let mut b = gpu.sequence();
+    let frame = b.times(characters)?;
+    let sampled = b.sample_poses(&uploaded, frame, opts)?;
+    let model = b.local_to_model(&c.skeleton, sampled)?;
+    let mut seq = b.build()?;
+    seq.set_times(frame, &times)?;
+    seq.run()?;
+    let got = seq.read(model)?;
+    let locals = gpu.sample_uploaded_poses(&uploaded, &times, opts)?;
+    let one_by_one = gpu.local_to_model(&c.skeleton, &locals)?;
+    if got != one_by_one {
+        return Err("sequence: the recorded sequence differs from the calls one by one".into());
+    }
+    let check = 64 * characters.min(50);
+    let want = ch::local_to_model_f64(&c.skeleton, &locals[..check])?;
+    let err = mat_err(&got[..check], &want);
+    drop((got, one_by_one));
+    let mut locals_buf = gpu.buffer::<Mat4>(n)?;
+    let mut model_buf = gpu.buffer::<Mat4>(n)?;
+    let mut out = host_vec(n, Mat4::IDENTITY)?;
+    let mut out_resident = host_vec(n, Mat4::IDENTITY)?;
+    let mut ms = Measured::new(rows, "sequence", n, 128 * n as u64, runs);
+    ms.add("gpu_sequence", Some(err), || {
+        seq.set_times(frame, &times)?;
+        seq.run()?;
+        Ok(seq.read_into(model, &mut out)?)
+    });
+    ms.add("gpu_resident", Some(err), || {
+        gpu.sample_uploaded_poses_buf(&uploaded, &times, opts, &mut locals_buf)?;
+        gpu.local_to_model_buf(&c.skeleton, &locals_buf, &mut model_buf)?;
+        Ok(model_buf.read_into(&mut out_resident)?)
+    });
+    ms.add("gpu_plain", Some(err), || {
+        let locals = gpu.sample_poses(tracks, &times, opts)?;
+        std::hint::black_box(gpu.local_to_model(&c.skeleton, &locals)?);
+        Ok(())
+    });
+    ms.add("glam_1t", None, || {
+        let locals = vkxform::cpu::sample::sample_poses(tracks, &times, opts)?;
+        std::hint::black_box(ch::local_to_model(&c.skeleton, &locals)?);
+        Ok(())
+    });
+    ms.finish()
+}
