@@ -247,7 +247,8 @@ impl<'g, 'b> SequenceBuilder<'g, 'b> {
         }
         self.values.push(ValueSlot {
             slot: Slot::Input(buffer.raw()),
-            bytes: (buffer.len() * std::mem::size_of::<T>()) as u64,
+            // Whole quads, as the wide kernels read them (a `GpuBuffer`'s capacity is padded so).
+            bytes: (buffer.len().next_multiple_of(4) * std::mem::size_of::<T>()) as u64,
             sampled: false,
         });
         Ok(Value {
@@ -393,7 +394,11 @@ impl<'g, 'b> SequenceBuilder<'g, 'b> {
     /// poses are affine by construction.
     pub fn local_to_model(&mut self, skeleton: &Skeleton, locals: Value<Mat4>) -> Result<Value<Mat4>> {
         let k = self.next_step();
-        let sampled = self.check_value(k, "locals", locals)?.sampled;
+        let (sampled, bytes) = {
+            let v = self.check_value(k, "locals", locals)?;
+            (v.sampled, v.bytes)
+        };
+        self.check_binding(k, "locals", bytes)?;
         let n = skeleton.len();
         crate::ops::hierarchy::check_poses(&step_arg(k, "locals"), locals.len, n)?;
         if u32::try_from(locals.len).is_err() {
@@ -434,11 +439,7 @@ impl<'g, 'b> SequenceBuilder<'g, 'b> {
             order.raw(),
             4 * n as u64,
         ))
-        .bind(Bound::whole(
-            HIERARCHY.binding("src"),
-            src.raw(),
-            64 * locals.len as u64,
-        ))
+        .bind(Bound::whole(HIERARCHY.binding("src"), src.raw(), src.bytes))
         .bind(Bound::whole(HIERARCHY.binding("dst"), dst.raw(), dst.bytes));
         // One invocation walks a whole pose.
         d.unit = n.max(1) as u32;
@@ -458,7 +459,8 @@ impl<'g, 'b> SequenceBuilder<'g, 'b> {
     pub fn transform_points(&mut self, m: &Mat4, points: Value<Vec3>) -> Result<Value<Vec3>> {
         let k = self.next_step();
         check_affine(m, &step_arg(k, "m"), None)?;
-        self.check_value(k, "points", points)?;
+        let bytes = self.check_value(k, "points", points)?.bytes;
+        self.check_binding(k, "points", bytes)?;
         let out = self.output::<Vec3>(k, "out", points.len, false)?;
         let (src, dst) = (&self.values[points.index], &self.values[out.index]);
         let d = Dispatch::new(&AFFINE, (), m, points.len)

@@ -9,6 +9,10 @@ use crate::CliResult;
 use std::path::Path;
 use vkxform::Gpu;
 
+/// Largest `sequence` size of a sweep: 64 MB of matrices, within the 128 MiB of one storage
+/// binding that Vulkan guarantees (`maxStorageBufferRange`).
+const SEQUENCE_MAX_N: usize = 1_000_000;
+
 /// The sizes of a sweep up to `max`: 1, 10, 100, ... (decades).
 pub fn sizes(max: usize) -> Vec<usize> {
     let mut v = Vec::new();
@@ -80,6 +84,13 @@ pub fn run(
             progress.set_message(format!("{} n={n}", op.name));
             if op.name.starts_with("sample") && n < 1000 {
                 skipped.push(format!("{n}: sampling needs one time for each of 1,000 tracks"));
+                continue;
+            }
+            if op.name == "sequence" && n > SEQUENCE_MAX_N {
+                skipped.push(format!(
+                    "{n}: a recorded sequence binds each result whole; every device holds \
+                     {SEQUENCE_MAX_N} matrices (64 MB) in one storage binding"
+                ));
                 continue;
             }
             if let Err(e) = check_memory(&[op.name], &[n]) {
