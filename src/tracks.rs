@@ -64,8 +64,10 @@ pub struct SampleOptions {
 /// plain call ([`crate::Gpu::sample_tracks`], [`crate::Gpu::sample_tracks_at`] and their forms)
 /// keeps their device copy for the next call with the same value; the copy is freed when the
 /// last clone of the value is dropped (at the `Gpu`'s next use of its copies) or with the `Gpu`,
-/// whichever comes first. Clones share those copies; a value built from another (e.g. by an
-/// [`crate::AxisChange`] conversion) has its own. Equality compares contents only.
+/// whichever comes first. Copies count against [`crate::GpuOptions::memory_budget`]; idle ones
+/// are evicted when the budget is needed. Clones share those copies; a value built from
+/// another (e.g. by an [`crate::AxisChange`] conversion) has its own. Equality compares
+/// contents only.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Tracks<K> {
     offsets: Vec<u32>,

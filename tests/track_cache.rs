@@ -221,10 +221,13 @@ fn two_gpus_keep_their_own_copies() {
 }
 
 #[test]
-fn copies_stay_within_the_memory_budget() {
-    // Room for one copy of 64 KiB of keys beside the streaming slots, not for two.
+fn copies_count_against_the_memory_budget() {
+    // Room for one copy of 4 MiB of keys beside the streaming slots, not for two.
+    let budget = 6 << 20;
     let options = GpuOptions {
-        memory_budget: 6 << 20,
+        memory_budget: budget,
+        // Every call streams through the slots, none reads the caller's memory in place.
+        zero_copy: false,
         ..test_options()
     };
     let Some(gpu) = gpu_with(options) else { return };
@@ -233,31 +236,33 @@ fn copies_stay_within_the_memory_budget() {
     let a = rotations(60, 256, 1000); // 4 MiB of keys
     let b = rotations(61, 256, 1000);
     let ra = gpu.sample_tracks(&a, &t, opts).unwrap();
-    let with_a = current(&gpu);
     let rb = gpu.sample_tracks(&b, &t, opts).unwrap();
-    let with_b = current(&gpu);
-    assert!(
-        with_b <= with_a + (1 << 20),
-        "b's copy evicted a's: {with_a} -> {with_b} bytes"
-    );
     assert_eq!(gpu.sample_tracks(&a, &t, opts).unwrap(), ra);
     assert_eq!(gpu.sample_tracks(&b, &t, opts).unwrap(), rb);
     assert_quats_near(&rb, &cs::sample_tracks(&b, &t, opts).unwrap());
-    // Tracks larger than the whole allowance are uploaded per call, as without the cache.
-    let big = rotations(62, 512, 1000); // 8 MiB of keys
-    let err = gpu.sample_tracks(&big, &t, opts);
-    let plain = GpuOptions {
-        memory_budget: 6 << 20,
-        ..test_options()
-    };
-    drop(gpu);
-    let Some(fresh) = gpu_with(plain) else { return };
-    assert_eq!(
-        err.is_ok(),
-        fresh.sample_tracks(&big, &t, opts).is_ok(),
-        "the same outcome as a first call"
+    assert!(
+        gpu.memory_stats().peak <= budget,
+        "copies and slots within the budget: {:?}",
+        gpu.memory_stats()
     );
-    assert_no_validation_errors(&fresh);
+    // A call whose working set needs the budget evicts the idle copy instead of waiting.
+    let points = common::random_points(62, 200_000, 10.0);
+    let moved = gpu.transform_points(&glam::Mat4::IDENTITY, &points).unwrap();
+    assert_eq!(moved, points);
+    assert_eq!(
+        gpu.sample_tracks(&b, &t, opts).unwrap(),
+        rb,
+        "made again after eviction"
+    );
+    // Tracks larger than the whole budget are uploaded per call, as without the cache.
+    let big = rotations(63, 512, 1000); // 8 MiB of keys
+    let e = gpu.sample_tracks(&big, &t, opts).unwrap_err();
+    assert!(
+        matches!(&e, vkxform::Error::InvalidInput { argument, .. } if argument == "memory_budget"),
+        "{e}"
+    );
+    assert!(gpu.memory_stats().peak <= budget, "{:?}", gpu.memory_stats());
+    assert_no_validation_errors(&gpu);
 }
 
 #[test]

@@ -229,7 +229,8 @@ pub struct GpuOptions {
     /// Enables `VK_LAYER_KHRONOS_validation` with synchronization validation and collects its
     /// messages (see [`crate::Gpu::take_validation_messages`]).
     pub validation: bool,
-    /// Device memory the streaming working set may hold at once, in bytes (all threads together).
+    /// Device memory the streaming working set may hold at once, in bytes (all threads together),
+    /// the device copies of tracks kept by plain sampling calls included.
     pub memory_budget: u64,
     /// Limit on every host wait for the device; exceeded waits return [`crate::Error::Timeout`].
     pub timeout: Duration,

@@ -114,6 +114,9 @@ pub(crate) struct Output<'a> {
 pub(crate) struct Constant<'a> {
     pub(crate) binding: u32,
     pub(crate) data: ConstantData<'a>,
+    /// Budget bytes the bound buffer holds outside the call (a kept copy of tracks), which
+    /// the call's working set must leave room for.
+    pub(crate) held: u64,
 }
 
 /// The bytes of a constant binding.
@@ -131,6 +134,7 @@ impl<'a> Constant<'a> {
         Constant {
             binding,
             data: ConstantData::Host(bytes),
+            held: 0,
         }
     }
 
@@ -139,13 +143,16 @@ impl<'a> Constant<'a> {
         Constant {
             binding,
             data: ConstantData::Resident(Resident::of(buffer), bytes),
+            held: 0,
         }
     }
 
     /// The first `bytes` of a device buffer that the call holds by other means (see
-    /// [`Launch::hold`]), bound in place at `binding`.
-    pub(crate) fn held(binding: u32, (buffer, address, bytes): (vk::Buffer, u64, u64)) -> Self {
+    /// [`Launch::hold`]) and that holds `held` bytes of the memory budget, bound in place at
+    /// `binding`.
+    pub(crate) fn held(binding: u32, (buffer, address, bytes): (vk::Buffer, u64, u64), held: u64) -> Self {
         Constant {
+            held,
             binding,
             data: ConstantData::Resident(
                 Resident {

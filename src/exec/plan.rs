@@ -197,9 +197,11 @@ impl Gpu {
             }
         }
         let constant_bytes = self.constant_bytes(call);
-        let mut chunk = self.chunk_items(&strides, &host_strides, unit, 2, constant_bytes);
+        // Kept copies bound in place hold their budget already; the slots fit beside them.
+        let held: u64 = call.constants.iter().map(|c| c.held).sum();
+        let mut chunk = self.chunk_items(&strides, &host_strides, unit, 2, constant_bytes + held);
         if chunk == 0 {
-            chunk = self.chunk_items(&strides, &host_strides, unit, 1, constant_bytes);
+            chunk = self.chunk_items(&strides, &host_strides, unit, 1, constant_bytes + held);
         }
         let too_small = || {
             let budget = self.options().memory_budget;
@@ -221,7 +223,9 @@ impl Gpu {
         }
         let chunk = chunk.min(align_up(n.max(1) as u64, unit)) as usize;
         let (layout, capacity) = ChunkLayout::new(&host_strides, chunk as u64, limits.offset_align);
-        if Slot::cost_of(capacity, self.memory().direct()) + constant_bytes > self.options().memory_budget {
+        if Slot::cost_of(capacity, self.memory().direct()) + constant_bytes + held
+            > self.options().memory_budget
+        {
             return Err(too_small());
         }
         Ok(Plan {

@@ -267,6 +267,12 @@ impl SlotPool {
                 self.unreserve_bytes(cost);
                 continue;
             }
+            drop(st);
+            // Kept copies of tracks that no call uses give their budget back under pressure.
+            if gpu.evict_idle_track_copies() {
+                continue;
+            }
+            let st = self.state();
             if !wait {
                 return Ok(None);
             }
@@ -290,7 +296,28 @@ impl SlotPool {
         }
     }
 
-    /// Gives back `bytes` taken as `extra` with [`SlotPool::acquire`].
+    /// Reserves `bytes` of the budget without waiting, destroying free slots to make room;
+    /// `false` where the rest of the budget is in use.
+    pub(crate) fn try_reserve_bytes(&self, gpu: &Gpu, bytes: u64) -> bool {
+        let budget = gpu.options().memory_budget;
+        loop {
+            let mut st = self.state();
+            if st.reserved + bytes <= budget {
+                st.reserved += bytes;
+                return true;
+            }
+            let Some(s) = st.free.pop() else {
+                return false;
+            };
+            let cost = Slot::cost_of(s.capacity, gpu.memory().direct());
+            drop(st);
+            s.destroy(gpu);
+            self.unreserve_bytes(cost);
+        }
+    }
+
+    /// Gives back `bytes` taken as `extra` with [`SlotPool::acquire`] (or with
+    /// [`SlotPool::try_reserve_bytes`]).
     pub(crate) fn unreserve_bytes(&self, bytes: u64) {
         {
             let mut st = self.state();

@@ -126,9 +126,9 @@ fn host_tracks<'a>(offsets: &'a [u32], times: &'a [f32], keys: &'a [u8]) -> Trac
 fn copy_tracks<'a>(c: &TrackCopy) -> TrackBindings<'a> {
     let [offsets, times, keys] = c.bindings();
     [
-        Constant::held(const { SAMPLE.binding("offsets") }, offsets),
-        Constant::held(const { SAMPLE.binding("times") }, times),
-        Constant::held(const { SAMPLE.binding("keys") }, keys),
+        Constant::held(const { SAMPLE.binding("offsets") }, offsets, 0),
+        Constant::held(const { SAMPLE.binding("times") }, times, 0),
+        Constant::held(const { SAMPLE.binding("keys") }, keys, c.bytes()),
     ]
 }
 

@@ -18,10 +18,11 @@
 //!   handed back meanwhile is freed only once no call uses it (and, after a timeout, once the
 //!   device is idle).
 //!
-//! The copies of one `Gpu` together stay within [`crate::GpuOptions::memory_budget`] bytes (an
-//! allowance of their own, besides the streaming working set): a new copy that would exceed it
-//! evicts the least recently used ones, and tracks larger than the whole allowance are
-//! uploaded per call as before.
+//! A copy counts against [`crate::GpuOptions::memory_budget`] like the streaming working set:
+//! it reserves its bytes when made and gives them back when freed. To make room, a new copy
+//! evicts the least recently used copies no call is using; a call whose working set does not
+//! fit evicts every copy no call is using before it waits. Where even that leaves no room, the
+//! call uploads the keys itself, as without the cache.
 
 use crate::context::Gpu;
 use crate::error::Result;
@@ -109,6 +110,11 @@ pub(crate) struct TrackCopy {
 }
 
 impl TrackCopy {
+    /// Budget bytes the copy holds.
+    pub(crate) fn bytes(&self) -> u64 {
+        self.bytes
+    }
+
     /// `(buffer, address, bytes)` of the offsets, times and keys, in that order.
     pub(crate) fn bindings(&self) -> [(vk::Buffer, u64, u64); 3] {
         let b = [&self.offsets, &self.times, &self.keys];
@@ -140,6 +146,14 @@ impl Shared {
     fn lock(&self) -> std::sync::MutexGuard<'_, State> {
         self.state.lock().unwrap_or_else(PoisonError::into_inner)
     }
+}
+
+/// Which cached copies [`Gpu::free_idle_copies`] evicts.
+#[derive(Clone, Copy)]
+enum Evict {
+    None,
+    Oldest,
+    All,
 }
 
 /// The copies one `Gpu` keeps.
@@ -175,27 +189,70 @@ impl TrackCache {
     }
 }
 
+/// Frees a copy and gives its budget back.
 fn free(gpu: &Gpu, c: TrackCopy) {
     gpu.free_buffer(c.offsets);
     gpu.free_buffer(c.times);
     gpu.free_buffer(c.keys);
+    gpu.pool().unreserve_bytes(c.bytes);
+}
+
+/// Device bytes of a `GpuBuffer` of `len` elements of `size` bytes.
+fn buffer_bytes(len: usize, size: usize) -> u64 {
+    (len.next_multiple_of(4) * size).max(16) as u64
 }
 
 impl Gpu {
     /// Frees the copies that left the cache and that no call holds any more.
     pub(crate) fn collect_track_copies(&self) {
+        self.free_idle_copies(Evict::None);
+    }
+
+    /// Frees every copy that no call uses, cached or not; whether there was any.
+    pub(crate) fn evict_idle_track_copies(&self) -> bool {
+        self.free_idle_copies(Evict::All)
+    }
+
+    /// Frees the copies that left the cache and, as `evict` says, cached ones, wherever no
+    /// call holds them; whether any was freed.
+    fn free_idle_copies(&self, evict: Evict) -> bool {
         let cache = self.track_cache();
         let done: Vec<Arc<TrackCopy>> = {
             let mut st = cache.shared.lock();
-            if st.unused.is_empty() {
-                return;
+            let idle = |e: &Entry| Arc::strong_count(&e.copy) == 1;
+            let victims: Vec<u64> = match evict {
+                Evict::None => Vec::new(),
+                Evict::All => st
+                    .entries
+                    .iter()
+                    .filter(|(_, e)| idle(e))
+                    .map(|(k, _)| *k)
+                    .collect(),
+                Evict::Oldest => st
+                    .entries
+                    .iter()
+                    .filter(|(_, e)| idle(e))
+                    .min_by_key(|(_, e)| e.last_use)
+                    .map(|(k, _)| vec![*k])
+                    .unwrap_or_default(),
+            };
+            for k in victims {
+                let e = st.entries.remove(&k).expect("just found");
+                st.bytes -= e.copy.bytes;
+                st.unused.push(e.copy);
             }
-            let (done, keep) = std::mem::take(&mut st.unused)
+            if st.unused.is_empty() {
+                return false;
+            }
+            let (done, keep): (Vec<_>, Vec<_>) = std::mem::take(&mut st.unused)
                 .into_iter()
                 .partition(|c| Arc::strong_count(c) == 1);
             st.unused = keep;
             done
         };
+        if done.is_empty() {
+            return false;
+        }
         // A call that timed out may still read a copy on the device.
         self.settle_after_timeout();
         for c in done {
@@ -203,6 +260,7 @@ impl Gpu {
                 free(self, c);
             }
         }
+        true
     }
 
     /// This `Gpu`'s copy of the tracks `owner` identifies, made from `arrays` if there is none
@@ -231,28 +289,33 @@ impl Gpu {
             4 * times.len() as u64,
             16 * keys.len() as u64,
         ];
-        let allowance = self.options().memory_budget;
-        if lens.iter().sum::<u64>() > allowance || lens[2] > self.limits().max_binding_bytes {
+        let bytes =
+            buffer_bytes(offsets.len(), 4) + buffer_bytes(times.len(), 4) + buffer_bytes(keys.len(), 16);
+        if bytes > self.options().memory_budget || lens[2] > self.limits().max_binding_bytes {
             return Ok(None);
         }
-        let copy = self.upload_copy((offsets, times, keys), lens)?;
-        let bytes = copy.bytes;
+        // Room in the budget: evict idle copies, oldest first, until there is.
+        while !self.pool().try_reserve_bytes(self, bytes) {
+            if !self.free_idle_copies(Evict::Oldest) {
+                return Ok(None);
+            }
+        }
+        let copy = match self.upload_copy((offsets, times, keys), lens) {
+            Ok(c) => c,
+            Err(e) => {
+                self.pool().unreserve_bytes(bytes);
+                return Err(e);
+            }
+        };
+        debug_assert_eq!(copy.bytes, bytes, "the reserved bytes are the buffers' sizes");
         let copy = {
             let mut st = cache.shared.lock();
             if let Some(e) = st.entries.get(&id) {
-                // Another thread made one meanwhile: use it, and drop this one.
+                // Another thread made one meanwhile: use it; this one is freed next time.
                 let theirs = e.copy.clone();
                 st.unused.push(Arc::new(copy));
                 theirs
             } else {
-                while st.bytes + bytes > allowance {
-                    let Some((&oldest, _)) = st.entries.iter().min_by_key(|(_, e)| e.last_use) else {
-                        break;
-                    };
-                    let e = st.entries.remove(&oldest).expect("just found");
-                    st.bytes -= e.copy.bytes;
-                    st.unused.push(e.copy);
-                }
                 let copy = Arc::new(copy);
                 st.bytes += bytes;
                 let last_use = st.clock;
