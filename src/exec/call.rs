@@ -114,6 +114,9 @@ pub(crate) struct Output<'a> {
 pub(crate) struct Constant<'a> {
     pub(crate) binding: u32,
     pub(crate) data: ConstantData<'a>,
+    /// Budget bytes the bound buffer holds outside the call (a kept copy of tracks), which
+    /// the call's working set must leave room for.
+    pub(crate) held: u64,
 }
 
 /// The bytes of a constant binding.
@@ -131,6 +134,7 @@ impl<'a> Constant<'a> {
         Constant {
             binding,
             data: ConstantData::Host(bytes),
+            held: 0,
         }
     }
 
@@ -139,6 +143,26 @@ impl<'a> Constant<'a> {
         Constant {
             binding,
             data: ConstantData::Resident(Resident::of(buffer), bytes),
+            held: 0,
+        }
+    }
+
+    /// The first `bytes` of a device buffer that the call holds by other means (see
+    /// [`Launch::hold`]) and that holds `held` bytes of the memory budget, bound in place at
+    /// `binding`.
+    pub(crate) fn held(binding: u32, (buffer, address, bytes): (vk::Buffer, u64, u64), held: u64) -> Self {
+        Constant {
+            held,
+            binding,
+            data: ConstantData::Resident(
+                Resident {
+                    buffer,
+                    address,
+                    offset: 0,
+                    memory: None,
+                },
+                bytes,
+            ),
         }
     }
 
@@ -170,6 +194,10 @@ pub(crate) struct Launch<'a> {
     /// kernel (0: the kernel's own). A kernel that walks a whole group of items (one pose of a
     /// skeleton's joints) sets the group size, so that chunks and imports cut whole groups.
     pub(crate) unit: u32,
+    /// Device copies of host data that `constants` bind, kept alive for the call (held, never
+    /// read).
+    #[allow(dead_code)]
+    pub(crate) hold: Option<std::sync::Arc<crate::resident::cache::TrackCopy>>,
 }
 
 impl<'a> Launch<'a> {
@@ -182,6 +210,7 @@ impl<'a> Launch<'a> {
             per_chunk: None,
             items: None,
             unit: 0,
+            hold: None,
         }
     }
 
