@@ -14,6 +14,8 @@ pub enum Location {
     Offset(u64),
     /// One-based line number (PLY headers and ASCII PLY bodies).
     Line(u64),
+    /// Index of a point, where no byte offset points at it (compressed LAZ records).
+    Point(u64),
 }
 
 impl fmt::Display for Location {
@@ -21,6 +23,7 @@ impl fmt::Display for Location {
         match self {
             Location::Offset(o) => write!(f, "byte offset {o}"),
             Location::Line(l) => write!(f, "line {l}"),
+            Location::Point(i) => write!(f, "point {i}"),
         }
     }
 }
@@ -39,7 +42,7 @@ pub enum FormatError {
         /// The underlying error.
         source: io::Error,
     },
-    /// The path's extension is not `.ply`, `.npy` or `.xyz32`.
+    /// The path's extension is not `.ply`, `.npy`, `.xyz32`, `.las` or `.laz`.
     UnknownExtension {
         /// The file concerned.
         path: PathBuf,
@@ -220,7 +223,7 @@ impl fmt::Display for FormatError {
             }
             FormatError::UnknownExtension { path, found } => write!(
                 f,
-                "{}: unknown file extension: expected .ply, .npy or .xyz32, found {found}",
+                "{}: unknown file extension: expected .ply, .npy, .xyz32, .las or .laz, found {found}",
                 path.display()
             ),
             FormatError::BadMagic {

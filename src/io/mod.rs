@@ -1,6 +1,6 @@
 //! Streaming readers and writers of 3D point files: PLY (ASCII, binary little- and
-//! big-endian), NPY (`(N, 3)` float32/float64 arrays, C or Fortran order) and xyz32 (raw
-//! little-endian f32 triples).
+//! big-endian), NPY (`(N, 3)` float32/float64 arrays, C or Fortran order), xyz32 (raw
+//! little-endian f32 triples), and LAS 1.0-1.4 and LAZ (LiDAR point records, see below).
 //!
 //! A [`Reader`] opens a file once (format by extension), reads its header ([`FileInfo`])
 //! and hands out its items in [`Chunk`]s of at most [`ReadOptions::chunk_points`], so memory
@@ -34,6 +34,13 @@
 //! C-order NPY; xyz32 input needs a file (its point count is its size) and so does Fortran
 //! order NPY, read as three column streams.
 //!
+//! LAS and LAZ files give [`Coords::F64`] chunks (`X * scale + offset`); writing them back
+//! (as LAS or LAZ, by OUT's extension) re-quantises x, y, z with the file's scale and copies
+//! every other byte of each point record, the VLRs and the EVLRs as they are. Call
+//! [`Reader::plan_affine`] with the transform first, so that a new offset is chosen when the
+//! moved points would not fit the i32 range with the old one. The details are in
+//! [`LasInfo`]'s module.
+//!
 //! NPY is read by this module rather than the `npyz` crate: npyz streams elements, but its
 //! header errors are plain `io::Error` texts without the byte offset, and it does not hand
 //! back the header bytes that a byte-for-byte copy keeps.
@@ -41,6 +48,7 @@
 mod chunk;
 mod error;
 mod input;
+mod las;
 mod npy;
 mod output;
 mod ply;
@@ -53,6 +61,7 @@ mod tests;
 
 pub use chunk::{Arithmetic, Chunk, ChunkKind, Coords};
 pub use error::{FormatError, Location, TranscodeError};
+pub use las::{LasInfo, VlrInfo};
 pub use npy::NpyInfo;
 pub use output::{output_folder, remove_stale_temps, WriteOptions, Writer};
 pub use ply::{ElementInfo, PlyEncoding, PlyInfo, PropertyInfo, PropertyKind, ScalarType};
@@ -74,10 +83,14 @@ pub enum Format {
     Npy,
     /// Raw little-endian f32 x, y, z triples without header, `.xyz32`.
     Xyz32,
+    /// LAS point records, `.las` (1.0 to 1.4).
+    Las,
+    /// LASzip-compressed LAS, `.laz`.
+    Laz,
 }
 
 impl Format {
-    /// Picks the format from the extension of `p` (`.ply`, `.npy`, `.xyz32`,
+    /// Picks the format from the extension of `p` (`.ply`, `.npy`, `.xyz32`, `.las`, `.laz`,
     /// case-insensitive).
     pub fn from_path(p: &Path) -> Result<Format, FormatError> {
         let ext = p.extension();
@@ -86,6 +99,8 @@ impl Format {
             Some("ply") => Ok(Format::Ply),
             Some("npy") => Ok(Format::Npy),
             Some("xyz32") => Ok(Format::Xyz32),
+            Some("las") => Ok(Format::Las),
+            Some("laz") => Ok(Format::Laz),
             _ => Err(FormatError::UnknownExtension {
                 path: p.to_path_buf(),
                 found: match ext {
@@ -94,6 +109,11 @@ impl Format {
                 },
             }),
         }
+    }
+
+    /// Whether the format is LAS or LAZ: either can be written from the other.
+    pub fn is_las(self) -> bool {
+        matches!(self, Format::Las | Format::Laz)
     }
 }
 
@@ -121,9 +141,10 @@ impl Precision {
 pub struct FileInfo {
     /// The file's format.
     pub format: Format,
-    /// Number of points (PLY vertices, NPY rows, xyz32 triples).
+    /// Number of points (PLY vertices, NPY rows, xyz32 triples, LAS point records).
     pub points: u64,
-    /// Precision of the coordinates (for PLY: the type of `x`).
+    /// Precision of the coordinates (for PLY: the type of `x`; LAS: f64, what its scaled
+    /// integers are handed over in).
     pub precision: Precision,
     /// Whether the points carry normals (PLY `nx`, `ny`, `nz`).
     pub has_normals: bool,
@@ -133,8 +154,11 @@ pub struct FileInfo {
     pub ply: Option<PlyInfo>,
     /// NPY header details (version, dtype, memory order), for NPY files.
     pub npy: Option<NpyInfo>,
+    /// LAS and LAZ header details (version, point format, scale, offset, bounds, VLRs).
+    pub las: Option<LasInfo>,
     /// What a transform will leave as it is although it may no longer match the moved
-    /// points (e.g. a PLY `camera` element whose pose fields are not recognised).
+    /// points (e.g. a PLY `camera` element whose pose fields are not recognised, a LAS CRS),
+    /// or what it drops (a LAS file's COPC structure).
     pub warnings: Vec<String>,
 }
 

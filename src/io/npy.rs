@@ -474,6 +474,7 @@ impl NpyHeader {
             data_offset: self.raw.len() as u64,
             ply: None,
             npy: Some(self.info.clone()),
+            las: None,
             warnings: Vec::new(),
         }
     }
@@ -521,6 +522,7 @@ pub(crate) fn written_info(points: u64, precision: Precision) -> FileInfo {
             big_endian: false,
             fortran_order: false,
         }),
+        las: None,
         warnings: Vec::new(),
     }
 }

@@ -116,6 +116,11 @@ impl Writer {
         &self.path
     }
 
+    /// Whether earlier bytes can be written again ([`Writer::write_at`]): not for a stream.
+    pub(crate) fn seekable(&self) -> bool {
+        !matches!(self.target, Target::Stdout(_))
+    }
+
     /// The bytes of a [`Writer::memory`] (empty for the others).
     pub fn into_bytes(mut self) -> Vec<u8> {
         match &mut self.target {

@@ -3,7 +3,7 @@
 
 use crate::io::chunk::{write_range_error, CoordBuf};
 use crate::io::input::{Input, Stream};
-use crate::io::{npy, ply, xyz32, Chunk, ChunkKind, FileInfo, Format, FormatError, Location};
+use crate::io::{las, npy, ply, xyz32, Chunk, ChunkKind, FileInfo, Format, FormatError, Location};
 use crate::io::{Arithmetic, Precision, TranscodeError, Writer};
 use std::io::{Cursor, Read};
 use std::path::Path;
@@ -58,6 +58,13 @@ pub(crate) trait FormatReader: Send {
     fn write_chunk(&mut self, out: &mut Writer) -> Result<(), FormatError>;
     /// Writes faces with their vertex order reversed (formats with faces).
     fn set_reverse_faces(&mut self, _on: bool) {}
+    /// Takes note of the affine transform (glam's column-major `m[col][row]`) the chunks
+    /// will go through (formats that plan their output from it).
+    fn plan_affine(&mut self, _m: &[[f64; 4]; 4]) {}
+    /// What was written, where it differs from the input's header.
+    fn written(&self) -> Option<FileInfo> {
+        None
+    }
 }
 
 /// An open point file: its header read, its items handed out in chunks of bounded size.
@@ -111,6 +118,7 @@ impl Reader {
             Format::Ply => Box::new(ply::PlySource::new(ply::read_header(&mut inp)?, a)),
             Format::Npy => npy::source(&mut inp, a)?,
             Format::Xyz32 => Box::new(xyz32::source(&inp, a)?),
+            Format::Las | Format::Laz => Box::new(las::open(&mut inp, a)?),
         };
         Ok(Reader {
             inp,
@@ -134,6 +142,16 @@ impl Reader {
     /// formats without faces.
     pub fn reverse_faces(&mut self, on: bool) {
         self.fmt.set_reverse_faces(on);
+    }
+
+    /// Tells a LAS or LAZ reader the transform `m` that the chunks will go through, before
+    /// [`transcode`]: the header's bounding box is mapped by it, and when the moved box no
+    /// longer fits the i32 range of the file's scale with the old offset, the output gets a
+    /// new offset (its centre, rounded to a multiple of 1000 scale steps), axis by axis; the
+    /// [`crate::io::LasInfo::offset`] of what [`transcode`] returns says which. Without it the
+    /// offset stays, and a point that does not fit is an error. No effect on other formats.
+    pub fn plan_affine(&mut self, m: &glam::DMat4) {
+        self.fmt.plan_affine(&m.to_cols_array_2d());
     }
 
     /// The next chunk, or `None` after the last one (the whole input then has been read and
@@ -190,7 +208,19 @@ pub fn transcode<E>(
     check_distinct(&reader, writer)?;
     let info = reader.info().clone();
     let total = info.points;
-    let target = (info.format != writer.format()).then_some(writer.format());
+    // LAS and LAZ are one family: each is written from the other's records.
+    let same = info.format == writer.format() || (info.format.is_las() && writer.format().is_las());
+    let target = (!same).then_some(writer.format());
+    if let Some(fmt) = target.filter(|f| f.is_las()) {
+        return Err(FormatError::Unsupported {
+            path: writer.path().to_path_buf(),
+            at: Location::Offset(0),
+            what: format!("output format {fmt:?} from a {:?} input", info.format),
+            found: "LAS and LAZ are written only from LAS or LAZ input, whose point format,                     scale and offset they keep"
+                .to_string(),
+        }
+        .into());
+    }
     let precision = match target {
         Some(Format::Xyz32) => Precision::F32,
         _ => info.precision,
@@ -248,7 +278,7 @@ pub fn transcode<E>(
     }
     writer.commit()?;
     Ok(match target {
-        None => info,
+        None => reader.fmt.written().unwrap_or(info),
         Some(fmt) => target_info(fmt, total, precision),
     })
 }
@@ -269,7 +299,7 @@ fn target_header(fmt: Format, points: u64, precision: Precision) -> Vec<u8> {
     match fmt {
         Format::Ply => ply::minimal_header(points, precision),
         Format::Npy => npy::header_bytes(npy::descr_for(precision), points, false),
-        Format::Xyz32 => Vec::new(),
+        Format::Xyz32 | Format::Las | Format::Laz => Vec::new(),
     }
 }
 
@@ -278,6 +308,7 @@ fn target_info(fmt: Format, points: u64, precision: Precision) -> FileInfo {
     match fmt {
         Format::Ply => ply::minimal_info(points, precision),
         Format::Npy => npy::written_info(points, precision),
-        Format::Xyz32 => xyz32::info_for(points),
+        // LAS output from other formats is refused above.
+        Format::Xyz32 | Format::Las | Format::Laz => xyz32::info_for(points),
     }
 }

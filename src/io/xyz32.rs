@@ -16,6 +16,7 @@ pub(crate) fn info_for(points: u64) -> FileInfo {
         data_offset: 0,
         ply: None,
         npy: None,
+        las: None,
         warnings: Vec::new(),
     }
 }

@@ -1,4 +1,4 @@
-//! `vkxform apply`: transform every point of a PLY, NPY or xyz32 file on the GPU.
+//! `vkxform apply`: transform every point of a PLY, NPY, xyz32, LAS or LAZ file on the GPU.
 //!
 //! The transform options are composed, in command-line order and in f64, into one affine
 //! glam `DMat4` (column-vector convention, p' = M p: applying A then B is `B * A`). IN is
@@ -65,12 +65,25 @@ Files with normals or camera poses cannot change coordinates (the normals would 
 mean anything): those are refused.
 
 Formats, chosen by extension: .ply (ASCII, binary little- or big-endian), .npy ((N, 3)
-float arrays, C or Fortran order) and .xyz32 (raw little-endian f32 x, y, z). When IN and
+float arrays, C or Fortran order), .xyz32 (raw little-endian f32 x, y, z), .las (LAS 1.0
+to 1.4) and .laz (LASzip-compressed LAS; LAS in, LAZ out and back work). When IN and
 OUT have the same format everything else in the file is kept (PLY: header, extra
 properties such as colours, faces; NPY: header and memory order); otherwise only the
 positions are converted. A PLY `camera` element (a scanner's pose: view_px..view_pz,
 x_axis*, y_axis*, z_axis*) moves with the points: the viewpoint as a point, the axes by the
 rotation part; one whose pose fields are not all there is left unchanged, with a warning.
+
+LAS and LAZ: x, y, z are computed in f64 (the f64 path below) and re-quantised with the
+file's scale, rounding to nearest; every other field of each point record (intensity,
+returns, classification and flags, scan angle, GPS time, RGB, NIR, wave packets, extra
+bytes) is copied bit for bit, and so are the header, point format, version, VLRs and
+EVLRs, but for the bounding box (recomputed) and the offset: the header's box is mapped by
+the transform, and when the moved box does not fit the i32 range with the old offset, a
+new one (the box's centre rounded to a multiple of 1000 scale steps) is chosen and
+reported on stderr. A CRS (GeoTIFF keys, WKT) is kept, with a warning that the transform
+may no longer match it. COPC input is written as plain LAS or LAZ (its octree order no
+longer holds): its COPC VLR and hierarchy EVLR are dropped, and the output says so. LAS
+and LAZ need files (not `-`) and LAS/LAZ output needs LAS/LAZ input.
 
 IN or OUT may be `-`: standard input or output, in the format --format names (default:
 the other side's). Streams work for PLY and C-order NPY; xyz32 input and Fortran-order NPY
@@ -106,11 +119,11 @@ and when no Vulkan device is usable, 130 or 143 after SIGINT or SIGTERM. The env
 #[derive(Args)]
 #[command(after_long_help = AFTER_HELP)]
 pub struct ApplyArgs {
-    /// Input file: .ply, .npy or .xyz32, or `-` for standard input.
+    /// Input file: .ply, .npy, .xyz32, .las or .laz, or `-` for standard input.
     #[arg(value_name = "IN")]
     input: PathBuf,
-    /// Output file: .ply, .npy or .xyz32 (may differ from IN's format), or `-` for
-    /// standard output.
+    /// Output file: .ply, .npy, .xyz32, .las or .laz (may differ from IN's format), or `-`
+    /// for standard output.
     #[arg(value_name = "OUT")]
     output: PathBuf,
     /// Format of IN or OUT given as `-`: ply, npy or xyz32 (default: the other side's).
@@ -435,7 +448,10 @@ fn compose(ops: &[(Kind, String)], row_major: bool, conversions: bool) -> Result
 }
 
 /// How the output line names a format.
-fn format_name(info: &io::FileInfo) -> &'static str {
+fn format_name(info: &io::FileInfo) -> String {
+    if let Some(las) = &info.las {
+        return las.to_string();
+    }
     match (info.format, info.ply.as_ref().map(|p| p.encoding)) {
         (Format::Ply, Some(PlyEncoding::Ascii)) => "PLY ascii",
         (Format::Ply, Some(PlyEncoding::BinaryBigEndian)) => "PLY binary big-endian",
@@ -444,6 +460,7 @@ fn format_name(info: &io::FileInfo) -> &'static str {
         (Format::Xyz32, _) => "xyz32",
         _ => "point file",
     }
+    .to_string()
 }
 
 /// The progress bar on stderr, or a hidden one.
@@ -473,7 +490,7 @@ fn format_of(p: &Path, flag: Option<&str>, other: &Path) -> CliResult<Format> {
     }
     match flag {
         Some(f) => Ok(Format::from_path(Path::new(&format!("-.{f}")))
-            .map_err(|_| format!("--format `{f}`: expected ply, npy or xyz32"))?),
+            .map_err(|_| format!("--format `{f}`: expected ply, npy, xyz32, las or laz"))?),
         None if !is_dash(other) => Ok(Format::from_path(other)?),
         None => Err("IN and OUT are both `-`: name their format with --format ply|npy|xyz32".into()),
     }
@@ -514,6 +531,15 @@ fn conversions(args: &ApplyArgs) -> (Option<Conversion>, Option<Conversion>) {
 fn check_conversions(args: &ApplyArgs, header: &io::FileInfo, out_format: Format) -> CliResult {
     let (from, to) = conversions(args);
     let Some(c) = from.or(to) else { return Ok(()) };
+    if header.format.is_las() && out_format.is_las() {
+        return Err(format!(
+            "{}: {} changes the coordinates of the points, but LAS and LAZ keep the file's \
+             scale and offset, which would no longer fit them; write another format",
+            args.input.display(),
+            c.flag()
+        )
+        .into());
+    }
     let has_camera = header
         .ply
         .as_ref()
@@ -558,6 +584,22 @@ fn winding_elements(header: &io::FileInfo) -> (u64, Vec<String>) {
     (faces, kept)
 }
 
+/// Says on stderr which offsets of a LAS or LAZ output changed, and why.
+fn report_offset(old: &io::LasInfo, new: &io::LasInfo) {
+    let changed: Vec<String> = (0..3)
+        .filter(|&k| old.offset[k].to_bits() != new.offset[k].to_bits())
+        .map(|k| format!("{} {} (was {})", ["x", "y", "z"][k], new.offset[k], old.offset[k]))
+        .collect();
+    if changed.is_empty() {
+        return;
+    }
+    eprintln!(
+        "vkxform: new LAS offset {}: the transformed points would not fit the i32 range of the \
+         scale with the old one",
+        changed.join(", ")
+    );
+}
+
 /// Runs `vkxform apply`; `matches` are the subcommand's, for the order of the options.
 pub fn run(args: &ApplyArgs, matches: &ArgMatches) -> CliResult {
     let (from, to) = conversions(args);
@@ -587,6 +629,10 @@ pub fn run(args: &ApplyArgs, matches: &ArgMatches) -> CliResult {
         eprintln!("vkxform: warning: {w}");
     }
     check_conversions(args, &header, out_format)?;
+    if header.format.is_las() {
+        // The output's offset is chosen before the first point is written.
+        reader.plan_affine(&m);
+    }
     if header.has_normals && header.format == out_format {
         vkxform::affine::normal_matrix(&m.as_mat4()).map_err(|e| {
             format!(
@@ -660,6 +706,9 @@ pub fn run(args: &ApplyArgs, matches: &ArgMatches) -> CliResult {
             TranscodeError::Cancelled => Box::new(stop.interrupted()),
         }
     })?;
+    if let (Some(old), Some(new)) = (&header.las, &written.las) {
+        report_offset(old, new);
+    }
     if rewind {
         eprintln!(
             "vkxform: the transform flips handedness (det < 0): the vertex order of {faces} \

@@ -214,6 +214,7 @@ impl PlyHeader {
             data_offset: self.raw.len() as u64,
             ply: Some(self.info.clone()),
             npy: None,
+            las: None,
             warnings: self.warnings.clone(),
         }
     }
@@ -255,6 +256,7 @@ pub(crate) fn minimal_info(points: u64, precision: Precision) -> FileInfo {
             obj_info: Vec::new(),
         }),
         npy: None,
+        las: None,
         warnings: Vec::new(),
     }
 }

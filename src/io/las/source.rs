@@ -1,0 +1,702 @@
+//! Streaming the point records of a LAS or LAZ file, and writing them back as LAS or LAZ
+//! with only x, y, z changed.
+
+use crate::io::chunk::CoordBuf;
+use crate::io::las::header::{self, at, put, Header, Record, COMPRESSED_BIT, EVLR_HEADER};
+use crate::io::las::{plan_offsets, LasInfo, LAZ_CHUNK_POINTS};
+use crate::io::reader::FormatReader;
+use crate::io::{
+    Arithmetic, Chunk, ChunkKind, FileInfo, Format, FormatError, Input, Location, Output, Precision,
+};
+use laz::laszip::{ChunkTable, ChunkTableEntry};
+use laz::{LazVlr, LazVlrBuilder};
+use std::io::Cursor;
+use std::ops::Range;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+/// Most bytes one LAZ chunk may decompress to.
+const MAX_CHUNK_BYTES: u64 = 1 << 30;
+/// Bytes of EVLR data copied at a time.
+const COPY_BLOCK: usize = 1 << 20;
+
+/// Where the compressed chunks of a LAZ input are, and how far they were read.
+struct LazInput {
+    vlr: LazVlr,
+    /// Point and byte count of each chunk (the last fixed-size chunk's true count).
+    chunks: Vec<ChunkTableEntry>,
+    /// The next chunk to read.
+    next: usize,
+    /// Compressed bytes of the chunks being decompressed.
+    buf: Vec<u8>,
+}
+
+/// The LAZ side of an output: points waiting for a whole chunk, and the chunk table.
+struct LazOutput {
+    vlr: LazVlr,
+    pending: Vec<u8>,
+    table: ChunkTable,
+    compressed: Vec<u8>,
+}
+
+/// What is being written.
+struct OutputState {
+    laz: Option<LazOutput>,
+    /// Where the point data (the LAZ chunk table offset first) starts.
+    data_offset: u64,
+    /// The header as written, patched again at the end.
+    header: Vec<u8>,
+    /// Smallest and largest quantised coordinate per axis.
+    lo: [i32; 3],
+    hi: [i32; 3],
+    written: u64,
+    /// The written file's description.
+    info: FileInfo,
+}
+
+/// A LAS or LAZ input, streamed in chunks of point records.
+pub(crate) struct LasSource {
+    info: FileInfo,
+    head: Header,
+    laz: Option<LazInput>,
+    /// Point records read and not yet handed out completely: `rec[range]` is the chunk.
+    rec: Vec<u8>,
+    range: Range<usize>,
+    /// Records in `rec` not yet handed out, from `range.end`.
+    left: usize,
+    first: u64,
+    done: u64,
+    pos: CoordBuf,
+    /// The offsets the output is quantised with.
+    out_offset: [f64; 3],
+    out: Option<OutputState>,
+    finished: bool,
+}
+
+/// Opens a LAS or LAZ input: header, VLRs, EVLRs and (LAZ) chunk table.
+pub(crate) fn open(inp: &mut Input, arithmetic: Arithmetic) -> Result<LasSource, FormatError> {
+    let head = header::read(inp)?;
+    let laz = if head.compressed {
+        Some(read_chunk_table(inp, &head)?)
+    } else {
+        None
+    };
+    let info = FileInfo {
+        format: if head.compressed { Format::Laz } else { Format::Las },
+        points: head.points,
+        precision: Precision::F64,
+        has_normals: false,
+        data_offset: head.data_offset,
+        ply: None,
+        npy: None,
+        las: Some(head.info()),
+        warnings: head.warnings(),
+    };
+    Ok(LasSource {
+        info,
+        out_offset: head.offset,
+        head,
+        laz,
+        rec: Vec::new(),
+        range: 0..0,
+        left: 0,
+        first: 0,
+        done: 0,
+        pos: CoordBuf::new(arithmetic.of(Precision::F64)),
+        out: None,
+        finished: false,
+    })
+}
+
+/// Reads the chunk table offset (leaving `inp` at the first chunk) and the chunk table,
+/// checking it against the point count and the file's size.
+fn read_chunk_table(inp: &mut Input, head: &Header) -> Result<LazInput, FormatError> {
+    let vlr = head.laszip.clone().ok_or_else(|| FormatError::BadHeader {
+        path: inp.path.clone(),
+        at: Location::Offset(at::FORMAT as u64),
+        expected: "a LASzip VLR".to_string(),
+        found: "none".to_string(),
+    })?;
+    let path = inp.path.clone();
+    let bad = |at: u64, expected: String, found: String| FormatError::BadHeader {
+        path: path.clone(),
+        at: Location::Offset(at),
+        expected,
+        found,
+    };
+    let start = head.data_offset;
+    let len = inp.len.unwrap_or(0);
+    let mut b = [0u8; 8];
+    inp.read_exact(&mut b, &|| "the offset of the LAZ chunk table".to_string())?;
+    let first_chunk = start + 8;
+    let mut lazin = LazInput {
+        vlr,
+        chunks: Vec::new(),
+        next: 0,
+        buf: Vec::new(),
+    };
+    if head.points == 0 {
+        return Ok(lazin);
+    }
+    let mut table_at = i64::from_le_bytes(b);
+    if table_at <= start as i64 {
+        // A writer that could not seek back leaves -1 here and the offset at the end.
+        let mut e = [0u8; 8];
+        if len >= first_chunk + 8 {
+            inp.read_exact_at(&mut e, len - 8, &|| {
+                "the offset of the LAZ chunk table".to_string()
+            })?;
+        }
+        table_at = i64::from_le_bytes(e);
+    }
+    let end = head.tail.unwrap_or(len);
+    if table_at <= first_chunk as i64 || table_at as u64 + 8 > end {
+        return Err(bad(
+            start,
+            format!(
+                "the offset of the LAZ chunk table, between {first_chunk} and {}",
+                end.saturating_sub(8)
+            ),
+            format!("{table_at}"),
+        ));
+    }
+    let table_at = table_at as u64;
+    let mut t = [0u8; 8];
+    inp.read_exact_at(&mut t, table_at, &|| "the LAZ chunk table's header".to_string())?;
+    let count = u64::from(u32::from_le_bytes([t[4], t[5], t[6], t[7]]));
+    let variable = lazin.vlr.uses_variable_size_chunks();
+    let data_bytes = table_at - first_chunk;
+    let expected_count = if variable {
+        None
+    } else {
+        let size = u64::from(lazin.vlr.chunk_size().max(1));
+        Some(head.points.div_ceil(size))
+    };
+    if count > head.points || count > data_bytes || expected_count.is_some_and(|c| c != count) || count == 0 {
+        return Err(bad(
+            table_at + 4,
+            match expected_count {
+                Some(c) => format!(
+                    "{c} LAZ chunks for {} points of {} per chunk",
+                    head.points,
+                    lazin.vlr.chunk_size()
+                ),
+                None => format!("between 1 and {} LAZ chunks", head.points.min(data_bytes)),
+            },
+            format!("{count}"),
+        ));
+    }
+    // Two arithmetic-coded 32-bit numbers per chunk: at most 10 bytes, and 4 to start.
+    let table_len = (end - table_at).min(16 + 10 * count);
+    let mut tb = vec![0u8; table_len as usize];
+    inp.read_exact_at(&mut tb, table_at, &|| "the LAZ chunk table".to_string())?;
+    let parsed = catch_unwind(AssertUnwindSafe(|| {
+        ChunkTable::read(&mut Cursor::new(&tb[..]), variable)
+    }));
+    let table = match parsed {
+        Ok(Ok(t)) => t,
+        Ok(Err(e)) => return Err(bad(table_at, "a LAZ chunk table".to_string(), e.to_string())),
+        Err(_) => {
+            return Err(bad(
+                table_at,
+                "a LAZ chunk table".to_string(),
+                "undecodable data".to_string(),
+            ))
+        }
+    };
+    let mut entries: Vec<ChunkTableEntry> = table.as_ref().to_vec();
+    if entries.len() as u64 != count {
+        return Err(bad(
+            table_at,
+            format!("{count} chunk table entries"),
+            format!("{}", entries.len()),
+        ));
+    }
+    if !variable {
+        let size = u64::from(lazin.vlr.chunk_size());
+        let mut left = head.points;
+        for e in &mut entries {
+            e.point_count = left.min(size);
+            left -= e.point_count;
+        }
+    }
+    let points: u64 = entries.iter().map(|e| e.point_count).fold(0, u64::saturating_add);
+    let bytes: u64 = entries.iter().map(|e| e.byte_count).fold(0, u64::saturating_add);
+    if points != head.points {
+        return Err(bad(
+            table_at,
+            format!("LAZ chunks holding the header's {} points", head.points),
+            format!("chunks of {points} points"),
+        ));
+    }
+    if bytes > data_bytes {
+        return Err(bad(
+            table_at,
+            format!("LAZ chunks within the {data_bytes} bytes before the chunk table"),
+            format!("chunks of {bytes} bytes"),
+        ));
+    }
+    let rl = u64::from(head.record_len);
+    if let Some((i, e)) = entries
+        .iter()
+        .enumerate()
+        .find(|(_, e)| e.point_count * rl > MAX_CHUNK_BYTES)
+    {
+        return Err(FormatError::Unsupported {
+            path: inp.path.clone(),
+            at: Location::Offset(table_at),
+            what: format!("size of LAZ chunk {i}"),
+            found: format!(
+                "{} points (at most {} bytes of records supported)",
+                e.point_count, MAX_CHUNK_BYTES
+            ),
+        });
+    }
+    lazin.chunks = entries;
+    Ok(lazin)
+}
+
+impl LasSource {
+    /// Reads the records of the next chunk of at most `n` points into `rec[range]`.
+    fn read_records(&mut self, inp: &mut Input, n: usize) -> Result<(), FormatError> {
+        let rl = usize::from(self.head.record_len);
+        let left = (self.head.points - self.done) as usize;
+        if self.laz.is_none() {
+            let k = n.min(left);
+            self.rec.clear();
+            let start = inp.pos;
+            let done = self.done;
+            let total = self.head.points;
+            inp.read_exact_append(&mut self.rec, (k * rl) as u64, &|| {
+                format!("the records of points {done}..{} (of {total})", done + k as u64)
+            })
+            .map_err(|e| match e {
+                FormatError::Truncated { path, found, .. } => FormatError::Truncated {
+                    path,
+                    at: Location::Offset(start),
+                    expected: format!(
+                        "{} bytes for points {done}..{} (of {total})",
+                        k * rl,
+                        done + k as u64
+                    ),
+                    found,
+                },
+                e => e,
+            })?;
+            self.range = 0..k * rl;
+            return Ok(());
+        }
+        if self.left == 0 {
+            self.decompress(inp, n)?;
+        }
+        let k = n.min(self.left);
+        let start = self.range.end;
+        self.range = start..start + k * rl;
+        self.left -= k;
+        Ok(())
+    }
+
+    /// Decompresses the next LAZ chunks, at least one and as many as hold `n` points, into
+    /// `rec`.
+    fn decompress(&mut self, inp: &mut Input, n: usize) -> Result<(), FormatError> {
+        let rl = u64::from(self.head.record_len);
+        let Some(laz) = self.laz.as_mut() else {
+            return Ok(());
+        };
+        let from = laz.next;
+        let mut points = 0u64;
+        let mut bytes = 0u64;
+        while laz.next < laz.chunks.len() && (laz.next == from || points < n as u64) {
+            points += laz.chunks[laz.next].point_count;
+            bytes += laz.chunks[laz.next].byte_count;
+            laz.next += 1;
+        }
+        let chunks = &laz.chunks[from..laz.next];
+        let at = inp.pos;
+        let first = self.done;
+        laz.buf.clear();
+        inp.read_exact_append(&mut laz.buf, bytes, &|| {
+            format!(
+                "LAZ chunks {from}..{} (points {first}..{})",
+                from + chunks.len(),
+                first + points
+            )
+        })?;
+        self.rec.clear();
+        self.rec.resize((points * rl) as usize, 0);
+        let (buf, vlr, rec) = (&laz.buf, &laz.vlr, &mut self.rec);
+        let res = catch_unwind(AssertUnwindSafe(|| laz::par_decompress(buf, rec, vlr, chunks)));
+        let why = match res {
+            Ok(Ok(())) => None,
+            Ok(Err(e)) => Some(e.to_string()),
+            Err(_) => Some("undecodable data".to_string()),
+        };
+        if let Some(why) = why {
+            return Err(FormatError::InvalidValue {
+                path: inp.path.clone(),
+                at: Location::Offset(at),
+                expected: format!(
+                    "LAZ chunks {from}..{} that decompress to points {first}..{}",
+                    from + chunks.len(),
+                    first + points
+                ),
+                found: why,
+            });
+        }
+        self.range = 0..0;
+        self.left = points as usize;
+        Ok(())
+    }
+
+    /// x, y, z of the records in `rec[range]`, into `pos`.
+    fn decode(&mut self) {
+        let rl = usize::from(self.head.record_len);
+        let (s, o) = (self.head.scale, self.head.offset);
+        let recs = self.rec[self.range.clone()].chunks_exact(rl);
+        let xyz = |r: &[u8]| {
+            [0, 1, 2].map(|k| {
+                let q = i32::from_le_bytes([r[4 * k], r[4 * k + 1], r[4 * k + 2], r[4 * k + 3]]);
+                f64::from(q) * s[k] + o[k]
+            })
+        };
+        match &mut self.pos {
+            CoordBuf::F64(v) => {
+                v.clear();
+                v.extend(recs.map(xyz));
+            }
+            CoordBuf::F32(v) => {
+                v.clear();
+                v.extend(recs.map(|r| xyz(r).map(|c| c as f32)));
+            }
+        }
+    }
+
+    /// Writes everything after the points and completes the header.
+    fn finish(&mut self, inp: &Input, out: &mut Output) -> Result<(), FormatError> {
+        let Some(st) = self.out.as_mut() else {
+            return Ok(());
+        };
+        if let Some(laz) = st.laz.as_mut() {
+            compress(laz, out, true)?;
+            let table_at = out.pos;
+            let mut t = Vec::new();
+            laz.table
+                .write_to(&mut t, &laz.vlr)
+                .map_err(|e| crate::io::error::io_error(out.path(), "writing the LAZ chunk table", e))?;
+            out.write_all(&t)?;
+            out.write_at(st.data_offset, &(table_at as i64).to_le_bytes())?;
+        }
+        // EVLRs, byte for byte; the COPC hierarchy is left out.
+        let mut moved: Vec<(u64, u64)> = Vec::new();
+        let mut block = Vec::new();
+        for r in self.head.evlrs.iter().filter(|r| !r.is_copc()) {
+            moved.push((r.offset, out.pos));
+            copy_at(inp, out, r, &mut block)?;
+        }
+        let h = &mut st.header;
+        if st.written > 0 {
+            let (s, o) = (self.head.scale, self.out_offset);
+            for k in 0..3 {
+                let lo = f64::from(st.lo[k]) * s[k] + o[k];
+                let hi = f64::from(st.hi[k]) * s[k] + o[k];
+                put(h, at::BOUNDS + 16 * k, &hi.to_le_bytes());
+                put(h, at::BOUNDS + 16 * k + 8, &lo.to_le_bytes());
+            }
+        }
+        let (_, minor) = self.head.version;
+        if minor >= 3 && self.head.waveform != 0 {
+            let new = match moved.iter().find(|(old, _)| *old == self.head.waveform) {
+                Some(&(_, new)) => new,
+                None => self.head.waveform,
+            };
+            put(h, at::WAVEFORM, &new.to_le_bytes());
+        }
+        if minor >= 4 {
+            let first = moved.first().map_or(0, |&(_, new)| new);
+            put(h, at::FIRST_EVLR, &first.to_le_bytes());
+            put(h, at::EVLR_COUNT, &(moved.len() as u32).to_le_bytes());
+        }
+        out.write_at(0, h)?;
+        if let Some(las) = st.info.las.as_mut() {
+            las.min = [0, 1, 2].map(|k| header::f64_at(h, at::BOUNDS + 16 * k + 8));
+            las.max = [0, 1, 2].map(|k| header::f64_at(h, at::BOUNDS + 16 * k));
+            las.evlrs = self
+                .head
+                .evlrs
+                .iter()
+                .filter(|r| !r.is_copc())
+                .map(Record::info)
+                .collect();
+        }
+        Ok(())
+    }
+}
+
+/// Copies EVLR `r` from the input to the output, a block at a time.
+fn copy_at(inp: &Input, out: &mut Output, r: &Record, block: &mut Vec<u8>) -> Result<(), FormatError> {
+    let total = r.total(true);
+    let mut done = 0u64;
+    while done < total {
+        let n = (total - done).min(COPY_BLOCK as u64) as usize;
+        block.resize(n, 0);
+        inp.read_exact_at(block, r.offset + done, &|| {
+            format!("EVLR `{}` {} ({total} bytes)", r.info().user_id, r.record_id)
+        })?;
+        out.write_all(block)?;
+        done += n as u64;
+    }
+    debug_assert!(total >= EVLR_HEADER);
+    Ok(())
+}
+
+/// Compresses the whole chunks of `laz.pending` (and with `all` the last, partial one) on
+/// all cores and writes them.
+fn compress(laz: &mut LazOutput, out: &mut Output, all: bool) -> Result<(), FormatError> {
+    let per_chunk = laz.vlr.chunk_size() as usize * laz.vlr.items_size() as usize;
+    let whole = if all {
+        laz.pending.len()
+    } else {
+        laz.pending.len() / per_chunk * per_chunk
+    };
+    if whole == 0 {
+        return Ok(());
+    }
+    laz.compressed.clear();
+    let table = laz::laszip::parallel::par_compress(&mut laz.compressed, &laz.pending[..whole], &laz.vlr)
+        .map_err(|e| {
+            crate::io::error::io_error(
+                out.path(),
+                "compressing LAZ chunks",
+                std::io::Error::other(e.to_string()),
+            )
+        })?;
+    laz.table.extend(&table);
+    out.write_all(&laz.compressed)?;
+    laz.pending.drain(..whole);
+    Ok(())
+}
+
+impl FormatReader for LasSource {
+    fn info(&self) -> &FileInfo {
+        &self.info
+    }
+
+    fn plan_affine(&mut self, m: &[[f64; 4]; 4]) {
+        let h = &self.head;
+        self.out_offset = plan_offsets(h.scale, h.offset, h.min, h.max, m);
+    }
+
+    fn written(&self) -> Option<FileInfo> {
+        self.out.as_ref().map(|o| o.info.clone())
+    }
+
+    fn begin(&mut self, out: &mut Output) -> Result<(), FormatError> {
+        if !out.seekable() {
+            return Err(FormatError::NeedsSeekable {
+                path: out.path().to_path_buf(),
+                what: "a LAS or LAZ output (its header is completed at the end)".to_string(),
+            });
+        }
+        let compress = out.format() == Format::Laz;
+        let h = &self.head;
+        let mut bytes = h.bytes.clone();
+        let fmt = if compress {
+            h.format | COMPRESSED_BIT
+        } else {
+            h.format
+        };
+        bytes[at::FORMAT] = fmt;
+        for k in 0..3 {
+            put(&mut bytes, at::OFFSET + 8 * k, &self.out_offset[k].to_le_bytes());
+        }
+        let laz_vlr = if compress {
+            let vlr = LazVlrBuilder::default()
+                .with_point_format(h.format, h.extra_bytes)
+                .map_err(|e| FormatError::Unsupported {
+                    path: out.path().to_path_buf(),
+                    at: Location::Offset(at::FORMAT as u64),
+                    what: "point format for LAZ output".to_string(),
+                    found: format!("{} ({e})", h.format),
+                })?
+                .with_fixed_chunk_size(LAZ_CHUNK_POINTS)
+                .build();
+            Some(vlr)
+        } else {
+            None
+        };
+        let mut vlrs: Vec<u8> = Vec::new();
+        let mut kept: Vec<Record> = Vec::new();
+        for (r, b) in h.vlrs.iter().filter(|(r, _)| !r.is_laszip() && !r.is_copc()) {
+            vlrs.extend_from_slice(b);
+            kept.push(r.clone());
+        }
+        if let Some(vlr) = &laz_vlr {
+            let mut data = Vec::new();
+            vlr.write_to(&mut data)
+                .map_err(|e| crate::io::error::io_error(out.path(), "writing the LASzip VLR", e))?;
+            let b = header::vlr_bytes(LazVlr::USER_ID, LazVlr::RECORD_ID, "http://laszip.org", &data);
+            let mut rec = Record {
+                offset: 0,
+                data_len: data.len() as u64,
+                user_id: [0; 16],
+                record_id: LazVlr::RECORD_ID,
+                description: [0; 32],
+            };
+            rec.user_id.copy_from_slice(&b[2..18]);
+            rec.description.copy_from_slice(&b[22..54]);
+            kept.push(rec);
+            vlrs.extend_from_slice(&b);
+        }
+        let data_offset = (bytes.len() + vlrs.len() + h.pre_data.len()) as u64;
+        let Ok(data_offset32) = u32::try_from(data_offset) else {
+            return Err(FormatError::InvalidValue {
+                path: out.path().to_path_buf(),
+                at: Location::Offset(at::POINT_DATA as u64),
+                expected: "an offset to the point data within 32 bits".to_string(),
+                found: format!("{data_offset}"),
+            });
+        };
+        put(&mut bytes, at::POINT_DATA, &data_offset32.to_le_bytes());
+        put(&mut bytes, at::VLR_COUNT, &(kept.len() as u32).to_le_bytes());
+        if h.version.1 >= 4 {
+            put(&mut bytes, at::FIRST_EVLR, &0u64.to_le_bytes());
+            put(&mut bytes, at::EVLR_COUNT, &0u32.to_le_bytes());
+        }
+        out.write_all(&bytes)?;
+        out.write_all(&vlrs)?;
+        out.write_all(&h.pre_data)?;
+        if compress {
+            // The chunk table's offset, written at the end.
+            out.write_all(&(-1i64).to_le_bytes())?;
+        }
+        let mut las: LasInfo = h.info();
+        las.compressed = compress;
+        las.offset = self.out_offset;
+        las.vlrs = kept.iter().map(Record::info).collect();
+        las.copc = false;
+        let info = FileInfo {
+            format: out.format(),
+            data_offset,
+            las: Some(las),
+            ..self.info.clone()
+        };
+        self.out = Some(OutputState {
+            laz: laz_vlr.map(|vlr| LazOutput {
+                vlr,
+                pending: Vec::new(),
+                table: ChunkTable::default(),
+                compressed: Vec::new(),
+            }),
+            data_offset,
+            header: bytes,
+            lo: [i32::MAX; 3],
+            hi: [i32::MIN; 3],
+            written: 0,
+            info,
+        });
+        Ok(())
+    }
+
+    fn next_chunk(
+        &mut self,
+        inp: &mut Input,
+        out: Option<&mut Output>,
+        n: usize,
+    ) -> Result<bool, FormatError> {
+        if self.done == self.head.points {
+            if let (Some(out), false) = (out, self.finished) {
+                self.finished = true;
+                self.finish(inp, out)?;
+            }
+            return Ok(false);
+        }
+        self.read_records(inp, n)?;
+        self.decode();
+        self.first = self.done;
+        self.done += self.pos.len() as u64;
+        Ok(true)
+    }
+
+    fn chunk(&mut self) -> Chunk<'_> {
+        Chunk {
+            kind: ChunkKind::Points,
+            first: self.first,
+            positions: self.pos.coords(),
+            normals: None,
+            axes: None,
+        }
+    }
+
+    fn positions(&self) -> &CoordBuf {
+        &self.pos
+    }
+
+    fn write_chunk(&mut self, out: &mut Output) -> Result<(), FormatError> {
+        let Some(st) = self.out.as_mut() else {
+            return Err(crate::io::error::io_error(
+                out.path(),
+                "writing LAS points",
+                std::io::Error::other("the output's header was not written"),
+            ));
+        };
+        let rl = usize::from(self.head.record_len);
+        let (s, o) = (self.head.scale, self.out_offset);
+        let recs = &mut self.rec[self.range.clone()];
+        let mut bad = None;
+        {
+            let mut put_xyz = |i: usize, r: &mut [u8], p: [f64; 3]| {
+                for k in 0..3 {
+                    let q = ((p[k] - o[k]) / s[k]).round();
+                    if !(q >= f64::from(i32::MIN) && q <= f64::from(i32::MAX)) {
+                        bad.get_or_insert((i, k, p[k]));
+                        continue;
+                    }
+                    let q = q as i32;
+                    st.lo[k] = st.lo[k].min(q);
+                    st.hi[k] = st.hi[k].max(q);
+                    r[4 * k..4 * k + 4].copy_from_slice(&q.to_le_bytes());
+                }
+            };
+            match &self.pos {
+                CoordBuf::F64(v) => {
+                    for (i, (r, p)) in recs.chunks_exact_mut(rl).zip(v).enumerate() {
+                        put_xyz(i, r, *p);
+                    }
+                }
+                CoordBuf::F32(v) => {
+                    for (i, (r, p)) in recs.chunks_exact_mut(rl).zip(v).enumerate() {
+                        put_xyz(i, r, p.map(f64::from));
+                    }
+                }
+            }
+        }
+        if let Some((i, k, v)) = bad {
+            let axis = ["x", "y", "z"][k];
+            let idx = self.first + i as u64;
+            let hint =
+                "; the header's bounding box, from which the offset is planned, may not hold the points";
+            return Err(FormatError::InvalidValue {
+                path: out.path().to_path_buf(),
+                at: Location::Point(idx),
+                expected: format!(
+                    "coordinate {axis} of point {idx} within the i32 range of the output's \
+                     scale {} and offset {}{hint}",
+                    s[k], o[k]
+                ),
+                found: format!("{v}"),
+            });
+        }
+        st.written += (recs.len() / rl) as u64;
+        match st.laz.as_mut() {
+            None => out.write_all(recs),
+            Some(laz) => {
+                laz.pending.extend_from_slice(recs);
+                // Enough whole chunks for every core before compressing.
+                let batch = laz.vlr.chunk_size() as usize * rl * rayon::current_num_threads().max(2);
+                if laz.pending.len() >= batch {
+                    compress(laz, out, false)?;
+                }
+                Ok(())
+            }
+        }
+    }
+}
