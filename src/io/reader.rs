@@ -59,8 +59,10 @@ pub(crate) trait FormatReader: Send {
     /// Writes faces with their vertex order reversed (formats with faces).
     fn set_reverse_faces(&mut self, _on: bool) {}
     /// Takes note of the affine transform (glam's column-major `m[col][row]`) the chunks
-    /// will go through (formats that plan their output from it).
-    fn plan_affine(&mut self, _m: &[[f64; 4]; 4]) {}
+    /// will go through (formats that plan their output from it; `inp` is read by position).
+    fn plan_affine(&mut self, _inp: &Input, _m: &[[f64; 4]; 4]) -> Result<(), FormatError> {
+        Ok(())
+    }
     /// What was written, where it differs from the input's header.
     fn written(&self) -> Option<FileInfo> {
         None
@@ -149,9 +151,12 @@ impl Reader {
     /// longer fits the i32 range of the file's scale with the old offset, the output gets a
     /// new offset (its centre, rounded to a multiple of 1000 scale steps), axis by axis; the
     /// [`crate::io::LasInfo::offset`] of what [`transcode`] returns says which. Without it the
-    /// offset stays, and a point that does not fit is an error. No effect on other formats.
-    pub fn plan_affine(&mut self, m: &glam::DMat4) {
-        self.fmt.plan_affine(&m.to_cols_array_2d());
+    /// offset stays, and a point that does not fit is an error. A header whose box cannot be
+    /// the points' (not finite, or beyond what its scale and offset can store) is not used:
+    /// the points' own box is found by a first pass over them (LAZ: decompressed) instead.
+    /// No effect on other formats.
+    pub fn plan_affine(&mut self, m: &glam::DMat4) -> Result<(), FormatError> {
+        self.fmt.plan_affine(&self.inp, &m.to_cols_array_2d())
     }
 
     /// The next chunk, or `None` after the last one (the whole input then has been read and

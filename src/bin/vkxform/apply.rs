@@ -631,7 +631,7 @@ pub fn run(args: &ApplyArgs, matches: &ArgMatches) -> CliResult {
     check_conversions(args, &header, out_format)?;
     if header.format.is_las() {
         // The output's offset is chosen before the first point is written.
-        reader.plan_affine(&m);
+        reader.plan_affine(&m)?;
     }
     if header.has_normals && header.format == out_format {
         vkxform::affine::normal_matrix(&m.as_mat4()).map_err(|e| {

@@ -175,7 +175,7 @@ impl Header {
         if !(0..3).all(|k| box_holds(self.scale[k], self.offset[k], self.min[k], self.max[k])) {
             w.push(
                 "the header's bounding box cannot hold points of its scale and offset: the \
-                 output's is recomputed, and a new offset is not planned from it"
+                 output's is recomputed from the points"
                     .to_string(),
             );
         }

@@ -26,7 +26,8 @@
 //! output is written in one pass, the offset must be known before the first point is: when
 //! [`crate::io::Reader::plan_affine`] is given the transform, the header's bounding box is
 //! mapped by it (an affine map sends the box's 8 corners to a box that holds every moved
-//! point), and when that box does not fit the i32 range with the old offset, the output gets
+//! point; a header box that cannot be the points' is replaced by theirs, from a first pass
+//! over the records), and when that box does not fit the i32 range with the old offset, the output gets
 //! a new one: the box's centre rounded to a multiple of 1000 scale steps (a round number,
 //! and on the file's grid where the old offset was), axis by axis. [`LasInfo::offset`] of
 //! what [`crate::io::transcode`] returns tells which offset was written. A point that still

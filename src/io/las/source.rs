@@ -3,7 +3,7 @@
 
 use crate::io::chunk::CoordBuf;
 use crate::io::las::header::{self, at, put, Header, Record, COMPRESSED_BIT, EVLR_HEADER};
-use crate::io::las::{plan_offsets, LasInfo, LAZ_CHUNK_POINTS};
+use crate::io::las::{box_holds, plan_offsets, LasInfo, LAZ_CHUNK_POINTS};
 use crate::io::reader::FormatReader;
 use crate::io::{
     Arithmetic, Chunk, ChunkKind, FileInfo, Format, FormatError, Input, Location, Output, Precision,
@@ -370,6 +370,76 @@ impl LasSource {
         }
     }
 
+    /// The bounding box of all points, from a first pass over their records (read by
+    /// position, LAZ chunks decompressed); `None` without points.
+    fn points_box(&self, inp: &Input) -> Result<Option<([f64; 3], [f64; 3])>, FormatError> {
+        let h = &self.head;
+        let rl = usize::from(h.record_len);
+        let mut lo = [i32::MAX; 3];
+        let mut hi = [i32::MIN; 3];
+        let mut scan = |recs: &[u8]| {
+            for r in recs.chunks_exact(rl) {
+                for k in 0..3 {
+                    let q = i32::from_le_bytes([r[4 * k], r[4 * k + 1], r[4 * k + 2], r[4 * k + 3]]);
+                    lo[k] = lo[k].min(q);
+                    hi[k] = hi[k].max(q);
+                }
+            }
+        };
+        let mut buf = Vec::new();
+        match &self.laz {
+            None => {
+                let per = (COPY_BLOCK / rl).max(1) as u64;
+                let mut i = 0u64;
+                while i < h.points {
+                    let n = per.min(h.points - i);
+                    buf.resize(n as usize * rl, 0);
+                    let at = h.data_offset + i * rl as u64;
+                    inp.read_exact_at(&mut buf, at, &|| format!("the records of points {i}..{}", i + n))?;
+                    scan(&buf);
+                    i += n;
+                }
+            }
+            Some(laz) => {
+                let mut at = h.data_offset + 8;
+                let mut first = 0u64;
+                let mut cbuf = Vec::new();
+                for (c, e) in laz.chunks.iter().enumerate() {
+                    cbuf.resize(e.byte_count as usize, 0);
+                    inp.read_exact_at(&mut cbuf, at, &|| format!("LAZ chunk {c}"))?;
+                    buf.clear();
+                    buf.resize(e.point_count as usize * rl, 0);
+                    let one = std::slice::from_ref(e);
+                    let res = catch_unwind(AssertUnwindSafe(|| {
+                        laz::par_decompress(&cbuf, &mut buf, &laz.vlr, one)
+                    }));
+                    if !matches!(res, Ok(Ok(()))) {
+                        return Err(FormatError::InvalidValue {
+                            path: inp.path.clone(),
+                            at: Location::Offset(at),
+                            expected: format!(
+                                "LAZ chunk {c} that decompresses to points {first}..{}",
+                                first + e.point_count
+                            ),
+                            found: "undecodable data".to_string(),
+                        });
+                    }
+                    scan(&buf);
+                    at += e.byte_count;
+                    first += e.point_count;
+                }
+            }
+        }
+        if h.points == 0 {
+            return Ok(None);
+        }
+        let (s, o) = (h.scale, h.offset);
+        Ok(Some((
+            [0, 1, 2].map(|k| f64::from(lo[k]) * s[k] + o[k]),
+            [0, 1, 2].map(|k| f64::from(hi[k]) * s[k] + o[k]),
+        )))
+    }
+
     /// Writes everything after the points and completes the header.
     fn finish(&mut self, inp: &Input, out: &mut Output) -> Result<(), FormatError> {
         let Some(st) = self.out.as_mut() else {
@@ -480,9 +550,16 @@ impl FormatReader for LasSource {
         &self.info
     }
 
-    fn plan_affine(&mut self, m: &[[f64; 4]; 4]) {
+    fn plan_affine(&mut self, inp: &Input, m: &[[f64; 4]; 4]) -> Result<(), FormatError> {
         let h = &self.head;
-        self.out_offset = plan_offsets(h.scale, h.offset, h.min, h.max, m);
+        let (mut min, mut max) = (h.min, h.max);
+        if !(0..3).all(|k| box_holds(h.scale[k], h.offset[k], min[k], max[k])) {
+            if let Some((lo, hi)) = self.points_box(inp)? {
+                (min, max) = (lo, hi);
+            }
+        }
+        self.out_offset = plan_offsets(h.scale, h.offset, min, max, m);
+        Ok(())
     }
 
     fn written(&self) -> Option<FileInfo> {

@@ -1,0 +1,181 @@
+"""`vkxform apply` on real LAS, LAZ and COPC files, checked with an independent reader.
+
+The files are laspy 2.7.0's test data (`scripts/testdata.sh` fetches them from PyPI into
+`~/.cache/vkxform/laspy-2.7.0`, or `$VKXFORM_LAS_DATA`). Every file goes through the
+command line with an identity and with a rigid transform, LAS -> LAS, LAS -> LAZ, LAZ -> LAS
+and LAZ -> LAZ; laspy (lazrs backend) then reads input and output and checks that every
+byte of every point record but X, Y, Z is the same, that the header fields, VLRs and EVLRs
+are (but for the bounding box, the offset where a new one was chosen, and the COPC records,
+which a transformed file drops), and that x, y, z are numpy's f64 transform of the input
+within half a quantum of the output's scale (plus the f64 path's documented bound,
+`path_bound`).
+"""
+
+import os
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+laspy = pytest.importorskip("laspy", reason="laspy is installed by scripts/python.sh")
+
+ROOT = Path(__file__).resolve().parents[2]
+DATA = Path(
+    os.environ.get(
+        "VKXFORM_LAS_DATA",
+        Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "vkxform" / "laspy-2.7.0",
+    )
+)
+BIN = Path(os.environ.get("VKXFORM_BIN", ROOT / "target" / "release" / "vkxform"))
+
+F32_EPS = float(np.finfo(np.float32).eps)
+# Points per chunk of `vkxform apply` (its --chunk default) and per block of the f64 path
+# (`vkxform::ops::local_origin::BLOCK_POINTS`), each block with its own origin.
+CHUNK = 1_000_000
+BLOCK = 1 << 16
+
+
+def path_bound(p, m):
+    """The f64 local-origin path's documented error bound per component: the offsets d from
+    each block's bounding-box centre go through f32, 4 eps sum_j |L_kj| |d_j|; plus f64
+    rounding. Tiny for coherent data; a file with outliers (points at 0, 0, 0 among UTM
+    coordinates) widens its blocks and so the bound."""
+    bound = np.empty_like(p)
+    lin = np.abs(m[:3, :3])
+    for c in range(0, len(p), CHUNK):
+        for b in range(c, min(c + CHUNK, len(p)), BLOCK):
+            q = p[b : min(b + BLOCK, c + CHUNK, len(p))]
+            o = (q.min(axis=0) + q.max(axis=0)) / 2
+            bound[b : b + len(q)] = 4 * F32_EPS * (np.abs(q - o) @ lin.T)
+    return bound + 1e-12 * (1 + np.abs(p).max())
+
+RIGID = ["--rotate-axis", "0.2,0.3,1", "--angle", "33", "--translate", "1250.5,-730.25,12.125"]
+
+
+def rigid_matrix():
+    axis = np.array([0.2, 0.3, 1.0])
+    axis /= np.linalg.norm(axis)
+    a = np.radians(33.0)
+    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    m = np.eye(4)
+    m[:3, :3] = np.eye(3) + np.sin(a) * k + (1 - np.cos(a)) * (k @ k)
+    m[:3, 3] = (1250.5, -730.25, 12.125)
+    return m
+
+
+def files():
+    if not (DATA / ".complete").exists():
+        pytest.fail(f"the LAS test files are missing from {DATA}: run scripts/testdata.sh")
+    found = sorted(p for p in DATA.iterdir() if p.suffix in (".las", ".laz"))
+    assert len(found) >= 21, f"expected laspy's 21 LAS/LAZ files in {DATA}, found {len(found)}"
+    return found
+
+
+def names():
+    if not (DATA / ".complete").exists():
+        return ["missing-test-data"]
+    return sorted(p.name for p in DATA.iterdir() if p.suffix in (".las", ".laz"))
+
+
+def vlr_list(vlrs):
+    """(user id, record id, description, data) of each VLR or EVLR but COPC's and LASzip's."""
+    out = []
+    for v in vlrs:
+        if v.user_id == "copc" or v.user_id == "laszip encoded":
+            continue
+        out.append((v.user_id, v.record_id, v.description, bytes(v.record_data_bytes())))
+    return out
+
+
+HEADER_FIELDS = [
+    "file_source_id",
+    "uuid",
+    "system_identifier",
+    "generating_software",
+    "creation_date",
+    "point_count",
+    "scales",
+]
+
+
+def run_apply(src, dst, transform):
+    if not BIN.exists():
+        pytest.fail(f"{BIN} is missing: build it with `cargo build --release`")
+    r = subprocess.run(
+        [str(BIN), "apply", str(src), str(dst), "-q", *transform],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert r.returncode == 0, r.stderr
+    return r
+
+
+@pytest.mark.parametrize("out_ext", [".las", ".laz"])
+@pytest.mark.parametrize("kind", ["identity", "rigid"])
+@pytest.mark.parametrize("name", names())
+def test_real_file_round_trip(tmp_path, name, kind, out_ext):
+    assert name in [p.name for p in files()]
+    src = DATA / name
+    dst = tmp_path / (Path(name).stem.replace(".copc", "") + out_ext)
+    m = np.eye(4) if kind == "identity" else rigid_matrix()
+    transform = ["--translate", "0,0,0"] if kind == "identity" else RIGID
+    r = run_apply(src, dst, transform)
+
+    a = laspy.read(src)
+    b = laspy.read(dst)
+    ha, hb = a.header, b.header
+    assert hb.version == ha.version
+    assert hb.point_format.id == ha.point_format.id
+    assert hb.point_format.num_extra_bytes == ha.point_format.num_extra_bytes
+    for f in HEADER_FIELDS:
+        va, vb = getattr(ha, f), getattr(hb, f)
+        assert np.all(va == vb), (f, va, vb)
+    assert list(hb.number_of_points_by_return) == list(ha.number_of_points_by_return)
+    assert hb.global_encoding.value == ha.global_encoding.value
+    assert vlr_list(hb.vlrs) == vlr_list(ha.vlrs)
+    assert vlr_list(getattr(b, "evlrs", None) or []) == vlr_list(getattr(a, "evlrs", None) or [])
+    assert not any(v.user_id == "copc" for v in hb.vlrs)
+    if "copc" in name:
+        assert "COPC" in r.stderr
+    changed = not np.array_equal(ha.offsets, hb.offsets)
+    if kind == "identity":
+        assert not changed
+    if changed:
+        assert "new LAS offset" in r.stderr
+
+    # Every byte of every record but X, Y, Z.
+    ra, rb = a.points.array.copy(), b.points.array.copy()
+    assert ra.dtype == rb.dtype
+    for f in ("X", "Y", "Z"):
+        ra[f] = 0
+        rb[f] = 0
+    assert ra.tobytes() == rb.tobytes()
+
+    # x, y, z: numpy's f64 transform within half a quantum.
+    p = np.stack([np.asarray(a.x), np.asarray(a.y), np.asarray(a.z)], axis=1).astype(np.float64)
+    want = p @ m[:3, :3].T + m[:3, 3]
+    got = np.stack([np.asarray(b.x), np.asarray(b.y), np.asarray(b.z)], axis=1)
+    err = np.abs(got - want)
+    if len(p):
+        tol = np.asarray(hb.scales) / 2 + path_bound(p, m)
+        assert np.all(err <= tol), (err.max(axis=0), (err - tol).max(axis=0))
+        # The header's box is the box of the written points.
+        assert np.allclose(hb.mins, got.min(axis=0), rtol=0, atol=1e-9 * (1 + np.abs(got).max()))
+        assert np.allclose(hb.maxs, got.max(axis=0), rtol=0, atol=1e-9 * (1 + np.abs(got).max()))
+    if kind == "identity":
+        assert np.array_equal(
+            np.stack([a.X, a.Y, a.Z]), np.stack([b.X, b.Y, b.Z])
+        ), "identity changed the stored integers"
+
+
+def test_laz_round_trip_through_las_keeps_every_byte(tmp_path):
+    """LAZ -> LAS -> LAZ -> LAS with an identity: the two LAS files are the same bytes."""
+    src = DATA / "autzen_trim.laz"
+    files()
+    run_apply(src, tmp_path / "a.las", ["--translate", "0,0,0"])
+    run_apply(tmp_path / "a.las", tmp_path / "b.laz", ["--translate", "0,0,0"])
+    run_apply(tmp_path / "b.laz", tmp_path / "c.las", ["--translate", "0,0,0"])
+    assert (tmp_path / "a.las").read_bytes() == (tmp_path / "c.las").read_bytes()
+    assert len(laspy.read(tmp_path / "b.laz").points) == 110_000
