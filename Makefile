@@ -13,8 +13,10 @@ build: setup
 
 # All tests, in release mode, with the Khronos validation layers on (any validation error fails),
 # then the Python package's: a virtual environment (cached outside the tree), the wheel built
-# with maturin, and its pytest suite (Ray and Dask included).
+# with maturin, and its pytest suite (Ray and Dask included); laspy's real LAS/LAZ files are fetched
+# first (scripts/testdata.sh, cached outside the tree).
 test: setup
+	./scripts/testdata.sh
 	VKXFORM_VALIDATION=1 $(CARGO) test --release
 	VKXFORM_VALIDATION=1 ./scripts/python.sh test
 

@@ -3,6 +3,7 @@
 #   scripts/python.sh env     the virtual environment (created once, cached) and the wheel
 #   scripts/python.sh test    env, then the pytest suite (Ray and Dask tests included)
 #   scripts/python.sh bench   env, then `python -m vkxform.bench`
+#   scripts/python.sh las-bench  env, then scripts/las_bench.py (vkxform apply against laspy)
 #
 # The environment lives outside the tree, in ${VKXFORM_PYENV:-~/.cache/vkxform/pyenv-PYVER}, and
 # is rebuilt only when the requirements below change, so later runs skip the ~80 MB Ray install.
@@ -51,6 +52,15 @@ else
   echo "python: using $env_dir"
 fi
 
+# laspy (with its lazrs LAZ backend): the independent reader of python/tests/test_las.py and
+# the baseline of scripts/las_bench.py. Installed on top of the environment when missing, so
+# that adding it rebuilds nothing.
+las_requirements=("laspy==2.7.0" "lazrs>=0.6")
+if ! "$env_dir/bin/python" -c "import laspy, lazrs" >/dev/null 2>&1; then
+  echo "python: installing ${las_requirements[*]}"
+  "$env_dir/bin/python" -m pip install -q "${las_requirements[@]}"
+fi
+
 # The wheel, built as a newcomer's `pip install ./python` builds it (release, abi3).
 rm -f target/wheels/vkxform-*.whl
 VIRTUAL_ENV="$env_dir" "$env_dir/bin/maturin" build --release --quiet \
@@ -61,6 +71,9 @@ echo "python: built and installed $(basename target/wheels/vkxform-*.whl) ($(( $
 case "$what" in
   env) ;;
   test)
+    # The LAS tests run the command line on laspy's real files.
+    ./scripts/testdata.sh
+    ${CARGO:-cargo} build --release --quiet --bin vkxform
     # From the repository root, so that `import vkxform` is the installed wheel, not python/.
     "$env_dir/bin/python" -m pytest python/tests -p no:cacheprovider -q -ra "$@"
     ;;
@@ -69,8 +82,13 @@ case "$what" in
     # benchmark runs without them (tests keep them).
     env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE "$env_dir/bin/python" -m vkxform.bench "$@"
     ;;
+  las-bench)
+    ${CARGO:-cargo} build --release --quiet --bin vkxform
+    ./scripts/testdata.sh
+    "$env_dir/bin/python" scripts/las_bench.py "$@"
+    ;;
   *)
-    echo "usage: scripts/python.sh env|test|bench [args]" >&2
+    echo "usage: scripts/python.sh env|test|bench|las-bench [args]" >&2
     exit 2
     ;;
 esac

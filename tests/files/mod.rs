@@ -1,6 +1,8 @@
 //! Helpers of the tests that write point files and run the command line on them.
 #![allow(dead_code)]
 
+pub mod las;
+
 use std::fs;
 use std::path::Path;
 

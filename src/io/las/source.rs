@@ -717,11 +717,25 @@ impl FormatReader for LasSource {
         };
         let rl = usize::from(self.head.record_len);
         let (s, o) = (self.head.scale, self.out_offset);
+        // A coordinate the transform left as it was read keeps its stored integer (the
+        // division below could round it to a neighbour where the offset dwarfs the scale).
+        let same_offset = [0, 1, 2].map(|k| o[k].to_bits() == self.head.offset[k].to_bits());
+        let f32s = matches!(self.pos, CoordBuf::F32(_));
         let recs = &mut self.rec[self.range.clone()];
         let mut bad = None;
         {
             let mut put_xyz = |i: usize, r: &mut [u8], p: [f64; 3]| {
                 for k in 0..3 {
+                    let stored = i32::from_le_bytes([r[4 * k], r[4 * k + 1], r[4 * k + 2], r[4 * k + 3]]);
+                    if same_offset[k] {
+                        let read = f64::from(stored) * s[k] + o[k];
+                        let read = if f32s { f64::from(read as f32) } else { read };
+                        if read.to_bits() == p[k].to_bits() {
+                            st.lo[k] = st.lo[k].min(stored);
+                            st.hi[k] = st.hi[k].max(stored);
+                            continue;
+                        }
+                    }
                     let q = ((p[k] - o[k]) / s[k]).round();
                     if !(q >= f64::from(i32::MIN) && q <= f64::from(i32::MAX)) {
                         bad.get_or_insert((i, k, p[k]));
