@@ -1,12 +1,14 @@
 //! Fuzzing every reader of `vkxform::io` in process: valid PLY (ASCII, little- and
 //! big-endian, with normals, faces and a camera), NPY (C and Fortran order, f4 and f8, both
-//! byte orders) and xyz32 files, mutated with a fixed seed (bit flips, truncation at every
+//! byte orders), xyz32, LAS (1.2 and 1.4 with VLRs, an EVLR and extra bytes) and LAZ files,
+//! mutated with a fixed seed (bit flips, truncation at every
 //! structural boundary, header lies, missing `end_header`, unknown types, NUL bytes, very
 //! long lines, spliced bytes).
 //!
 //! Every case must end in `Ok` with output that matches the input (byte for byte for binary
 //! files; the same values and a fixed point of a second pass for ASCII, whose numbers are
-//! re-formatted) or in a `FormatError` naming the file and a byte offset or line; never a
+//! re-formatted; for LAS the same bytes but the recomputed bounding box, for LAZ the same
+//! records as the input decompressed) or in a `FormatError` naming the file and a byte offset or line; never a
 //! panic, never an allocation larger than the input justifies, never a case of 1 s or more.
 //!
 //! `make test` runs 20,000 cases. A longer run: `VKXFORM_FUZZ_CASES=1000000 cargo test
@@ -186,9 +188,72 @@ fn npy_seed(name: &'static str, descr: &str, fortran: bool, n: usize) -> Seed {
     }
 }
 
+/// A LAS file built by `files::las`, with its header, VLR, record and EVLR boundaries; as LAZ
+/// (compressed by `vkxform::io`) where `laz`.
+fn las_seed(name: &'static str, spec: files::las::Spec, laz: bool) -> Seed {
+    let las = files::las::build(&spec);
+    let data = u32::from_le_bytes(las[96..100].try_into().unwrap()) as usize;
+    let hs = usize::from(u16::from_le_bytes([las[94], las[95]]));
+    let rl = usize::from(u16::from_le_bytes([las[105], las[106]]));
+    let mut boundaries = vec![4, 24, 94, 96, 100, 104, 107, 131, 179, 227, hs, hs + 54, data];
+    if laz {
+        let bytes = identity("s.las", Format::Las, las, 1 << 20).expect("LAZ seed");
+        let reader =
+            Reader::from_bytes(Path::new("s.las"), Format::Las, bytes, ReadOptions::default()).unwrap();
+        let mut w = Writer::memory(Format::Laz);
+        io::transcode(reader, &mut w, |_| Ok::<(), Infallible>(()), |_, _| {}).expect("LAZ seed");
+        let bytes = w.into_bytes();
+        let data = u32::from_le_bytes(bytes[96..100].try_into().unwrap()) as usize;
+        boundaries.extend([data, data + 8, bytes.len() - 8, bytes.len() - 4]);
+        boundaries.retain(|&b| b <= bytes.len());
+        return Seed {
+            name,
+            format: Format::Laz,
+            bytes,
+            boundaries,
+            ascii: false,
+        };
+    }
+    boundaries.extend((0..=spec.points).map(|i| data + i * rl));
+    boundaries.push(las.len());
+    Seed {
+        name,
+        format: Format::Las,
+        bytes: las,
+        boundaries,
+        ascii: false,
+    }
+}
+
+fn las_specs() -> [files::las::Spec; 2] {
+    let old = files::las::Spec {
+        minor: 2,
+        format: 1,
+        points: 9,
+        crs: true,
+        ..Default::default()
+    };
+    let new = files::las::Spec {
+        minor: 4,
+        format: 7,
+        extra_bytes: 2,
+        points: 9,
+        crs: true,
+        evlr: true,
+        gap: 2,
+        ..Default::default()
+    };
+    [old, new]
+}
+
 fn seeds() -> Vec<Seed> {
     let v = values(9, 3);
+    let [old, new] = las_specs();
     vec![
+        las_seed("s12.las", old.clone(), false),
+        las_seed("s14.las", new.clone(), false),
+        las_seed("s12.laz", old, true),
+        las_seed("s14.laz", new, true),
         ply_seed("a.ply", "ascii", 9),
         ply_seed("l.ply", "binary_little_endian", 9),
         ply_seed("b.ply", "binary_big_endian", 9),
@@ -360,6 +425,24 @@ fn transcoded(
 /// Runs one case; panics (caught by the caller) on a broken contract.
 fn case(seed: &Seed, bytes: &[u8], chunk: usize) -> Outcome {
     match identity(seed.name, seed.format, bytes.to_vec(), chunk) {
+        Ok(out) if seed.format.is_las() => {
+            // LAS: the same bytes but the bounding box, which is recomputed.
+            let mask = |b: &[u8]| {
+                let mut v = b.to_vec();
+                v[179..227].fill(0);
+                v
+            };
+            if seed.format == Format::Las {
+                assert!(mask(&out) == mask(bytes), "LAS output differs from the input");
+            }
+            // LAZ: the records of the input, which a second pass keeps as they are.
+            let again = identity(seed.name, seed.format, out.clone(), chunk).expect("output reads back");
+            assert!(again == out, "LAS/LAZ output is not a fixed point");
+            let a = coordinates(seed.name, seed.format, bytes.to_vec()).expect("input reads");
+            let b = coordinates(seed.name, seed.format, out).expect("output reads");
+            assert!(a == b, "LAS/LAZ output has other coordinates than the input");
+            Outcome::Ok
+        }
         Ok(out) => {
             if seed.ascii {
                 let again = identity(seed.name, seed.format, out.clone(), chunk).expect("output reads back");

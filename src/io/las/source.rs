@@ -323,14 +323,7 @@ impl LasSource {
         })?;
         self.rec.clear();
         self.rec.resize((points * rl) as usize, 0);
-        let (buf, vlr, rec) = (&laz.buf, &laz.vlr, &mut self.rec);
-        let res = catch_unwind(AssertUnwindSafe(|| laz::par_decompress(buf, rec, vlr, chunks)));
-        let why = match res {
-            Ok(Ok(())) => None,
-            Ok(Err(e)) => Some(e.to_string()),
-            Err(_) => Some("undecodable data".to_string()),
-        };
-        if let Some(why) = why {
+        if let Err(why) = decompress_chunks(&laz.buf, &mut self.rec, &laz.vlr, chunks, rl as usize) {
             return Err(FormatError::InvalidValue {
                 path: inp.path.clone(),
                 at: Location::Offset(at),
@@ -410,10 +403,7 @@ impl LasSource {
                     buf.clear();
                     buf.resize(e.point_count as usize * rl, 0);
                     let one = std::slice::from_ref(e);
-                    let res = catch_unwind(AssertUnwindSafe(|| {
-                        laz::par_decompress(&cbuf, &mut buf, &laz.vlr, one)
-                    }));
-                    if !matches!(res, Ok(Ok(()))) {
+                    if let Err(why) = decompress_chunks(&cbuf, &mut buf, &laz.vlr, one, rl) {
                         return Err(FormatError::InvalidValue {
                             path: inp.path.clone(),
                             at: Location::Offset(at),
@@ -421,7 +411,7 @@ impl LasSource {
                                 "LAZ chunk {c} that decompresses to points {first}..{}",
                                 first + e.point_count
                             ),
-                            found: "undecodable data".to_string(),
+                            found: why,
                         });
                     }
                     scan(&buf);
@@ -498,6 +488,61 @@ impl LasSource {
                 .collect();
         }
         Ok(())
+    }
+}
+
+/// Decompresses the LAZ `chunks` held in `data` into `out` on all cores, after checking what
+/// the decompressor would trust: the layer sizes of layered chunks (point formats 6-10)
+/// must fit the chunk, or it would set aside whatever they claim. A panic of the decompressor
+/// on corrupt data is an error too.
+fn decompress_chunks(
+    data: &[u8],
+    out: &mut [u8],
+    vlr: &LazVlr,
+    chunks: &[ChunkTableEntry],
+    rl: usize,
+) -> Result<(), String> {
+    use laz::LazItemType as T;
+    let mut layers = 0usize;
+    for item in vlr.items() {
+        layers += match item.item_type() {
+            T::Point14 => 9,
+            T::RGB14 | T::WavePacket14 => 1,
+            T::RGBNIR14 => 2,
+            T::Byte14(n) => usize::from(n),
+            _ => 0,
+        };
+    }
+    if layers > 0 {
+        let mut at = 0usize;
+        for (i, c) in chunks.iter().enumerate() {
+            let len = c.byte_count as usize;
+            let chunk = &data[at.min(data.len())..(at + len).min(data.len())];
+            at += len;
+            // The first point as it is, the point count, the layer sizes, the layers.
+            let sizes_at = rl + 4;
+            let head = sizes_at + 4 * layers;
+            if chunk.len() < head {
+                return Err(format!(
+                    "chunk {i} of {len} bytes, too short for its {layers} layer sizes"
+                ));
+            }
+            let total: u64 = chunk[sizes_at..head]
+                .chunks_exact(4)
+                .map(|b| u64::from(u32::from_le_bytes([b[0], b[1], b[2], b[3]])))
+                .sum();
+            if total > (chunk.len() - head) as u64 {
+                return Err(format!(
+                    "chunk {i} whose layers claim {total} bytes, more than its {}",
+                    chunk.len() - head
+                ));
+            }
+        }
+    }
+    match catch_unwind(AssertUnwindSafe(|| laz::par_decompress(data, out, vlr, chunks))) {
+        Ok(Ok(())) => Ok(()),
+        Ok(Err(e)) => Err(e.to_string()),
+        Err(_) => Err("undecodable data".to_string()),
     }
 }
 
