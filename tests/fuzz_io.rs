@@ -11,6 +11,8 @@
 //! records as the input decompressed) or in a `FormatError` naming the file and a byte offset or line; never a
 //! panic, never an allocation larger than the input justifies, never a case of 1 s or more.
 //!
+//! `VKXFORM_FUZZ_DUMP=DIR` writes the bytes of each failing case into DIR.
+//!
 //! `make test` runs 20,000 cases. A longer run: `VKXFORM_FUZZ_CASES=1000000 cargo test
 //! --release --test fuzz_io -- --nocapture`, or `cargo test --release --test fuzz_io --
 //! --ignored --nocapture` for 500,000.
@@ -506,6 +508,13 @@ fn fuzz(cases: u64) {
             worst = (took, what.clone());
         }
         let allowed = ALLOC_BASE + ALLOC_PER_BYTE * bytes.len();
+        let failed = !matches!(result, Ok(Outcome::Ok | Outcome::Err(_)))
+            || largest > allowed
+            || took >= Duration::from_secs(1);
+        if let (true, Some(dir)) = (failed, std::env::var_os("VKXFORM_FUZZ_DUMP")) {
+            // The failing case's bytes, to run again by hand.
+            let _ = std::fs::write(Path::new(&dir).join(format!("case-{i}-{}", seed.name)), &bytes);
+        }
         match result {
             Ok(_) if largest > allowed => failures.push(format!("{what}: allocated {largest} bytes at once")),
             Ok(_) if took >= Duration::from_secs(1) => failures.push(format!("{what}: took {took:?}")),

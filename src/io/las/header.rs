@@ -260,6 +260,14 @@ pub(crate) fn read(inp: &mut Input) -> Result<Header, FormatError> {
     let fmt_byte = raw.point_data_record_format;
     let compressed_bit = fmt_byte & COMPRESSED_BIT != 0;
     let format = fmt_byte & 0x3f;
+    if fmt_byte & 0x40 != 0 && !compressed_bit {
+        return Err(FormatError::Unsupported {
+            path: inp.path.clone(),
+            at: Location::Offset(at::FORMAT as u64),
+            what: "LAS point data record format".to_string(),
+            found: format!("{fmt_byte} (bit 6 is a compression bit, and bit 7 is not set)"),
+        });
+    }
     let base = las::point::Format::new(format).map_err(|_| FormatError::Unsupported {
         path: inp.path.clone(),
         at: Location::Offset(at::FORMAT as u64),

@@ -16,6 +16,11 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 
 /// Most bytes one LAZ chunk may decompress to.
 const MAX_CHUNK_BYTES: u64 = 1 << 30;
+/// Records per compressed byte beyond which a LAZ chunk is decompressed a piece at a time.
+/// Real LiDAR compresses 5-20 times; constant records a thousand times and more.
+const EXPANSION: u64 = 32;
+/// Points per piece of a chunk decompressed a piece at a time.
+const PIECE_POINTS: usize = 4096;
 /// Bytes of EVLR data copied at a time.
 const COPY_BLOCK: usize = 1 << 20;
 
@@ -322,7 +327,6 @@ impl LasSource {
             )
         })?;
         self.rec.clear();
-        self.rec.resize((points * rl) as usize, 0);
         if let Err(why) = decompress_chunks(&laz.buf, &mut self.rec, &laz.vlr, chunks, rl as usize) {
             return Err(FormatError::InvalidValue {
                 path: inp.path.clone(),
@@ -401,7 +405,6 @@ impl LasSource {
                     cbuf.resize(e.byte_count as usize, 0);
                     inp.read_exact_at(&mut cbuf, at, &|| format!("LAZ chunk {c}"))?;
                     buf.clear();
-                    buf.resize(e.point_count as usize * rl, 0);
                     let one = std::slice::from_ref(e);
                     if let Err(why) = decompress_chunks(&cbuf, &mut buf, &laz.vlr, one, rl) {
                         return Err(FormatError::InvalidValue {
@@ -470,7 +473,7 @@ impl LasSource {
             };
             put(h, at::WAVEFORM, &new.to_le_bytes());
         }
-        if minor >= 4 {
+        if minor >= 4 && !self.head.evlrs.is_empty() {
             let first = moved.first().map_or(0, |&(_, new)| new);
             put(h, at::FIRST_EVLR, &first.to_le_bytes());
             put(h, at::EVLR_COUNT, &(moved.len() as u32).to_le_bytes());
@@ -497,7 +500,7 @@ impl LasSource {
 /// on corrupt data is an error too.
 fn decompress_chunks(
     data: &[u8],
-    out: &mut [u8],
+    out: &mut Vec<u8>,
     vlr: &LazVlr,
     chunks: &[ChunkTableEntry],
     rl: usize,
@@ -539,7 +542,40 @@ fn decompress_chunks(
             }
         }
     }
-    match catch_unwind(AssertUnwindSafe(|| laz::par_decompress(data, out, vlr, chunks))) {
+    let res = catch_unwind(AssertUnwindSafe(|| -> laz::Result<()> {
+        // A chunk that claims far more records than its bytes usually hold is decompressed
+        // a piece at a time, its output growing only with what decodes: a corrupt count
+        // then costs no more memory than the data justifies.
+        let plausible =
+            |c: &ChunkTableEntry| c.point_count * rl as u64 <= EXPANSION * c.byte_count + (1 << 16);
+        if chunks.iter().all(plausible) {
+            let total: u64 = chunks.iter().map(|c| c.point_count).sum();
+            out.resize(total as usize * rl, 0);
+            return laz::par_decompress(data, out, vlr, chunks);
+        }
+        let mut at = 0usize;
+        for c in chunks {
+            let len = c.byte_count as usize;
+            let mut mini = Vec::with_capacity(len + 32);
+            mini.extend_from_slice(&(8 + len as i64).to_le_bytes());
+            mini.extend_from_slice(&data[at..at + len]);
+            let mut table = ChunkTable::default();
+            table.push(*c);
+            table.write_to(&mut mini, vlr)?;
+            at += len;
+            let mut d = laz::LasZipDecompressor::new(Cursor::new(mini), vlr.clone())?;
+            let mut left = c.point_count as usize;
+            while left > 0 {
+                let k = left.min(PIECE_POINTS);
+                let start = out.len();
+                out.resize(start + k * rl, 0);
+                d.decompress_many(&mut out[start..])?;
+                left -= k;
+            }
+        }
+        Ok(())
+    }));
+    match res {
         Ok(Ok(())) => Ok(()),
         Ok(Err(e)) => Err(e.to_string()),
         Err(_) => Err("undecodable data".to_string()),
@@ -679,10 +715,6 @@ impl FormatReader for LasSource {
         };
         put(&mut bytes, at::POINT_DATA, &data_offset32.to_le_bytes());
         put(&mut bytes, at::VLR_COUNT, &(kept.len() as u32).to_le_bytes());
-        if h.version.1 >= 4 {
-            put(&mut bytes, at::FIRST_EVLR, &0u64.to_le_bytes());
-            put(&mut bytes, at::EVLR_COUNT, &0u32.to_le_bytes());
-        }
         out.write_all(&bytes)?;
         out.write_all(&vlrs)?;
         out.write_all(&h.pre_data)?;
