@@ -10,12 +10,76 @@ use crate::io::{
 };
 use laz::laszip::{ChunkTable, ChunkTableEntry};
 use laz::{LazVlr, LazVlrBuilder};
+use rayon::prelude::*;
 use std::io::Cursor;
 use std::ops::Range;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 /// Most bytes one LAZ chunk may decompress to.
 const MAX_CHUNK_BYTES: u64 = 1 << 30;
+/// Records per block of the parallel decoding and quantising.
+const PAR_BLOCK: usize = 1 << 14;
+
+/// How x, y, z go back into records: scale and offset of the output.
+struct Quantise {
+    rl: usize,
+    s: [f64; 3],
+    o: [f64; 3],
+    /// Per axis: the output has the input's offset, so an unchanged value keeps its integer.
+    same_offset: [bool; 3],
+    /// Whether the chunk held f32 (an unchanged value is then the f32 of the one read).
+    f32s: bool,
+}
+
+/// What quantising a block found: its range of integers, and the first value out of range
+/// (point within the chunk, axis, value).
+struct Patched {
+    lo: [i32; 3],
+    hi: [i32; 3],
+    bad: Option<(usize, usize, f64)>,
+}
+
+impl Quantise {
+    /// Writes x, y, z of `pos` into the records `recs`, the first of which is point `first`
+    /// of the chunk.
+    fn patch<P>(&self, recs: &mut [u8], pos: &[P], xyz: impl Fn(&P) -> [f64; 3], first: usize) -> Patched {
+        let (s, o) = (self.s, self.o);
+        let mut out = Patched {
+            lo: [i32::MAX; 3],
+            hi: [i32::MIN; 3],
+            bad: None,
+        };
+        for (i, (r, p)) in recs.chunks_exact_mut(self.rl).zip(pos).enumerate() {
+            let p = xyz(p);
+            for k in 0..3 {
+                let stored = i32::from_le_bytes([r[4 * k], r[4 * k + 1], r[4 * k + 2], r[4 * k + 3]]);
+                if self.same_offset[k] {
+                    // A coordinate the transform left as it was read keeps its stored integer
+                    // (the division below could round it to a neighbour where the offset
+                    // dwarfs the scale).
+                    let read = f64::from(stored) * s[k] + o[k];
+                    let read = if self.f32s { f64::from(read as f32) } else { read };
+                    if read.to_bits() == p[k].to_bits() {
+                        out.lo[k] = out.lo[k].min(stored);
+                        out.hi[k] = out.hi[k].max(stored);
+                        continue;
+                    }
+                }
+                let q = ((p[k] - o[k]) / s[k]).round();
+                if !(q >= f64::from(i32::MIN) && q <= f64::from(i32::MAX)) {
+                    out.bad.get_or_insert((first + i, k, p[k]));
+                    continue;
+                }
+                let q = q as i32;
+                out.lo[k] = out.lo[k].min(q);
+                out.hi[k] = out.hi[k].max(q);
+                r[4 * k..4 * k + 4].copy_from_slice(&q.to_le_bytes());
+            }
+        }
+        out
+    }
+}
+
 /// Records per compressed byte beyond which a LAZ chunk is decompressed a piece at a time.
 /// Real LiDAR compresses 5-20 times; constant records a thousand times and more.
 const EXPANSION: u64 = 32;
@@ -348,21 +412,33 @@ impl LasSource {
     fn decode(&mut self) {
         let rl = usize::from(self.head.record_len);
         let (s, o) = (self.head.scale, self.head.offset);
-        let recs = self.rec[self.range.clone()].chunks_exact(rl);
+        let recs = &self.rec[self.range.clone()];
+        let n = recs.len() / rl;
         let xyz = |r: &[u8]| {
             [0, 1, 2].map(|k| {
                 let q = i32::from_le_bytes([r[4 * k], r[4 * k + 1], r[4 * k + 2], r[4 * k + 3]]);
                 f64::from(q) * s[k] + o[k]
             })
         };
+        let blocks = recs.par_chunks(PAR_BLOCK * rl);
         match &mut self.pos {
             CoordBuf::F64(v) => {
                 v.clear();
-                v.extend(recs.map(xyz));
+                v.resize(n, [0.0; 3]);
+                v.par_chunks_mut(PAR_BLOCK).zip(blocks).for_each(|(p, r)| {
+                    p.iter_mut()
+                        .zip(r.chunks_exact(rl))
+                        .for_each(|(p, r)| *p = xyz(r));
+                });
             }
             CoordBuf::F32(v) => {
                 v.clear();
-                v.extend(recs.map(|r| xyz(r).map(|c| c as f32)));
+                v.resize(n, [0.0; 3]);
+                v.par_chunks_mut(PAR_BLOCK).zip(blocks).for_each(|(p, r)| {
+                    p.iter_mut()
+                        .zip(r.chunks_exact(rl))
+                        .for_each(|(p, r)| *p = xyz(r).map(|c| c as f32));
+                });
             }
         }
     }
@@ -794,48 +870,35 @@ impl FormatReader for LasSource {
         };
         let rl = usize::from(self.head.record_len);
         let (s, o) = (self.head.scale, self.out_offset);
-        // A coordinate the transform left as it was read keeps its stored integer (the
-        // division below could round it to a neighbour where the offset dwarfs the scale).
         let same_offset = [0, 1, 2].map(|k| o[k].to_bits() == self.head.offset[k].to_bits());
-        let f32s = matches!(self.pos, CoordBuf::F32(_));
+        let q = Quantise {
+            rl,
+            s,
+            o,
+            same_offset,
+            f32s: matches!(self.pos, CoordBuf::F32(_)),
+        };
         let recs = &mut self.rec[self.range.clone()];
+        let blocks = recs.par_chunks_mut(PAR_BLOCK * rl);
+        let parts: Vec<Patched> = match &self.pos {
+            CoordBuf::F64(v) => blocks
+                .zip(v.par_chunks(PAR_BLOCK))
+                .enumerate()
+                .map(|(b, (r, p))| q.patch(r, p, |p| *p, b * PAR_BLOCK))
+                .collect(),
+            CoordBuf::F32(v) => blocks
+                .zip(v.par_chunks(PAR_BLOCK))
+                .enumerate()
+                .map(|(b, (r, p))| q.patch(r, p, |p| p.map(f64::from), b * PAR_BLOCK))
+                .collect(),
+        };
         let mut bad = None;
-        {
-            let mut put_xyz = |i: usize, r: &mut [u8], p: [f64; 3]| {
-                for k in 0..3 {
-                    let stored = i32::from_le_bytes([r[4 * k], r[4 * k + 1], r[4 * k + 2], r[4 * k + 3]]);
-                    if same_offset[k] {
-                        let read = f64::from(stored) * s[k] + o[k];
-                        let read = if f32s { f64::from(read as f32) } else { read };
-                        if read.to_bits() == p[k].to_bits() {
-                            st.lo[k] = st.lo[k].min(stored);
-                            st.hi[k] = st.hi[k].max(stored);
-                            continue;
-                        }
-                    }
-                    let q = ((p[k] - o[k]) / s[k]).round();
-                    if !(q >= f64::from(i32::MIN) && q <= f64::from(i32::MAX)) {
-                        bad.get_or_insert((i, k, p[k]));
-                        continue;
-                    }
-                    let q = q as i32;
-                    st.lo[k] = st.lo[k].min(q);
-                    st.hi[k] = st.hi[k].max(q);
-                    r[4 * k..4 * k + 4].copy_from_slice(&q.to_le_bytes());
-                }
-            };
-            match &self.pos {
-                CoordBuf::F64(v) => {
-                    for (i, (r, p)) in recs.chunks_exact_mut(rl).zip(v).enumerate() {
-                        put_xyz(i, r, *p);
-                    }
-                }
-                CoordBuf::F32(v) => {
-                    for (i, (r, p)) in recs.chunks_exact_mut(rl).zip(v).enumerate() {
-                        put_xyz(i, r, p.map(f64::from));
-                    }
-                }
+        for part in parts {
+            for k in 0..3 {
+                st.lo[k] = st.lo[k].min(part.lo[k]);
+                st.hi[k] = st.hi[k].max(part.hi[k]);
             }
+            bad = bad.or(part.bad);
         }
         if let Some((i, k, v)) = bad {
             let axis = ["x", "y", "z"][k];
