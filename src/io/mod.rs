@@ -38,8 +38,7 @@
 //! (as LAS or LAZ, by OUT's extension) re-quantises x, y, z with the file's scale and copies
 //! every other byte of each point record, the VLRs and the EVLRs as they are. Call
 //! [`Reader::plan_affine`] with the transform first, so that a new offset is chosen when the
-//! moved points would not fit the i32 range with the old one. The details are in
-//! [`LasInfo`]'s module.
+//! moved points would not fit the i32 range with the old one. The details are in [`las`].
 //!
 //! NPY is read by this module rather than the `npyz` crate: npyz streams elements, but its
 //! header errors are plain `io::Error` texts without the byte offset, and it does not hand
@@ -48,7 +47,7 @@
 mod chunk;
 mod error;
 mod input;
-mod las;
+pub mod las;
 mod npy;
 mod output;
 mod ply;

@@ -17,6 +17,9 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 
 /// Most bytes one LAZ chunk may decompress to.
 const MAX_CHUNK_BYTES: u64 = 1 << 30;
+/// Smallest and largest x, y, z.
+type Bounds = ([f64; 3], [f64; 3]);
+
 /// Records per block of the parallel decoding and quantising.
 const PAR_BLOCK: usize = 1 << 14;
 
@@ -445,7 +448,7 @@ impl LasSource {
 
     /// The bounding box of all points, from a first pass over their records (read by
     /// position, LAZ chunks decompressed); `None` without points.
-    fn points_box(&self, inp: &Input) -> Result<Option<([f64; 3], [f64; 3])>, FormatError> {
+    fn points_box(&self, inp: &Input) -> Result<Option<Bounds>, FormatError> {
         let h = &self.head;
         let rl = usize::from(h.record_len);
         let mut lo = [i32::MAX; 3];
