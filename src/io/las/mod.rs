@@ -3,7 +3,9 @@
 //!
 //! Every point record is kept as the bytes it was read as: a chunk hands out x, y, z in f64
 //! (`X * scale + offset`), and writing it back patches only the three i32 coordinates of each
-//! record, re-quantised with the file's scale (round to nearest). Intensity, return numbers,
+//! record, re-quantised with the file's scale (round to nearest; a coordinate the transform
+//! left as it was read keeps its stored integer, so an identity is exact however large the
+//! offset). Intensity, return numbers,
 //! classification and its flags (synthetic, key-point, withheld, overlap), scanner channel,
 //! scan angle (rank or scaled), user data, point source id, GPS time, RGB, NIR, wave packet
 //! data and extra bytes are so written back bit for bit, whatever the point format (0-10).
@@ -40,7 +42,11 @@
 //! LAZ is read and written through the `laz` crate, chunk by chunk: a batch of LAZ chunks is
 //! decompressed and compressed on all cores (`par_decompress`, `par_compress`), and the
 //! output is written in chunks of 50,000 points, LASzip's default. Memory is bounded by the
-//! reader's chunk size plus one batch of LAZ chunks. LAS and LAZ need a file on both sides
+//! reader's chunk size plus one batch of LAZ chunks. What a corrupt LAZ file could make the
+//! decompressor set aside is checked first: the chunk table against the point count and the
+//! file's size, the layer sizes of each layered chunk (point formats 6-10) against the chunk,
+//! and a chunk that claims far more points than its bytes usually hold is decompressed a
+//! piece at a time, its output growing only with what decodes. LAS and LAZ need a file on both sides
 //! (the chunk table, EVLRs and the header's bounding box are read or written by position),
 //! not a stream.
 
