@@ -20,6 +20,7 @@ the whole job.
 import argparse
 import os
 import platform
+import re
 import subprocess
 import sys
 import time
@@ -77,10 +78,16 @@ def rigid(centre):
 
 
 def run_vkxform(src, dst, m):
+    """Seconds from start to exit, and the streaming part the summary line reports (after
+    the device's start-up)."""
     cols = ",".join(repr(float(v)) for v in m.T.reshape(-1))
     t = time.perf_counter()
-    subprocess.run([str(BIN), "apply", "-q", str(src), str(dst), "--matrix", cols], check=True, stdout=subprocess.DEVNULL)
-    return time.perf_counter() - t
+    r = subprocess.run(
+        [str(BIN), "apply", "-q", str(src), str(dst), "--matrix", cols], check=True, capture_output=True, text=True
+    )
+    total = time.perf_counter() - t
+    streaming = float(re.search(r" in ([0-9.]+) s", r.stdout).group(1))
+    return total, streaming
 
 
 def run_laspy(src, dst, m):
@@ -95,7 +102,8 @@ def run_laspy(src, dst, m):
         las.write(dst, laz_backend=laspy.LazBackend.LazrsParallel)
     else:
         las.write(dst)
-    return time.perf_counter() - t
+    t = time.perf_counter() - t
+    return t, t
 
 
 def main():
@@ -115,31 +123,41 @@ def main():
     centre = (np.asarray(h.mins) + np.asarray(h.maxs)) / 2
     m = rigid(centre)
     rows = []
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     for kind, src in [("LAS", las_in), ("LAZ", laz_in)]:
         times = {}
         for who, fn in [("vkxform apply", run_vkxform), ("laspy + numpy", run_laspy)]:
             dst = folder / f"out-{who.split()[0]}{src.suffix}"
-            ts = []
-            for _ in range(args.repeat):
-                ts.append(fn(src, dst, m))
-            times[who] = float(np.median(ts))
-            # Both wrote the same points (vkxform's f64 path within half a step).
+            ts = [fn(src, dst, m) for _ in range(args.repeat)]
+            total = [a for a, _ in ts]
+            times[who] = (float(np.median(total)), float(np.min(total)), float(np.median([b for _, b in ts])))
             out = laspy.read(dst)
             assert len(out.points) == n
-        ratio = times["laspy + numpy"] / times["vkxform apply"]
-        for who, s in times.items():
-            rows.append((kind, who, s, n / s / 1e6, ratio if who.startswith("vkxform") else 1.0))
+        ratio = times["laspy + numpy"][0] / times["vkxform apply"][0]
+        for who, (med, best, streaming) in times.items():
+            rows.append((kind, who, med, best, streaming, ratio if who.startswith("vkxform") else 1.0))
         # The two outputs agree.
         a = laspy.read(folder / f"out-vkxform{src.suffix}")
         b = laspy.read(folder / f"out-laspy{src.suffix}")
         d = max(float(np.abs(np.asarray(a.x) - np.asarray(b.x)).max()), float(np.abs(np.asarray(a.y) - np.asarray(b.y)).max()))
         print(f"{kind}: largest x/y difference between the two outputs {d:.4f} (scale {h.scales[0]})", file=sys.stderr)
-    print(f"\n{n} points, median of {args.repeat}; {platform.processor() or platform.machine()}, {os.cpu_count()} cores; "
-          f"laspy {laspy.__version__}, numpy {np.__version__}\n")
-    print("| file | tool | median s | Mpts/s | vs laspy |")
-    print("|------|------|---------:|-------:|---------:|")
-    for kind, who, s, mps, ratio in rows:
-        print(f"| {kind} | {who} | {s:.3f} | {mps:.2f} | {ratio:.2f}x |")
+    print(f"\n{n} points, {args.repeat} runs each; {platform.processor() or platform.machine()}, "
+          f"{os.cpu_count()} cores, load average {load:.2f} at the start; laspy {laspy.__version__} "
+          f"(lazrs {lazrs_version()}), numpy {np.__version__}\n")
+    print("| file | tool | median s | best s | Mpts/s (median) | vs laspy | streaming Mpts/s |")
+    print("|------|------|---------:|-------:|----------------:|---------:|-----------------:|")
+    for kind, who, med, best, streaming, ratio in rows:
+        print(f"| {kind} | {who} | {med:.3f} | {best:.3f} | {n / med / 1e6:.2f} | {ratio:.2f}x | {n / streaming / 1e6:.2f} |")
+    print("\nstreaming: vkxform's summary line, the run after the device's start-up (laspy: the whole job)")
+
+
+def lazrs_version():
+    try:
+        from importlib.metadata import version
+
+        return version("lazrs")
+    except Exception:
+        return "?"
 
 
 if __name__ == "__main__":
