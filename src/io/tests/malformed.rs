@@ -561,8 +561,8 @@ fn unknown_extensions() {
         panic!("not a format error: {e}");
     };
     assert!(matches!(e, FormatError::UnknownExtension { .. }), "{e}");
-    contains(&e, &["a.txt", "`.txt`", ".ply, .npy or .xyz32"]);
-    for name in ["o.las", "noext"] {
+    contains(&e, &["a.txt", "`.txt`", ".ply, .npy, .xyz32, .las or .laz"]);
+    for name in ["o.txt", "noext"] {
         let e = run(&good, &d.path().join(name), 2, identity).expect_err("bad out");
         assert!(
             matches!(&e, TranscodeError::Format(FormatError::UnknownExtension { .. })),
