@@ -13,8 +13,8 @@ both sides write the same offset:
 * laspy + numpy: `laspy.read`, `p @ R.T + t` on the f64 x, y, z, assignment back (laspy
   re-quantises), `write`; LAZ through lazrs (`LazrsParallel`, all cores).
 
-The median of R runs of each is printed as a Markdown table, in million points per second of
-the whole job.
+The runs of the two alternate (each round starts with the other), and the median and best of
+R runs of each are printed as a Markdown table, in million points per second of the whole job.
 """
 
 import argparse
@@ -125,13 +125,18 @@ def main():
     rows = []
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     for kind, src in [("LAS", las_in), ("LAZ", laz_in)]:
+        tools = [("vkxform apply", run_vkxform), ("laspy + numpy", run_laspy)]
+        runs = {who: [] for who, _ in tools}
+        # Interleaved, each round starting with the other tool, so that load from elsewhere
+        # slows both alike.
+        for r in range(args.repeat):
+            for who, fn in tools[r % 2 :] + tools[: r % 2]:
+                runs[who].append(fn(src, folder / f"out-{who.split()[0]}{src.suffix}", m))
         times = {}
-        for who, fn in [("vkxform apply", run_vkxform), ("laspy + numpy", run_laspy)]:
-            dst = folder / f"out-{who.split()[0]}{src.suffix}"
-            ts = [fn(src, dst, m) for _ in range(args.repeat)]
+        for who, ts in runs.items():
             total = [a for a, _ in ts]
             times[who] = (float(np.median(total)), float(np.min(total)), float(np.median([b for _, b in ts])))
-            out = laspy.read(dst)
+            out = laspy.read(folder / f"out-{who.split()[0]}{src.suffix}")
             assert len(out.points) == n
         ratio = times["laspy + numpy"][0] / times["vkxform apply"][0]
         for who, (med, best, streaming) in times.items():
