@@ -18,7 +18,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-laspy = pytest.importorskip("laspy", reason="laspy is installed by scripts/python.sh")
+# scripts/python.sh installs laspy and lazrs; without them this module fails to import.
+import laspy  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 DATA = Path(
