@@ -96,8 +96,7 @@ fn put(b: &mut [u8], at: usize, v: &[u8]) {
 }
 
 /// The stored X, Y, Z of point `i`: a small survey tile around the offset.
-pub fn xyz_of(spec: &Spec, i: usize, r: &mut Bits) -> [i32; 3] {
-    let _ = spec;
+pub fn xyz_of(i: usize, r: &mut Bits) -> [i32; 3] {
     let j = i as i64;
     [
         (j * 997 % 50_000 - 25_000) as i32 + (r.next() % 7) as i32,
@@ -169,7 +168,7 @@ pub fn build(spec: &Spec) -> Vec<u8> {
     let (mut lo, mut hi) = ([i32::MAX; 3], [i32::MIN; 3]);
     let mut returns = [0u64; 15];
     for i in 0..spec.points {
-        let xyz = xyz_of(spec, i, &mut r);
+        let xyz = xyz_of(i, &mut r);
         let mut rec: Vec<u8> = xyz.iter().flat_map(|q| q.to_le_bytes()).collect();
         while rec.len() < usize::from(rl) {
             rec.extend_from_slice(&r.next().to_le_bytes());

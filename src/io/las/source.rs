@@ -2,7 +2,7 @@
 //! with only x, y, z changed.
 
 use crate::io::chunk::CoordBuf;
-use crate::io::las::header::{self, at, put, Header, Record, COMPRESSED_BIT, EVLR_HEADER};
+use crate::io::las::header::{self, at, put, Header, Record, COMPRESSED_BIT};
 use crate::io::las::{box_holds, plan_offsets, LasInfo, LAZ_CHUNK_POINTS};
 use crate::io::reader::FormatReader;
 use crate::io::{
@@ -674,7 +674,6 @@ fn copy_at(inp: &Input, out: &mut Output, r: &Record, block: &mut Vec<u8>) -> Re
         out.write_all(block)?;
         done += n as u64;
     }
-    debug_assert!(total >= EVLR_HEADER);
     Ok(())
 }
 
