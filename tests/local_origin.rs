@@ -34,14 +34,10 @@ fn survey_transform(centre: DVec3) -> DMat4 {
         * DMat4::from_translation(-centre)
 }
 
-/// The origin the library picks for the block of `points` (the bounding box's centre).
+/// The origin the library picks for the block of `points` (a robust centre; points beyond
+/// its reach are exact, which the bound of their offset allows too).
 fn block_origin(points: &[DVec3]) -> DVec3 {
-    let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
-    for p in points.iter().filter(|p| p.is_finite()) {
-        lo = lo.min(*p);
-        hi = hi.max(*p);
-    }
-    (lo + hi) * 0.5
+    vkxform::local_origin::block_origin(points).0
 }
 
 /// Checks every result against the exact transform and the bound of its block; returns the
@@ -94,6 +90,40 @@ fn utm_coordinates_keep_their_millimetres() {
             "{name}: f32 alone was expected to lose millimetres"
         );
     }
+    assert_no_validation_errors(gpu);
+}
+
+#[test]
+fn stray_points_cost_the_others_nothing() {
+    let Some(gpu) = gpu() else { return };
+    // A UTM tile with a few points at the origin and one far away, as real files have them
+    // (a reset GPS fix): the rest keep the bound of the tile's own extent, the strays are
+    // exact to f64.
+    let centre = DVec3::new(637_123.0, 5_213_456.0, 112.0);
+    let mut p = tile(3, 2 * BLOCK_POINTS + 77, centre);
+    for k in [5, 1_000, BLOCK_POINTS + 3] {
+        p[k] = DVec3::ZERO;
+    }
+    p[40_000] = DVec3::new(-4.0e7, 1.0e8, -3.0e3);
+    let m = survey_transform(centre);
+    let got = gpu.transform_points_f64(&m, &p).unwrap();
+    let tile_origin = centre.round();
+    for (k, (q, g)) in p.iter().zip(&got).enumerate() {
+        let want = transform_point(&m, *q);
+        let err = (*g - want).abs();
+        let stray = [5, 1_000, BLOCK_POINTS + 3, 40_000].contains(&k);
+        let allowed = if stray {
+            want.abs() * 1e-15 + DVec3::splat(1e-9)
+        } else {
+            // The tile spans +-100 m by +-100 m by +-15 m around its centre; the origin is
+            // near that centre.
+            bound(&m, DVec3::new(150.0, 150.0, 25.0), tile_origin)
+        };
+        assert!(err.cmple(allowed).all(), "point {k} = {q}: got {g}, want {want}");
+    }
+    let (o, reach) = vkxform::local_origin::block_origin(&p[..BLOCK_POINTS]);
+    assert!((o - tile_origin).abs().max_element() < 60.0, "{o}");
+    assert!(reach.max_element() < 500.0, "{reach}");
     assert_no_validation_errors(gpu);
 }
 

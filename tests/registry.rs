@@ -557,14 +557,9 @@ fn axes_cases(
     assert!(got.iter().zip(ms).all(|(g, m)| *g == c.convert_mat4(m)));
 }
 
-/// The origin the f64 path picks for `p` (one block: the bounding box's centre).
+/// The origin the f64 path picks for `p` (one block).
 fn block_origin(p: &[DVec3]) -> DVec3 {
-    let (lo, hi) = p
-        .iter()
-        .fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), q| {
-            (lo.min(*q), hi.max(*q))
-        });
-    (lo + hi) * 0.5
+    vkxform::local_origin::block_origin(p).0
 }
 
 /// Largest |got - want| / bound of the f64 path under per-point matrices `m`.

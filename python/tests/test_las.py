@@ -7,8 +7,7 @@ and LAZ -> LAZ; laspy (lazrs backend) then reads input and output and checks tha
 byte of every point record but X, Y, Z is the same, that the header fields, VLRs and EVLRs
 are (but for the bounding box, the offset where a new one was chosen, and the COPC records,
 which a transformed file drops), and that x, y, z are numpy's f64 transform of the input
-within half a quantum of the output's scale (plus the f64 path's documented bound,
-`path_bound`).
+within half a quantum of the output's scale (and f64 rounding).
 """
 
 import os
@@ -29,27 +28,6 @@ DATA = Path(
     )
 )
 BIN = Path(os.environ.get("VKXFORM_BIN", ROOT / "target" / "release" / "vkxform"))
-
-F32_EPS = float(np.finfo(np.float32).eps)
-# Points per chunk of `vkxform apply` (its --chunk default) and per block of the f64 path
-# (`vkxform::ops::local_origin::BLOCK_POINTS`), each block with its own origin.
-CHUNK = 1_000_000
-BLOCK = 1 << 16
-
-
-def path_bound(p, m):
-    """The f64 local-origin path's documented error bound per component: the offsets d from
-    each block's bounding-box centre go through f32, 4 eps sum_j |L_kj| |d_j|; plus f64
-    rounding. Tiny for coherent data; a file with outliers (points at 0, 0, 0 among UTM
-    coordinates) widens its blocks and so the bound."""
-    bound = np.empty_like(p)
-    lin = np.abs(m[:3, :3])
-    for c in range(0, len(p), CHUNK):
-        for b in range(c, min(c + CHUNK, len(p)), BLOCK):
-            q = p[b : min(b + BLOCK, c + CHUNK, len(p))]
-            o = (q.min(axis=0) + q.max(axis=0)) / 2
-            bound[b : b + len(q)] = 4 * F32_EPS * (np.abs(q - o) @ lin.T)
-    return bound + 1e-12 * (1 + np.abs(p).max())
 
 RIGID = ["--rotate-axis", "0.2,0.3,1", "--angle", "33", "--translate", "1250.5,-730.25,12.125"]
 
@@ -160,7 +138,7 @@ def test_real_file_round_trip(tmp_path, name, kind, out_ext):
     got = np.stack([np.asarray(b.x), np.asarray(b.y), np.asarray(b.z)], axis=1)
     err = np.abs(got - want)
     if len(p):
-        tol = np.asarray(hb.scales) / 2 + path_bound(p, m)
+        tol = np.asarray(hb.scales) / 2 + 1e-12 * (1 + np.abs(want).max())
         assert np.all(err <= tol), (err.max(axis=0), (err - tol).max(axis=0))
         # The header's box is the box of the written points.
         assert np.allclose(hb.mins, got.min(axis=0), rtol=0, atol=1e-9 * (1 + np.abs(got).max()))

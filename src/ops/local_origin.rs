@@ -28,10 +28,13 @@
 //! `_in_place` call that fails on the device (a timeout, a lost device) after its first block
 //! leaves the blocks before it transformed.
 //!
-//! A finite point whose offset from its block's origin, or whose transformed offset, is
-//! beyond the f32 range (3.4e38) is computed on the host in f64 instead of coming back
-//! infinite. Points with NaN or infinity propagate as in f32 (they are ignored when choosing
-//! an origin).
+//! Under [`LocalOrigin::Auto`] the origin is a robust centre of the block (the per-axis
+//! median) and a point beyond the reach of the block's bulk (twice the spread of its central
+//! 98 %, see [`block_origin`]) is computed on the host in f64: a stray point far from the others
+//! neither widens the block nor loses precision itself. Under any origin, a finite point whose
+//! offset, or whose transformed offset, is beyond the f32 range (3.4e38) is computed on the
+//! host too instead of coming back infinite. Points with NaN or infinity propagate as in f32
+//! (they are ignored when choosing an origin).
 //!
 //! A transform whose linear part is a signed permutation (a translation, an axis change,
 //! both) is applied on the host in f64 instead, exactly: the device could only add rounding.
@@ -53,9 +56,10 @@ pub const BLOCK_POINTS: usize = 1 << 16;
 /// Where the f64 path puts the local origin of each block.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub enum LocalOrigin {
-    /// The centre of each block's bounding box (finite points only): the error is relative to
-    /// half the block's extent. Best for spatially coherent data (scan lines, tiles); an
-    /// outlier widens its block, so for data with outliers prefer [`LocalOrigin::At`].
+    /// A robust centre of each block ([`block_origin`]: the per-axis median), the points
+    /// beyond its reach (twice the spread of the central 98 %) transformed on the host in f64:
+    /// the error is relative to the spread of the block's bulk, and outliers cost nothing in
+    /// precision. Best for spatially coherent data (scan lines, tiles: files as they come).
     #[default]
     Auto,
     /// One origin for every block, e.g. a survey's centre or a LAS file's offset: the error
@@ -66,23 +70,53 @@ pub enum LocalOrigin {
     Zero,
 }
 
-/// The origin of `points` under `origin`.
-fn origin_of(origin: LocalOrigin, points: impl Iterator<Item = DVec3>) -> DVec3 {
-    match origin {
-        LocalOrigin::At(o) => o,
-        LocalOrigin::Zero => DVec3::ZERO,
-        LocalOrigin::Auto => {
-            let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
-            for p in points.filter(|p| p.is_finite()) {
-                lo = lo.min(p);
-                hi = hi.max(p);
-            }
-            if lo.x > hi.x {
-                DVec3::ZERO
-            } else {
-                (lo + hi) * 0.5
-            }
+/// Most coordinates per axis that [`block_origin`] ranks (an even sample of larger blocks).
+const ORIGIN_SAMPLE: usize = 4096;
+
+/// The origin [`LocalOrigin::Auto`] gives the block `points`, and its reach: per axis, the
+/// median of the finite points (of an even sample of at most 4,096 of them), and twice the
+/// larger distance from it to the 1st and the 99th percentile. A finite point farther from the
+/// origin than the reach on any axis is transformed on the host in f64, so that outliers (a
+/// stray point at (0, 0, 0) in a UTM survey) neither move the origin nor lose precision.
+/// No finite point: the origin is zero.
+pub fn block_origin(points: &[DVec3]) -> (DVec3, DVec3) {
+    let finite: Vec<DVec3> = {
+        let step = points.len().div_ceil(ORIGIN_SAMPLE).max(1);
+        points
+            .iter()
+            .step_by(step)
+            .copied()
+            .filter(|p| p.is_finite())
+            .collect()
+    };
+    if finite.is_empty() {
+        return (DVec3::ZERO, DVec3::INFINITY);
+    }
+    let n = finite.len();
+    let (lo_rank, mid_rank, hi_rank) = (n / 100, (n - 1) / 2, (n - 1) - n / 100);
+    let mut axis = vec![0.0f64; n];
+    let mut origin = DVec3::ZERO;
+    let mut reach = DVec3::ZERO;
+    for a in 0..3 {
+        for (v, p) in axis.iter_mut().zip(&finite) {
+            *v = p[a];
         }
+        let mut rank = |r: usize| *axis.select_nth_unstable_by(r, f64::total_cmp).1;
+        let mid = rank(mid_rank);
+        let (lo, hi) = (rank(lo_rank), rank(hi_rank));
+        origin[a] = mid;
+        reach[a] = 2.0 * (hi - mid).max(mid - lo);
+    }
+    (origin, reach)
+}
+
+/// The origin of `points` under `origin`, and the reach beyond which a point is transformed
+/// on the host (infinite but under [`LocalOrigin::Auto`]).
+fn origin_of(origin: LocalOrigin, points: &[DVec3]) -> (DVec3, DVec3) {
+    match origin {
+        LocalOrigin::At(o) => (o, DVec3::INFINITY),
+        LocalOrigin::Zero => (DVec3::ZERO, DVec3::INFINITY),
+        LocalOrigin::Auto => block_origin(points),
     }
 }
 
@@ -245,7 +279,7 @@ impl Gpu {
                 Some(p) => &p[start..end],
                 None => &out[start..end],
             };
-            let o = origin_of(origin, points.iter().copied());
+            let (o, reach) = origin_of(origin, points);
             let offset = |k: usize| {
                 let d = (points[k] - o).as_vec3();
                 // Zero for what the host computes, so that the device sees finite values.
@@ -261,7 +295,8 @@ impl Gpu {
             on_host.clear();
             for (k, r) in results.iter().enumerate() {
                 let p = points[k];
-                if p.is_finite() && !(r.is_finite() && (p - o).as_vec3().is_finite()) {
+                let far = (p - o).abs().cmpgt(reach).any();
+                if p.is_finite() && (far || !(r.is_finite() && (p - o).as_vec3().is_finite())) {
                     on_host.push((k, map(start + k, p)));
                 }
             }

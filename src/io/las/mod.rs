@@ -5,7 +5,9 @@
 //! (`X * scale + offset`), and writing it back patches only the three i32 coordinates of each
 //! record, re-quantised with the file's scale (round to nearest; a coordinate the transform
 //! left as it was read keeps its stored integer, so an identity is exact however large the
-//! offset). Intensity, return numbers,
+//! offset; a result close enough to a midpoint between two integers that the f32 offsets of
+//! the f64 path could round it the wrong way is computed again in f64 from the integers read,
+//! so every coordinate is the integer nearest to the f64 transform). Intensity, return numbers,
 //! classification and its flags (synthetic, key-point, withheld, overlap), scanner channel,
 //! scan angle (rank or scaled), user data, point source id, GPS time, RGB, NIR, wave packet
 //! data and extra bytes are so written back bit for bit, whatever the point format (0-10).

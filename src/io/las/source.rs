@@ -32,6 +32,49 @@ struct Quantise {
     same_offset: [bool; 3],
     /// Whether the chunk held f32 (an unchanged value is then the f32 of the one read).
     f32s: bool,
+    /// The planned transform, when there is one: see [`Exact`].
+    exact: Option<Exact>,
+}
+
+/// The transform planned with `plan_affine`, to round exactly. The f64 path carries the
+/// offsets of points from a local origin in f32, so a result may be off by a fraction of a
+/// millimetre; where that could move it across the midpoint between two integers of the
+/// output's scale, the coordinate is computed again in f64 on the host from the integers read,
+/// so that every coordinate is the integer nearest to the f64 transform of the input.
+#[derive(Clone, Copy)]
+struct Exact {
+    /// Column-major, as `DMat4::to_cols_array_2d`.
+    m: [[f64; 4]; 4],
+    /// The input's scale and offset.
+    s: [f64; 3],
+    o: [f64; 3],
+    /// Per output axis: how far from a midpoint a result must be for its rounding to stand.
+    margin: [f64; 3],
+}
+
+impl Exact {
+    /// The f64 path's error bound per output axis for points in the box `min..max` (the
+    /// offsets from a block's origin are within the box's extent; points beyond a block's
+    /// reach are exact already), doubled, plus the f64 rounding of the large part.
+    fn new(m: &[[f64; 4]; 4], s: [f64; 3], o: [f64; 3], min: [f64; 3], max: [f64; 3]) -> Exact {
+        let eps32 = f64::from(f32::EPSILON);
+        let margin = [0, 1, 2].map(|k| {
+            let (mut spread, mut size) = (0.0, m[3][k].abs());
+            for j in 0..3 {
+                let l = m[j][k].abs();
+                spread += l * (max[j] - min[j]).abs();
+                size += l * min[j].abs().max(max[j].abs());
+            }
+            8.0 * eps32 * spread + 16.0 * f64::EPSILON * size
+        });
+        Exact { m: *m, s, o, margin }
+    }
+
+    /// Output axis `k` of the transform of the point with stored integers `ints`.
+    fn value(&self, ints: [i32; 3], k: usize) -> f64 {
+        let p = [0, 1, 2].map(|j| f64::from(ints[j]) * self.s[j] + self.o[j]);
+        self.m[0][k] * p[0] + self.m[1][k] * p[1] + self.m[2][k] * p[2] + self.m[3][k]
+    }
 }
 
 /// What quantising a block found: its range of integers, and the first value out of range
@@ -54,8 +97,10 @@ impl Quantise {
         };
         for (i, (r, p)) in recs.chunks_exact_mut(self.rl).zip(pos).enumerate() {
             let p = xyz(p);
+            let ints =
+                [0, 1, 2].map(|k| i32::from_le_bytes([r[4 * k], r[4 * k + 1], r[4 * k + 2], r[4 * k + 3]]));
             for k in 0..3 {
-                let stored = i32::from_le_bytes([r[4 * k], r[4 * k + 1], r[4 * k + 2], r[4 * k + 3]]);
+                let stored = ints[k];
                 if self.same_offset[k] {
                     // A coordinate the transform left as it was read keeps its stored integer
                     // (the division below could round it to a neighbour where the offset
@@ -68,7 +113,13 @@ impl Quantise {
                         continue;
                     }
                 }
-                let q = ((p[k] - o[k]) / s[k]).round();
+                let mut q = ((p[k] - o[k]) / s[k]).round();
+                if let Some(e) = self.exact.as_ref().filter(|_| !self.f32s) {
+                    let t = (p[k] - o[k]) / s[k];
+                    if ((t - t.floor()) - 0.5).abs() * s[k] <= e.margin[k] || !p[k].is_finite() {
+                        q = ((e.value(ints, k) - o[k]) / s[k]).round();
+                    }
+                }
                 if !(q >= f64::from(i32::MIN) && q <= f64::from(i32::MAX)) {
                     out.bad.get_or_insert((first + i, k, p[k]));
                     continue;
@@ -140,6 +191,8 @@ pub(crate) struct LasSource {
     pos: CoordBuf,
     /// The offsets the output is quantised with.
     out_offset: [f64; 3],
+    /// The planned transform, for exact rounding.
+    exact: Option<Exact>,
     out: Option<OutputState>,
     finished: bool,
 }
@@ -166,6 +219,7 @@ pub(crate) fn open(inp: &mut Input, arithmetic: Arithmetic) -> Result<LasSource,
     Ok(LasSource {
         info,
         out_offset: head.offset,
+        exact: None,
         head,
         laz,
         rec: Vec::new(),
@@ -718,6 +772,7 @@ impl FormatReader for LasSource {
             }
         }
         self.out_offset = plan_offsets(h.scale, h.offset, min, max, m);
+        self.exact = Some(Exact::new(m, h.scale, h.offset, min, max));
         Ok(())
     }
 
@@ -879,6 +934,7 @@ impl FormatReader for LasSource {
             o,
             same_offset,
             f32s: matches!(self.pos, CoordBuf::F32(_)),
+            exact: self.exact,
         };
         let recs = &mut self.rec[self.range.clone()];
         let blocks = recs.par_chunks_mut(PAR_BLOCK * rl);
