@@ -53,6 +53,8 @@
 //! not a stream.
 
 mod header;
+mod laz_chunks;
+mod quantise;
 mod source;
 
 pub(crate) use source::open;
