@@ -20,6 +20,14 @@ use std::marker::PhantomData;
 /// Items a buffer's capacity is padded to (the widest kernel unit).
 const PAD_ITEMS: usize = 4;
 
+/// Bytes of device memory a [`GpuBuffer`] of `len` elements of `size` bytes holds: whole
+/// groups of [`PAD_ITEMS`] elements, at least 16 bytes; `None` where that overflows.
+pub(crate) fn capacity_bytes(len: usize, size: usize) -> Option<usize> {
+    len.checked_next_multiple_of(PAD_ITEMS)
+        .and_then(|n| n.checked_mul(size))
+        .map(|b| b.max(16))
+}
+
 /// A typed buffer of `len` elements on the device of a [`Gpu`], which it borrows.
 pub struct GpuBuffer<'g, T: bytemuck::Pod> {
     gpu: &'g Gpu,
@@ -76,12 +84,9 @@ impl Gpu {
     /// A buffer for `len` elements whose contents are not initialised yet.
     fn uninit_buffer<T: bytemuck::Pod>(&self, len: usize) -> Result<GpuBuffer<'_, T>> {
         let size = std::mem::size_of::<T>();
-        let bytes = len
-            .checked_next_multiple_of(PAD_ITEMS)
-            .and_then(|n| n.checked_mul(size))
-            .ok_or_else(|| {
-                Error::invalid("len", None, format!("{len} elements overflow the address space"))
-            })?;
+        let bytes = capacity_bytes(len, size).ok_or_else(|| {
+            Error::invalid("len", None, format!("{len} elements overflow the address space"))
+        })?;
         if size == 0 || size % 4 != 0 {
             return Err(Error::invalid(
                 "T",
@@ -93,7 +98,7 @@ impl Gpu {
             | vk::BufferUsageFlags::UNIFORM_BUFFER
             | vk::BufferUsageFlags::TRANSFER_SRC
             | vk::BufferUsageFlags::TRANSFER_DST;
-        let buffer = self.create_buffer(bytes.max(16) as u64, usage, self.memory().storage_placement())?;
+        let buffer = self.create_buffer(bytes as u64, usage, self.memory().storage_placement())?;
         Ok(GpuBuffer {
             gpu: self,
             buffer: Some(buffer),
@@ -208,7 +213,8 @@ impl<'g, T: bytemuck::Pod> GpuBuffer<'g, T> {
 
     /// Bytes of the Vulkan buffer: the elements, then zeroed padding up to whole units.
     fn padded_bytes(&self) -> usize {
-        (self.len.next_multiple_of(PAD_ITEMS) * std::mem::size_of::<T>()).max(16)
+        capacity_bytes(self.len, std::mem::size_of::<T>())
+            .expect("the capacity was computed when the buffer was made")
     }
 
     /// The elements in place, where device memory is host-visible (no copy); `None` elsewhere.

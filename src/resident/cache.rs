@@ -27,6 +27,7 @@
 use crate::context::Gpu;
 use crate::error::Result;
 use crate::mem::DeviceBuffer;
+use crate::resident::buffer::capacity_bytes;
 use ash::vk;
 use glam::Vec4;
 use std::collections::HashMap;
@@ -197,11 +198,6 @@ fn free(gpu: &Gpu, c: TrackCopy) {
     gpu.pool().unreserve_bytes(c.bytes);
 }
 
-/// Device bytes of a `GpuBuffer` of `len` elements of `size` bytes.
-fn buffer_bytes(len: usize, size: usize) -> u64 {
-    (len.next_multiple_of(4) * size).max(16) as u64
-}
-
 impl Gpu {
     /// Frees the copies that left the cache and that no call holds any more.
     pub(crate) fn collect_track_copies(&self) {
@@ -289,8 +285,10 @@ impl Gpu {
             4 * times.len() as u64,
             16 * keys.len() as u64,
         ];
-        let bytes =
-            buffer_bytes(offsets.len(), 4) + buffer_bytes(times.len(), 4) + buffer_bytes(keys.len(), 16);
+        let capacity = |len: usize, size: usize| capacity_bytes(len, size).map_or(u64::MAX, |b| b as u64);
+        let bytes = capacity(offsets.len(), 4)
+            .saturating_add(capacity(times.len(), 4))
+            .saturating_add(capacity(keys.len(), 16));
         if bytes > self.options().memory_budget || lens[2] > self.limits().max_binding_bytes {
             return Ok(None);
         }
