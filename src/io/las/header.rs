@@ -25,6 +25,10 @@ pub(crate) mod at {
     pub(crate) const FIRST_EVLR: usize = 235;
     /// LAS 1.4.
     pub(crate) const EVLR_COUNT: usize = 243;
+    /// The legacy (32-bit) number of point records.
+    pub(crate) const POINT_COUNT: usize = 107;
+    /// LAS 1.4: the 64-bit number of point records.
+    pub(crate) const POINT_COUNT_64: usize = 247;
 }
 
 /// The smallest header of each minor version 1.0-1.4.
@@ -95,6 +99,10 @@ fn trim(b: &[u8]) -> String {
 
 fn u16_at(b: &[u8], at: usize) -> u16 {
     u16::from_le_bytes([b[at], b[at + 1]])
+}
+
+fn u32_at(b: &[u8], at: usize) -> u32 {
+    u32::from_le_bytes([b[at], b[at + 1], b[at + 2], b[at + 3]])
 }
 
 fn u64_at(b: &[u8], at: usize) -> u64 {
@@ -306,10 +314,7 @@ pub(crate) fn read(inp: &mut Input) -> Result<Header, FormatError> {
         }
     }
     let legacy = u64::from(raw.number_of_point_records);
-    let points = match raw.large_file {
-        Some(lf) if legacy == 0 => lf.number_of_point_records,
-        _ => legacy,
-    };
+    let points = point_count(inp, &bytes, version, legacy)?;
     let min = [raw.min_x, raw.min_y, raw.min_z];
     let max = [raw.max_x, raw.max_y, raw.max_z];
 
@@ -426,22 +431,25 @@ pub(crate) fn read(inp: &mut Input) -> Result<Header, FormatError> {
 
     let waveform = raw.start_of_waveform_data_packet_record.unwrap_or(0);
     let mut evlrs = Vec::new();
-    if let Some(e) = raw.evlr.filter(|e| e.number_of_evlrs > 0) {
-        if e.start_of_first_evlr < data_end {
+    // Read here rather than through the `las` crate, which drops a count whose start is 0.
+    let (first_evlr, evlr_count) = if version.1 >= 4 {
+        (u64_at(&bytes, at::FIRST_EVLR), u32_at(&bytes, at::EVLR_COUNT))
+    } else {
+        (0, 0)
+    };
+    if evlr_count > 0 {
+        if first_evlr < data_end {
             return Err(bad_header(
                 inp,
                 at::FIRST_EVLR as u64,
-                format!("the first EVLR after the point data, at byte offset {data_end} or later"),
-                format!("{}", e.start_of_first_evlr),
+                format!(
+                    "the start of the first EVLR (the header counts {evlr_count} EVLRs) after the \
+                     point data, at byte offset {data_end} or later"
+                ),
+                format!("{first_evlr}"),
             ));
         }
-        read_evlrs(
-            inp,
-            e.start_of_first_evlr,
-            Some(e.number_of_evlrs),
-            len,
-            &mut evlrs,
-        )?;
+        read_evlrs(inp, first_evlr, Some(evlr_count), len, &mut evlrs)?;
     } else if version.1 == 3 && waveform != 0 {
         if waveform < data_end {
             return Err(bad_header(
@@ -502,6 +510,30 @@ pub(crate) fn read(inp: &mut Input) -> Result<Header, FormatError> {
         crs,
         copc,
     })
+}
+
+/// The number of point records: the legacy count (byte offset 107) and, from LAS 1.4 on, the
+/// 64-bit count (byte offset 247), which must agree where both are set. A legacy count beside
+/// a 64-bit count of 0 (a writer that filled in only the old field) is taken, and the output
+/// writes it in both.
+fn point_count(inp: &Input, bytes: &[u8], version: (u8, u8), legacy: u64) -> Result<u64, FormatError> {
+    if version.1 < 4 {
+        return Ok(legacy);
+    }
+    let wide = u64_at(bytes, at::POINT_COUNT_64);
+    if legacy != 0 && wide != 0 && legacy != wide {
+        return Err(bad_header(
+            inp,
+            at::POINT_COUNT_64 as u64,
+            format!(
+                "a 64-bit number of point records equal to the legacy number of point records \
+                 at byte offset {}, {legacy}",
+                at::POINT_COUNT
+            ),
+            format!("{wide}"),
+        ));
+    }
+    Ok(wide.max(legacy))
 }
 
 /// Reads the EVLR headers from `start`: `count` of them, or (LAS 1.3) up to the end of the
