@@ -7,6 +7,7 @@ use crate::io::las::header::{at, Header};
 use crate::io::{FormatError, Input, Location, Output};
 use laz::laszip::{ChunkTable, ChunkTableEntry};
 use laz::LazVlr;
+use rayon::prelude::*;
 use std::io::Cursor;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
@@ -64,11 +65,8 @@ pub(super) fn read_chunk_table(inp: &mut Input, head: &Header) -> Result<LazInpu
         next: 0,
         buf: Vec::new(),
     };
-    if head.points == 0 {
-        return Ok(lazin);
-    }
     let mut table_at = i64::from_le_bytes(b);
-    if table_at <= start as i64 {
+    if table_at <= start as i64 && head.points > 0 {
         // A writer that could not seek back leaves -1 here and the offset at the end.
         let mut e = [0u8; 8];
         if len >= first_chunk + 8 {
@@ -79,6 +77,33 @@ pub(super) fn read_chunk_table(inp: &mut Input, head: &Header) -> Result<LazInpu
         table_at = i64::from_le_bytes(e);
     }
     let end = head.tail.unwrap_or(len);
+    if head.points == 0 {
+        // No points: no chunk, or a table that lists none.
+        if table_at > first_chunk as i64 && table_at as u64 + 8 <= end {
+            let mut t = [0u8; 8];
+            inp.read_exact_at(&mut t, table_at as u64, &|| {
+                "the LAZ chunk table's header".to_string()
+            })?;
+            let count = u32::from_le_bytes([t[4], t[5], t[6], t[7]]);
+            if count > 0 {
+                let field = if head.version.1 >= 4 {
+                    at::POINT_COUNT_64
+                } else {
+                    at::POINT_COUNT
+                };
+                return Err(bad(
+                    field as u64,
+                    format!(
+                        "a number of point records for the {count} LAZ chunk(s) of the chunk table at \
+                         byte offset {table_at} ({} bytes of compressed points)",
+                        table_at as u64 - first_chunk
+                    ),
+                    "0".to_string(),
+                ));
+            }
+        }
+        return Ok(lazin);
+    }
     if table_at <= first_chunk as i64 || table_at as u64 + 8 > end {
         return Err(bad(
             start,
@@ -185,17 +210,28 @@ pub(super) fn read_chunk_table(inp: &mut Input, head: &Header) -> Result<LazInpu
     Ok(lazin)
 }
 
+/// Why LAZ chunks could not be decompressed, and where (a byte offset within the chunks'
+/// data).
+#[derive(Debug)]
+pub(super) struct Undecodable {
+    pub(super) at: u64,
+    pub(super) what: String,
+}
+
 /// Decompresses the LAZ `chunks` held in `data` into `out` on all cores, after checking what
 /// the decompressor would trust: the layer sizes of layered chunks (point formats 6-10)
-/// must fit the chunk, or it would set aside whatever they claim. A panic of the decompressor
-/// on corrupt data is an error too.
+/// must fit the chunk, or it would set aside whatever they claim. Each chunk must hold the
+/// points the header and chunk table give it, no fewer and no more: a layered chunk says how
+/// many it holds; a point-wise chunk (formats 0-5) must be decoded to its last byte by
+/// exactly that many (the arithmetic decoder reads in step with the encoder, so points left
+/// over leave bytes unread). A panic of the decompressor on corrupt data is an error too.
 pub(super) fn decompress_chunks(
     data: &[u8],
     out: &mut Vec<u8>,
     vlr: &LazVlr,
     chunks: &[ChunkTableEntry],
     rl: usize,
-) -> Result<(), String> {
+) -> Result<(), Undecodable> {
     use laz::LazItemType as T;
     let mut layers = 0usize;
     for item in vlr.items() {
@@ -207,70 +243,152 @@ pub(super) fn decompress_chunks(
             _ => 0,
         };
     }
+    let mut starts = Vec::with_capacity(chunks.len());
+    let mut at = 0usize;
+    for c in chunks {
+        starts.push(at);
+        at += c.byte_count as usize;
+    }
     if layers > 0 {
-        let mut at = 0usize;
         for (i, c) in chunks.iter().enumerate() {
             let len = c.byte_count as usize;
-            let chunk = &data[at.min(data.len())..(at + len).min(data.len())];
-            at += len;
+            let from = starts[i];
+            let chunk = &data[from.min(data.len())..(from + len).min(data.len())];
             // The first point as it is, the point count, the layer sizes, the layers.
             let sizes_at = rl + 4;
             let head = sizes_at + 4 * layers;
+            let fail = |what: String| Undecodable {
+                at: from as u64,
+                what,
+            };
             if chunk.len() < head {
-                return Err(format!(
+                return Err(fail(format!(
                     "chunk {i} of {len} bytes, too short for its {layers} layer sizes"
-                ));
+                )));
+            }
+            let count = u32::from_le_bytes([chunk[rl], chunk[rl + 1], chunk[rl + 2], chunk[rl + 3]]);
+            if u64::from(count) != c.point_count {
+                return Err(fail(format!(
+                    "chunk {i} holding {count} points, where the header's point count and the \
+                     chunk table give it {}",
+                    c.point_count
+                )));
             }
             let total: u64 = chunk[sizes_at..head]
                 .chunks_exact(4)
                 .map(|b| u64::from(u32::from_le_bytes([b[0], b[1], b[2], b[3]])))
                 .sum();
             if total > (chunk.len() - head) as u64 {
-                return Err(format!(
+                return Err(fail(format!(
                     "chunk {i} whose layers claim {total} bytes, more than its {}",
                     chunk.len() - head
-                ));
+                )));
             }
         }
     }
-    let res = catch_unwind(AssertUnwindSafe(|| -> laz::Result<()> {
+    let res = catch_unwind(AssertUnwindSafe(|| -> Result<(), Undecodable> {
         // A chunk that claims far more records than its bytes usually hold is decompressed
         // a piece at a time, its output growing only with what decodes: a corrupt count
         // then costs no more memory than the data justifies.
         let plausible =
             |c: &ChunkTableEntry| c.point_count * rl as u64 <= EXPANSION * c.byte_count + (1 << 16);
-        if chunks.iter().all(plausible) {
+        let whole = chunks.iter().all(plausible);
+        if whole {
             let total: u64 = chunks.iter().map(|c| c.point_count).sum();
+            out.clear();
             out.resize(total as usize * rl, 0);
-            return laz::par_decompress(data, out, vlr, chunks);
         }
-        let mut at = 0usize;
-        for c in chunks {
-            let len = c.byte_count as usize;
-            let mut mini = Vec::with_capacity(len + 32);
-            mini.extend_from_slice(&(8 + len as i64).to_le_bytes());
-            mini.extend_from_slice(&data[at..at + len]);
-            let mut table = ChunkTable::default();
-            table.push(*c);
-            table.write_to(&mut mini, vlr)?;
-            at += len;
-            let mut d = laz::LasZipDecompressor::new(Cursor::new(mini), vlr.clone())?;
-            let mut left = c.point_count as usize;
-            while left > 0 {
-                let k = left.min(PIECE_POINTS);
-                let start = out.len();
-                out.resize(start + k * rl, 0);
-                d.decompress_many(&mut out[start..])?;
-                left -= k;
+        let mut outs: Vec<&mut [u8]> = Vec::with_capacity(chunks.len());
+        if whole {
+            let mut rest = &mut out[..];
+            for c in chunks {
+                let (a, b) = rest.split_at_mut(c.point_count as usize * rl);
+                outs.push(a);
+                rest = b;
             }
+            outs.into_par_iter()
+                .zip(chunks.par_iter().enumerate())
+                .try_for_each(|(dst, (i, c))| {
+                    let mut d = chunk_decompressor(data, starts[i], c, vlr, i)?;
+                    d.decompress_many(dst).map_err(|e| undecodable(starts[i], i, e))?;
+                    consumed_all(&mut d, starts[i], c, layers > 0, i)
+                })
+        } else {
+            for (i, c) in chunks.iter().enumerate() {
+                let mut d = chunk_decompressor(data, starts[i], c, vlr, i)?;
+                let mut left = c.point_count as usize;
+                while left > 0 {
+                    let k = left.min(PIECE_POINTS);
+                    let start = out.len();
+                    out.resize(start + k * rl, 0);
+                    d.decompress_many(&mut out[start..])
+                        .map_err(|e| undecodable(starts[i], i, e))?;
+                    left -= k;
+                }
+                consumed_all(&mut d, starts[i], c, layers > 0, i)?;
+            }
+            Ok(())
         }
-        Ok(())
     }));
     match res {
-        Ok(Ok(())) => Ok(()),
-        Ok(Err(e)) => Err(e.to_string()),
-        Err(_) => Err("undecodable data".to_string()),
+        Ok(r) => r,
+        Err(_) => Err(Undecodable {
+            at: 0,
+            what: "undecodable data".to_string(),
+        }),
     }
+}
+
+/// A decompressor of one chunk: its bytes behind a chunk table offset, and a one-entry table
+/// after them, as a file of that one chunk would be.
+type ChunkDecompressor = laz::LasZipDecompressor<'static, Cursor<Vec<u8>>>;
+
+fn chunk_decompressor(
+    data: &[u8],
+    from: usize,
+    c: &ChunkTableEntry,
+    vlr: &LazVlr,
+    i: usize,
+) -> Result<ChunkDecompressor, Undecodable> {
+    let len = c.byte_count as usize;
+    let mut mini = Vec::with_capacity(len + 32);
+    mini.extend_from_slice(&(8 + len as i64).to_le_bytes());
+    mini.extend_from_slice(&data[from..from + len]);
+    let mut table = ChunkTable::default();
+    table.push(*c);
+    table
+        .write_to(&mut mini, vlr)
+        .map_err(|e| undecodable(from, i, e))?;
+    laz::LasZipDecompressor::new(Cursor::new(mini), vlr.clone()).map_err(|e| undecodable(from, i, e))
+}
+
+fn undecodable(from: usize, i: usize, e: impl std::fmt::Display) -> Undecodable {
+    Undecodable {
+        at: from as u64,
+        what: format!("chunk {i}: {e}"),
+    }
+}
+
+/// Checks that a point-wise chunk was decoded to its last byte (see [`decompress_chunks`]).
+fn consumed_all(
+    d: &mut ChunkDecompressor,
+    from: usize,
+    c: &ChunkTableEntry,
+    layered: bool,
+    i: usize,
+) -> Result<(), Undecodable> {
+    let used = d.get_mut().position().saturating_sub(8);
+    if layered || used == c.byte_count {
+        return Ok(());
+    }
+    Err(Undecodable {
+        at: from as u64,
+        what: format!(
+            "chunk {i} of {} bytes, of which its {} points (as the header's point count gives \
+             them) decode only {used}: the chunk holds more points than that",
+            c.byte_count, c.point_count
+        ),
+    })
 }
 
 /// Compresses the whole chunks of `laz.pending` (and with `all` the last, partial one) on
