@@ -6,7 +6,7 @@ use crate::io::input::file_id;
 use crate::io::{Format, FormatError};
 use std::ffi::OsString;
 use std::fs::{self, File, OpenOptions};
-use std::io::{self, BufWriter, Write};
+use std::io::{self, BufWriter, Seek, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -173,6 +173,35 @@ impl Writer {
                 })
             }
         };
+        res.map_err(|e| self.write_error(e))
+    }
+
+    /// Drops everything written so far, to write the output again from its first byte; not
+    /// for a stream.
+    pub(crate) fn rewind(&mut self) -> Result<(), FormatError> {
+        let res = match &mut self.target {
+            Target::File { writer, .. } => match writer.take() {
+                Some(w) => {
+                    // Buffered bytes are dropped, not written.
+                    let (mut file, _) = w.into_parts();
+                    let r = file
+                        .set_len(0)
+                        .and_then(|_| file.seek(io::SeekFrom::Start(0)).map(|_| ()));
+                    *writer = Some(BufWriter::with_capacity(64 * 1024, file));
+                    r
+                }
+                None => Err(io::Error::other("the output is already closed")),
+            },
+            Target::Stdout(_) => Err(io::Error::new(
+                io::ErrorKind::Unsupported,
+                "a stream cannot be written again",
+            )),
+            Target::Memory(v) => {
+                v.clear();
+                Ok(())
+            }
+        };
+        self.pos = 0;
         res.map_err(|e| self.write_error(e))
     }
 

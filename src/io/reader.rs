@@ -67,6 +67,12 @@ pub(crate) trait FormatReader: Send {
     fn written(&self) -> Option<FileInfo> {
         None
     }
+    /// After the last chunk: whether the output must be written again from the start (a
+    /// LAS header's bounding box turned out not to hold the points, and the output is planned
+    /// again from theirs); the reader is then back before its first chunk.
+    fn restart(&mut self) -> bool {
+        false
+    }
 }
 
 /// An open point file: its header read, its items handed out in chunks of bounded size.
@@ -245,6 +251,14 @@ pub fn transcode<E>(
             Some(_) => reader.step(None)?,
         };
         if !more {
+            if target.is_none() && reader.fmt.restart() {
+                // Written again from the start, with what the first pass measured.
+                reader.ended = false;
+                done = 0;
+                writer.rewind()?;
+                reader.fmt.begin(writer)?;
+                continue;
+            }
             break;
         }
         let chunk = reader.fmt.chunk();

@@ -30,13 +30,21 @@
 //! output is written in one pass, the offset must be known before the first point is: when
 //! [`crate::io::Reader::plan_affine`] is given the transform, the header's bounding box is
 //! mapped by it (an affine map sends the box's 8 corners to a box that holds every moved
-//! point; a header box that cannot be the points' is replaced by theirs, from a first pass
-//! over the records), and when that box does not fit the i32 range with the old offset, the output gets
+//! point), and when that box does not fit the i32 range with the old offset, the output gets
 //! a new one: the box's centre rounded to a multiple of 1000 scale steps (a round number,
 //! and on the file's grid where the old offset was), axis by axis. [`LasInfo::offset`] of
-//! what [`crate::io::transcode`] returns tells which offset was written. A point that still
-//! does not fit (a header whose box is wrong) is an error naming the point; a coordinate is
-//! never wrapped around.
+//! what [`crate::io::transcode`] returns tells which offset was written.
+//!
+//! Nothing in the header is trusted for correctness. The points' own box is measured as they
+//! stream by. A header box that cannot be the points' (not finite, beyond the i32 range) is
+//! replaced by theirs from a first pass over the records before anything is written. One that
+//! turns out not to hold the points (zeroed, stale, too small: common in files from other
+//! writers) is not planned from either: when the points' own box gives other offsets, or a
+//! point does not fit those planned, the output is written again from the start, planned
+//! from the points' box (a second pass, only for such files). The bound of exact rounding
+//! (see above) is taken from each chunk's own points, and the written box is the box of the
+//! written points. A point that still does not fit is an error naming the point; a
+//! coordinate is never wrapped around.
 //!
 //! A CRS (a GeoTIFF key directory or an OGC WKT VLR or EVLR) is kept as it is, with a
 //! warning that the transform may no longer match it.
@@ -48,13 +56,18 @@
 //! decompressor set aside is checked first: the chunk table against the point count and the
 //! file's size, the layer sizes of each layered chunk (point formats 6-10) against the chunk,
 //! and a chunk that claims far more points than its bytes usually hold is decompressed a
-//! piece at a time, its output growing only with what decodes. LAS and LAZ need a file on both sides
+//! piece at a time, its output growing only with what decodes. Every chunk must hold the
+//! points the header's count gives it, no fewer and no more (a layered chunk's own count; a
+//! point-wise chunk decoded to its last byte), so a lowered count is an error, as it is in
+//! plain LAS. LAS 1.4 counts must agree: a 64-bit point count beside a different legacy one,
+//! or EVLRs counted but said to start inside the file's front, are errors naming the field. LAS and LAZ need a file on both sides
 //! (the chunk table, EVLRs and the header's bounding box are read or written by position),
 //! not a stream.
 
 mod header;
 mod laz_chunks;
 mod quantise;
+mod sink;
 mod source;
 
 pub(crate) use source::open;

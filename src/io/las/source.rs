@@ -1,17 +1,17 @@
-//! Streaming the point records of a LAS or LAZ file, and writing them back as LAS or LAZ
-//! with only x, y, z changed.
+//! Streaming the point records of a LAS or LAZ file: read by position (LAZ chunks
+//! decompressed on every core), decoded in parallel, the points' own bounding box measured on
+//! the way. The writing side is in `sink.rs`.
 
 use crate::io::chunk::CoordBuf;
-use crate::io::las::header::{self, at, put, Header, Record, COMPRESSED_BIT};
-use crate::io::las::laz_chunks::{compress, decompress_chunks, read_chunk_table, LazInput, LazOutput};
-use crate::io::las::quantise::{Exact, Patched, Quantise};
-use crate::io::las::{box_holds, plan_offsets, LasInfo, LAZ_CHUNK_POINTS};
+use crate::io::las::header::{self, Header};
+use crate::io::las::laz_chunks::{decompress_chunks, read_chunk_table, LazInput};
+use crate::io::las::quantise::{Exact, IntBox};
+use crate::io::las::sink::OutputState;
+use crate::io::las::{box_holds, plan_offsets};
 use crate::io::reader::FormatReader;
 use crate::io::{
     Arithmetic, Chunk, ChunkKind, FileInfo, Format, FormatError, Input, Location, Output, Precision,
 };
-use laz::laszip::ChunkTable;
-use laz::{LazVlr, LazVlrBuilder};
 use rayon::prelude::*;
 use std::ops::Range;
 
@@ -19,44 +19,49 @@ use std::ops::Range;
 type Bounds = ([f64; 3], [f64; 3]);
 
 /// Records per block of the parallel decoding and quantising.
-const PAR_BLOCK: usize = 1 << 14;
+pub(super) const PAR_BLOCK: usize = 1 << 14;
 
-/// Bytes of EVLR data copied at a time.
-const COPY_BLOCK: usize = 1 << 20;
+/// Bytes read at a time by the first pass over the records.
+const SCAN_BLOCK: usize = 1 << 22;
 
-/// What is being written.
-struct OutputState {
-    laz: Option<LazOutput>,
-    /// Where the point data (the LAZ chunk table offset first) starts.
-    data_offset: u64,
-    /// The header as written, patched again at the end.
-    header: Vec<u8>,
-    /// Smallest and largest quantised coordinate per axis.
-    lo: [i32; 3],
-    hi: [i32; 3],
-    written: u64,
-    /// The written file's description.
-    info: FileInfo,
+/// The transform the output is planned for.
+#[derive(Clone, Copy)]
+pub(super) struct Plan {
+    /// Column-major, as `DMat4::to_cols_array_2d`.
+    pub(super) m: [[f64; 4]; 4],
+    /// Whether the offsets were planned from the header's bounding box (checked against the
+    /// points as they stream by), rather than from the points' own.
+    pub(super) from_header: bool,
 }
 
 /// A LAS or LAZ input, streamed in chunks of point records.
 pub(crate) struct LasSource {
-    info: FileInfo,
-    head: Header,
-    laz: Option<LazInput>,
+    pub(super) info: FileInfo,
+    pub(super) head: Header,
+    pub(super) laz: Option<LazInput>,
     /// Point records read and not yet handed out completely: `rec[range]` is the chunk.
-    rec: Vec<u8>,
-    range: Range<usize>,
+    pub(super) rec: Vec<u8>,
+    pub(super) range: Range<usize>,
     /// Records in `rec` not yet handed out, from `range.end`.
     left: usize,
-    first: u64,
+    /// Byte offset of the next records (LAS) or LAZ chunk to read.
+    next_at: u64,
+    pub(super) first: u64,
     done: u64,
-    pos: CoordBuf,
+    pub(super) pos: CoordBuf,
+    /// The stored integers' box of the chunk handed out, and of every point so far.
+    pub(super) chunk_box: IntBox,
+    seen: IntBox,
     /// The offsets the output is quantised with.
-    out_offset: [f64; 3],
-    /// The planned transform, for exact rounding.
-    exact: Option<Exact>,
-    out: Option<OutputState>,
+    pub(super) out_offset: [f64; 3],
+    pub(super) plan: Option<Plan>,
+    /// A point did not fit the offsets planned from a header box that turned out not to
+    /// hold the points: nothing more is written in this pass, and the next one is planned
+    /// from the points' box.
+    pub(super) overflowed: bool,
+    /// The output must be written again, planned from the points' box.
+    again: bool,
+    pub(super) out: Option<OutputState>,
     finished: bool,
 }
 
@@ -82,7 +87,8 @@ pub(crate) fn open(inp: &mut Input, arithmetic: Arithmetic) -> Result<LasSource,
     Ok(LasSource {
         info,
         out_offset: head.offset,
-        exact: None,
+        plan: None,
+        next_at: first_records(&head),
         head,
         laz,
         rec: Vec::new(),
@@ -91,38 +97,68 @@ pub(crate) fn open(inp: &mut Input, arithmetic: Arithmetic) -> Result<LasSource,
         first: 0,
         done: 0,
         pos: CoordBuf::new(arithmetic.of(Precision::F64)),
+        chunk_box: IntBox::EMPTY,
+        seen: IntBox::EMPTY,
+        overflowed: false,
+        again: false,
         out: None,
         finished: false,
     })
 }
 
+/// Where the first records (LAS) or LAZ chunk start.
+fn first_records(h: &Header) -> u64 {
+    h.data_offset + if h.compressed { 8 } else { 0 }
+}
+
+/// The stored X, Y, Z of a record.
+#[inline]
+pub(super) fn ints_of(r: &[u8]) -> [i32; 3] {
+    [0, 1, 2].map(|k| i32::from_le_bytes([r[4 * k], r[4 * k + 1], r[4 * k + 2], r[4 * k + 3]]))
+}
+
 impl LasSource {
-    /// Reads the records of the next chunk of at most `n` points into `rec[range]`.
-    fn read_records(&mut self, inp: &mut Input, n: usize) -> Result<(), FormatError> {
+    /// Reads the records of the next chunk of at most `n` points into `rec[range]`, while
+    /// `write` (the records of the chunk before, if any) goes to `out` on another thread.
+    fn read_records(&mut self, inp: &Input, n: usize, out: Option<&mut Output>) -> Result<(), FormatError> {
+        let pending = self.out.as_mut().map(|st| std::mem::take(&mut st.pending));
+        let (read, wrote) = std::thread::scope(|s| {
+            let writer = match (out, pending.as_deref()) {
+                (Some(out), Some(p)) if !p.is_empty() => Some(s.spawn(move || out.write_all(p))),
+                _ => None,
+            };
+            let read = self.read_next(inp, n);
+            let wrote = writer.map_or(Ok(()), |w| {
+                w.join().unwrap_or_else(|_| {
+                    Err(crate::io::error::io_error(
+                        &inp.path,
+                        "writing LAS points",
+                        std::io::Error::other("the writing thread panicked"),
+                    ))
+                })
+            });
+            (read, wrote)
+        });
+        if let (Some(st), Some(mut p)) = (self.out.as_mut(), pending) {
+            p.clear();
+            st.pending = p;
+        }
+        wrote?;
+        read
+    }
+
+    /// [`LasSource::read_records`] without the writing.
+    fn read_next(&mut self, inp: &Input, n: usize) -> Result<(), FormatError> {
         let rl = usize::from(self.head.record_len);
         let left = (self.head.points - self.done) as usize;
         if self.laz.is_none() {
             let k = n.min(left);
-            self.rec.clear();
-            let start = inp.pos;
-            let done = self.done;
-            let total = self.head.points;
-            inp.read_exact_append(&mut self.rec, (k * rl) as u64, &|| {
+            self.rec.resize(k * rl, 0);
+            let (done, total) = (self.done, self.head.points);
+            inp.read_exact_at(&mut self.rec, self.next_at, &|| {
                 format!("the records of points {done}..{} (of {total})", done + k as u64)
-            })
-            .map_err(|e| match e {
-                FormatError::Truncated { path, found, .. } => FormatError::Truncated {
-                    path,
-                    at: Location::Offset(start),
-                    expected: format!(
-                        "{} bytes for points {done}..{} (of {total})",
-                        k * rl,
-                        done + k as u64
-                    ),
-                    found,
-                },
-                e => e,
             })?;
+            self.next_at += (k * rl) as u64;
             self.range = 0..k * rl;
             return Ok(());
         }
@@ -138,8 +174,8 @@ impl LasSource {
 
     /// Decompresses the next LAZ chunks, at least one and as many as hold `n` points, into
     /// `rec`.
-    fn decompress(&mut self, inp: &mut Input, n: usize) -> Result<(), FormatError> {
-        let rl = u64::from(self.head.record_len);
+    fn decompress(&mut self, inp: &Input, n: usize) -> Result<(), FormatError> {
+        let rl = usize::from(self.head.record_len);
         let Some(laz) = self.laz.as_mut() else {
             return Ok(());
         };
@@ -152,27 +188,28 @@ impl LasSource {
             laz.next += 1;
         }
         let chunks = &laz.chunks[from..laz.next];
-        let at = inp.pos;
+        let at = self.next_at;
         let first = self.done;
-        laz.buf.clear();
-        inp.read_exact_append(&mut laz.buf, bytes, &|| {
+        laz.buf.resize(bytes as usize, 0);
+        inp.read_exact_at(&mut laz.buf, at, &|| {
             format!(
                 "LAZ chunks {from}..{} (points {first}..{})",
                 from + chunks.len(),
                 first + points
             )
         })?;
+        self.next_at += bytes;
         self.rec.clear();
-        if let Err(why) = decompress_chunks(&laz.buf, &mut self.rec, &laz.vlr, chunks, rl as usize) {
+        if let Err(why) = decompress_chunks(&laz.buf, &mut self.rec, &laz.vlr, chunks, rl) {
             return Err(FormatError::InvalidValue {
                 path: inp.path.clone(),
-                at: Location::Offset(at),
+                at: Location::Offset(at + why.at),
                 expected: format!(
                     "LAZ chunks {from}..{} that decompress to points {first}..{}",
                     from + chunks.len(),
                     first + points
                 ),
-                found: why,
+                found: why.what,
             });
         }
         self.range = 0..0;
@@ -180,39 +217,42 @@ impl LasSource {
         Ok(())
     }
 
-    /// x, y, z of the records in `rec[range]`, into `pos`.
+    /// x, y, z of the records in `rec[range]`, into `pos`, and their box.
     fn decode(&mut self) {
         let rl = usize::from(self.head.record_len);
         let (s, o) = (self.head.scale, self.head.offset);
         let recs = &self.rec[self.range.clone()];
         let n = recs.len() / rl;
-        let xyz = |r: &[u8]| {
-            [0, 1, 2].map(|k| {
-                let q = i32::from_le_bytes([r[4 * k], r[4 * k + 1], r[4 * k + 2], r[4 * k + 3]]);
-                f64::from(q) * s[k] + o[k]
-            })
-        };
         let blocks = recs.par_chunks(PAR_BLOCK * rl);
-        match &mut self.pos {
-            CoordBuf::F64(v) => {
-                v.clear();
-                v.resize(n, [0.0; 3]);
-                v.par_chunks_mut(PAR_BLOCK).zip(blocks).for_each(|(p, r)| {
-                    p.iter_mut()
-                        .zip(r.chunks_exact(rl))
-                        .for_each(|(p, r)| *p = xyz(r));
-                });
-            }
-            CoordBuf::F32(v) => {
-                v.clear();
-                v.resize(n, [0.0; 3]);
-                v.par_chunks_mut(PAR_BLOCK).zip(blocks).for_each(|(p, r)| {
-                    p.iter_mut()
-                        .zip(r.chunks_exact(rl))
-                        .for_each(|(p, r)| *p = xyz(r).map(|c| c as f32));
-                });
-            }
+        fn fill<P: Send + Clone>(
+            v: &mut Vec<P>,
+            n: usize,
+            blocks: rayon::slice::Chunks<'_, u8>,
+            rl: usize,
+            zero: P,
+            to: impl Fn([i32; 3]) -> P + Sync,
+        ) -> IntBox {
+            v.clear();
+            v.resize(n, zero);
+            v.par_chunks_mut(PAR_BLOCK)
+                .zip(blocks)
+                .map(|(p, r)| {
+                    let mut b = IntBox::EMPTY;
+                    for (p, r) in p.iter_mut().zip(r.chunks_exact(rl)) {
+                        let q = ints_of(r);
+                        b.add(q);
+                        *p = to(q);
+                    }
+                    b
+                })
+                .reduce(|| IntBox::EMPTY, IntBox::union)
         }
+        let xyz = move |q: [i32; 3]| [0, 1, 2].map(|k| f64::from(q[k]) * s[k] + o[k]);
+        self.chunk_box = match &mut self.pos {
+            CoordBuf::F64(v) => fill(v, n, blocks, rl, [0.0; 3], xyz),
+            CoordBuf::F32(v) => fill(v, n, blocks, rl, [0.0; 3], move |q| xyz(q).map(|c| c as f32)),
+        };
+        self.seen = self.seen.union(self.chunk_box);
     }
 
     /// The bounding box of all points, from a first pass over their records (read by
@@ -220,28 +260,27 @@ impl LasSource {
     fn points_box(&self, inp: &Input) -> Result<Option<Bounds>, FormatError> {
         let h = &self.head;
         let rl = usize::from(h.record_len);
-        let mut lo = [i32::MAX; 3];
-        let mut hi = [i32::MIN; 3];
-        let mut scan = |recs: &[u8]| {
-            for r in recs.chunks_exact(rl) {
-                for k in 0..3 {
-                    let q = i32::from_le_bytes([r[4 * k], r[4 * k + 1], r[4 * k + 2], r[4 * k + 3]]);
-                    lo[k] = lo[k].min(q);
-                    hi[k] = hi[k].max(q);
-                }
-            }
+        let scan = |recs: &[u8]| {
+            recs.par_chunks(PAR_BLOCK * rl)
+                .map(|b| {
+                    let mut bx = IntBox::EMPTY;
+                    b.chunks_exact(rl).for_each(|r| bx.add(ints_of(r)));
+                    bx
+                })
+                .reduce(|| IntBox::EMPTY, IntBox::union)
         };
+        let mut all = IntBox::EMPTY;
         let mut buf = Vec::new();
         match &self.laz {
             None => {
-                let per = (COPY_BLOCK / rl).max(1) as u64;
+                let per = (SCAN_BLOCK / rl).max(1) as u64;
                 let mut i = 0u64;
                 while i < h.points {
                     let n = per.min(h.points - i);
                     buf.resize(n as usize * rl, 0);
                     let at = h.data_offset + i * rl as u64;
                     inp.read_exact_at(&mut buf, at, &|| format!("the records of points {i}..{}", i + n))?;
-                    scan(&buf);
+                    all = all.union(scan(&buf));
                     i += n;
                 }
             }
@@ -249,113 +288,63 @@ impl LasSource {
                 let mut at = h.data_offset + 8;
                 let mut first = 0u64;
                 let mut cbuf = Vec::new();
-                for (c, e) in laz.chunks.iter().enumerate() {
-                    cbuf.resize(e.byte_count as usize, 0);
-                    inp.read_exact_at(&mut cbuf, at, &|| format!("LAZ chunk {c}"))?;
+                let per = rayon::current_num_threads().max(1);
+                for (b, group) in laz.chunks.chunks(per).enumerate() {
+                    let bytes: u64 = group.iter().map(|e| e.byte_count).sum();
+                    let points: u64 = group.iter().map(|e| e.point_count).sum();
+                    cbuf.resize(bytes as usize, 0);
+                    inp.read_exact_at(&mut cbuf, at, &|| format!("LAZ chunks from {}", b * per))?;
                     buf.clear();
-                    let one = std::slice::from_ref(e);
-                    if let Err(why) = decompress_chunks(&cbuf, &mut buf, &laz.vlr, one, rl) {
+                    if let Err(why) = decompress_chunks(&cbuf, &mut buf, &laz.vlr, group, rl) {
                         return Err(FormatError::InvalidValue {
                             path: inp.path.clone(),
-                            at: Location::Offset(at),
+                            at: Location::Offset(at + why.at),
                             expected: format!(
-                                "LAZ chunk {c} that decompresses to points {first}..{}",
-                                first + e.point_count
+                                "LAZ chunks {}..{} that decompress to points {first}..{}",
+                                b * per,
+                                b * per + group.len(),
+                                first + points
                             ),
-                            found: why,
+                            found: why.what,
                         });
                     }
-                    scan(&buf);
-                    at += e.byte_count;
-                    first += e.point_count;
+                    all = all.union(scan(&buf));
+                    at += bytes;
+                    first += points;
                 }
             }
         }
-        if h.points == 0 {
-            return Ok(None);
-        }
-        let (s, o) = (h.scale, h.offset);
-        Ok(Some((
-            [0, 1, 2].map(|k| f64::from(lo[k]) * s[k] + o[k]),
-            [0, 1, 2].map(|k| f64::from(hi[k]) * s[k] + o[k]),
-        )))
+        Ok(all.to_f64(h.scale, h.offset))
     }
 
-    /// Writes everything after the points and completes the header.
-    fn finish(&mut self, inp: &Input, out: &mut Output) -> Result<(), FormatError> {
-        let Some(st) = self.out.as_mut() else {
-            return Ok(());
+    /// At the end of a pass: whether the output must be written again, planned from the
+    /// points' own box (the header's did not hold them, and the offsets it gave differ from
+    /// theirs, or a point did not fit).
+    fn check_plan(&mut self) -> bool {
+        let Some(plan) = self.plan.filter(|p| p.from_header) else {
+            return false;
         };
-        if let Some(laz) = st.laz.as_mut() {
-            compress(laz, out, true)?;
-            let table_at = out.pos;
-            let mut t = Vec::new();
-            laz.table
-                .write_to(&mut t, &laz.vlr)
-                .map_err(|e| crate::io::error::io_error(out.path(), "writing the LAZ chunk table", e))?;
-            out.write_all(&t)?;
-            out.write_at(st.data_offset, &(table_at as i64).to_le_bytes())?;
+        let h = &self.head;
+        let Some((lo, hi)) = self.seen.to_f64(h.scale, h.offset) else {
+            return false;
+        };
+        let half = h.scale.map(|s| 0.5 * s.abs());
+        let holds = (0..3).all(|k| h.min[k] - half[k] <= lo[k] && hi[k] <= h.max[k] + half[k]);
+        if holds && !self.overflowed {
+            return false;
         }
-        // EVLRs, byte for byte; the COPC hierarchy is left out.
-        let mut moved: Vec<(u64, u64)> = Vec::new();
-        let mut block = Vec::new();
-        for r in self.head.evlrs.iter().filter(|r| !r.is_copc()) {
-            moved.push((r.offset, out.pos));
-            copy_at(inp, out, r, &mut block)?;
+        let offsets = plan_offsets(h.scale, h.offset, lo, hi, &plan.m);
+        let same = (0..3).all(|k| offsets[k].to_bits() == self.out_offset[k].to_bits());
+        if same && !self.overflowed {
+            return false;
         }
-        let h = &mut st.header;
-        if st.written > 0 {
-            let (s, o) = (self.head.scale, self.out_offset);
-            for k in 0..3 {
-                let lo = f64::from(st.lo[k]) * s[k] + o[k];
-                let hi = f64::from(st.hi[k]) * s[k] + o[k];
-                put(h, at::BOUNDS + 16 * k, &hi.to_le_bytes());
-                put(h, at::BOUNDS + 16 * k + 8, &lo.to_le_bytes());
-            }
-        }
-        let (_, minor) = self.head.version;
-        if minor >= 3 && self.head.waveform != 0 {
-            let new = match moved.iter().find(|(old, _)| *old == self.head.waveform) {
-                Some(&(_, new)) => new,
-                None => self.head.waveform,
-            };
-            put(h, at::WAVEFORM, &new.to_le_bytes());
-        }
-        if minor >= 4 && !self.head.evlrs.is_empty() {
-            let first = moved.first().map_or(0, |&(_, new)| new);
-            put(h, at::FIRST_EVLR, &first.to_le_bytes());
-            put(h, at::EVLR_COUNT, &(moved.len() as u32).to_le_bytes());
-        }
-        out.write_at(0, h)?;
-        if let Some(las) = st.info.las.as_mut() {
-            las.min = [0, 1, 2].map(|k| header::f64_at(h, at::BOUNDS + 16 * k + 8));
-            las.max = [0, 1, 2].map(|k| header::f64_at(h, at::BOUNDS + 16 * k));
-            las.evlrs = self
-                .head
-                .evlrs
-                .iter()
-                .filter(|r| !r.is_copc())
-                .map(Record::info)
-                .collect();
-        }
-        Ok(())
+        self.out_offset = offsets;
+        self.plan = Some(Plan {
+            from_header: false,
+            ..plan
+        });
+        true
     }
-}
-
-/// Copies EVLR `r` from the input to the output, a block at a time.
-fn copy_at(inp: &Input, out: &mut Output, r: &Record, block: &mut Vec<u8>) -> Result<(), FormatError> {
-    let total = r.total(true);
-    let mut done = 0u64;
-    while done < total {
-        let n = (total - done).min(COPY_BLOCK as u64) as usize;
-        block.resize(n, 0);
-        inp.read_exact_at(block, r.offset + done, &|| {
-            format!("EVLR `{}` {} ({total} bytes)", r.info().user_id, r.record_id)
-        })?;
-        out.write_all(block)?;
-        done += n as u64;
-    }
-    Ok(())
 }
 
 impl FormatReader for LasSource {
@@ -366,13 +355,14 @@ impl FormatReader for LasSource {
     fn plan_affine(&mut self, inp: &Input, m: &[[f64; 4]; 4]) -> Result<(), FormatError> {
         let h = &self.head;
         let (mut min, mut max) = (h.min, h.max);
-        if !(0..3).all(|k| box_holds(h.scale[k], h.offset[k], min[k], max[k])) {
+        let from_header = (0..3).all(|k| box_holds(h.scale[k], h.offset[k], min[k], max[k]));
+        if !from_header {
             if let Some((lo, hi)) = self.points_box(inp)? {
                 (min, max) = (lo, hi);
             }
         }
         self.out_offset = plan_offsets(h.scale, h.offset, min, max, m);
-        self.exact = Some(Exact::new(m, h.scale, h.offset, min, max));
+        self.plan = Some(Plan { m: *m, from_header });
         Ok(())
     }
 
@@ -381,106 +371,7 @@ impl FormatReader for LasSource {
     }
 
     fn begin(&mut self, out: &mut Output) -> Result<(), FormatError> {
-        if !out.seekable() {
-            return Err(FormatError::NeedsSeekable {
-                path: out.path().to_path_buf(),
-                what: "a LAS or LAZ output (its header is completed at the end)".to_string(),
-            });
-        }
-        let compress = out.format() == Format::Laz;
-        let h = &self.head;
-        let mut bytes = h.bytes.clone();
-        let fmt = if compress {
-            h.format | COMPRESSED_BIT
-        } else {
-            h.format
-        };
-        bytes[at::FORMAT] = fmt;
-        for k in 0..3 {
-            put(&mut bytes, at::OFFSET + 8 * k, &self.out_offset[k].to_le_bytes());
-        }
-        let laz_vlr = if compress {
-            let vlr = LazVlrBuilder::default()
-                .with_point_format(h.format, h.extra_bytes)
-                .map_err(|e| FormatError::Unsupported {
-                    path: out.path().to_path_buf(),
-                    at: Location::Offset(at::FORMAT as u64),
-                    what: "point format for LAZ output".to_string(),
-                    found: format!("{} ({e})", h.format),
-                })?
-                .with_fixed_chunk_size(LAZ_CHUNK_POINTS)
-                .build();
-            Some(vlr)
-        } else {
-            None
-        };
-        let mut vlrs: Vec<u8> = Vec::new();
-        let mut kept: Vec<Record> = Vec::new();
-        for (r, b) in h.vlrs.iter().filter(|(r, _)| !r.is_laszip() && !r.is_copc()) {
-            vlrs.extend_from_slice(b);
-            kept.push(r.clone());
-        }
-        if let Some(vlr) = &laz_vlr {
-            let mut data = Vec::new();
-            vlr.write_to(&mut data)
-                .map_err(|e| crate::io::error::io_error(out.path(), "writing the LASzip VLR", e))?;
-            let b = header::vlr_bytes(LazVlr::USER_ID, LazVlr::RECORD_ID, "http://laszip.org", &data);
-            let mut rec = Record {
-                offset: 0,
-                data_len: data.len() as u64,
-                user_id: [0; 16],
-                record_id: LazVlr::RECORD_ID,
-                description: [0; 32],
-            };
-            rec.user_id.copy_from_slice(&b[2..18]);
-            rec.description.copy_from_slice(&b[22..54]);
-            kept.push(rec);
-            vlrs.extend_from_slice(&b);
-        }
-        let data_offset = (bytes.len() + vlrs.len() + h.pre_data.len()) as u64;
-        let Ok(data_offset32) = u32::try_from(data_offset) else {
-            return Err(FormatError::InvalidValue {
-                path: out.path().to_path_buf(),
-                at: Location::Offset(at::POINT_DATA as u64),
-                expected: "an offset to the point data within 32 bits".to_string(),
-                found: format!("{data_offset}"),
-            });
-        };
-        put(&mut bytes, at::POINT_DATA, &data_offset32.to_le_bytes());
-        put(&mut bytes, at::VLR_COUNT, &(kept.len() as u32).to_le_bytes());
-        out.write_all(&bytes)?;
-        out.write_all(&vlrs)?;
-        out.write_all(&h.pre_data)?;
-        if compress {
-            // The chunk table's offset, written at the end.
-            out.write_all(&(-1i64).to_le_bytes())?;
-        }
-        let mut las: LasInfo = h.info();
-        las.compressed = compress;
-        las.offset = self.out_offset;
-        las.vlrs = kept.iter().map(Record::info).collect();
-        las.copc = false;
-        let info = FileInfo {
-            format: out.format(),
-            data_offset,
-            las: Some(las),
-            ..self.info.clone()
-        };
-        self.out = Some(OutputState {
-            laz: laz_vlr.map(|vlr| LazOutput {
-                vlr,
-                pending: Vec::new(),
-                table: ChunkTable::default(),
-                compressed: Vec::new(),
-            }),
-            data_offset,
-            header: bytes,
-            lo: [i32::MAX; 3],
-            hi: [i32::MIN; 3],
-            written: 0,
-            info,
-        });
-        Ok(())
+        self.begin_output(out)
     }
 
     fn next_chunk(
@@ -490,17 +381,44 @@ impl FormatReader for LasSource {
         n: usize,
     ) -> Result<bool, FormatError> {
         if self.done == self.head.points {
-            if let (Some(out), false) = (out, self.finished) {
-                self.finished = true;
+            if self.finished {
+                return Ok(false);
+            }
+            self.finished = true;
+            if self.check_plan() {
+                self.again = true;
+                return Ok(false);
+            }
+            if let Some(out) = out {
                 self.finish(inp, out)?;
             }
             return Ok(false);
         }
-        self.read_records(inp, n)?;
+        self.read_records(inp, n, out)?;
         self.decode();
         self.first = self.done;
         self.done += self.pos.len() as u64;
         Ok(true)
+    }
+
+    fn restart(&mut self) -> bool {
+        if !std::mem::take(&mut self.again) {
+            return false;
+        }
+        self.rec.clear();
+        self.range = 0..0;
+        self.left = 0;
+        self.next_at = first_records(&self.head);
+        if let Some(laz) = self.laz.as_mut() {
+            laz.next = 0;
+        }
+        self.first = 0;
+        self.done = 0;
+        self.seen = IntBox::EMPTY;
+        self.overflowed = false;
+        self.out = None;
+        self.finished = false;
+        true
     }
 
     fn chunk(&mut self) -> Chunk<'_> {
@@ -518,74 +436,16 @@ impl FormatReader for LasSource {
     }
 
     fn write_chunk(&mut self, out: &mut Output) -> Result<(), FormatError> {
-        let Some(st) = self.out.as_mut() else {
-            return Err(crate::io::error::io_error(
-                out.path(),
-                "writing LAS points",
-                std::io::Error::other("the output's header was not written"),
-            ));
-        };
-        let rl = usize::from(self.head.record_len);
-        let (s, o) = (self.head.scale, self.out_offset);
-        let same_offset = [0, 1, 2].map(|k| o[k].to_bits() == self.head.offset[k].to_bits());
-        let q = Quantise {
-            rl,
-            s,
-            o,
-            same_offset,
-            f32s: matches!(self.pos, CoordBuf::F32(_)),
-            exact: self.exact,
-        };
-        let recs = &mut self.rec[self.range.clone()];
-        let blocks = recs.par_chunks_mut(PAR_BLOCK * rl);
-        let parts: Vec<Patched> = match &self.pos {
-            CoordBuf::F64(v) => blocks
-                .zip(v.par_chunks(PAR_BLOCK))
-                .enumerate()
-                .map(|(b, (r, p))| q.patch(r, p, |p| *p, b * PAR_BLOCK))
-                .collect(),
-            CoordBuf::F32(v) => blocks
-                .zip(v.par_chunks(PAR_BLOCK))
-                .enumerate()
-                .map(|(b, (r, p))| q.patch(r, p, |p| p.map(f64::from), b * PAR_BLOCK))
-                .collect(),
-        };
-        let mut bad = None;
-        for part in parts {
-            for k in 0..3 {
-                st.lo[k] = st.lo[k].min(part.lo[k]);
-                st.hi[k] = st.hi[k].max(part.hi[k]);
-            }
-            bad = bad.or(part.bad);
-        }
-        if let Some((i, k, v)) = bad {
-            let axis = ["x", "y", "z"][k];
-            let idx = self.first + i as u64;
-            let hint =
-                "; the header's bounding box, from which the offset is planned, may not hold the points";
-            return Err(FormatError::InvalidValue {
-                path: out.path().to_path_buf(),
-                at: Location::Point(idx),
-                expected: format!(
-                    "coordinate {axis} of point {idx} within the i32 range of the output's \
-                     scale {} and offset {}{hint}",
-                    s[k], o[k]
-                ),
-                found: format!("{v}"),
-            });
-        }
-        st.written += (recs.len() / rl) as u64;
-        match st.laz.as_mut() {
-            None => out.write_all(recs),
-            Some(laz) => {
-                laz.pending.extend_from_slice(recs);
-                // Enough whole chunks for every core before compressing.
-                let batch = laz.vlr.chunk_size() as usize * rl * rayon::current_num_threads().max(2);
-                if laz.pending.len() >= batch {
-                    compress(laz, out, false)?;
-                }
-                Ok(())
-            }
-        }
+        self.write_records(out)
+    }
+}
+
+impl LasSource {
+    /// The planned transform for exact rounding, with the error bound of this chunk's points.
+    pub(super) fn exact(&self) -> Option<Exact> {
+        let plan = self.plan?;
+        let h = &self.head;
+        let (lo, hi) = self.chunk_box.to_f64(h.scale, h.offset)?;
+        Some(Exact::new(&plan.m, h.scale, h.offset, lo, hi))
     }
 }
