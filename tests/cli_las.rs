@@ -152,3 +152,166 @@ fn broken_input_leaves_nothing_at_out() {
     assert!(text(&r.stderr).contains("scale"), "{}", text(&r.stderr));
     assert!(!dir.path().join("s.las").exists());
 }
+
+/// Every X, Y, Z integer of `out` is the one nearest to the f64 transform by `m` of the
+/// point `input` holds (in the output's scale and offset), and the output header's box is
+/// the written points' own; returns how many coordinates were checked.
+fn check_exact(input: &[u8], out: &[u8], m: glam::DMat4, what: &str) -> usize {
+    let (xyz_in, rest_in) = las::records(input);
+    let (xyz_out, rest_out) = las::records(out);
+    assert_eq!(xyz_in.len(), xyz_out.len(), "{what}");
+    assert!(rest_in == rest_out, "{what}: a field other than x, y, z changed");
+    let (s, o_in) = las::scale_offset(input);
+    let (s2, o) = las::scale_offset(out);
+    assert_eq!(s, s2, "{what}");
+    let mut wrong = Vec::new();
+    let (mut lo, mut hi) = ([f64::MAX; 3], [f64::MIN; 3]);
+    for (i, (p, q)) in xyz_in.iter().zip(&xyz_out).enumerate() {
+        let v = glam::DVec3::from_array([0, 1, 2].map(|k| f64::from(p[k]) * s[k] + o_in[k]));
+        let want = m.transform_point3(v).to_array();
+        for k in 0..3 {
+            let nearest = ((want[k] - o[k]) / s[k]).round();
+            if f64::from(q[k]) != nearest {
+                wrong.push((i, k, q[k], nearest));
+            }
+            let got = f64::from(q[k]) * s[k] + o[k];
+            lo[k] = lo[k].min(got);
+            hi[k] = hi[k].max(got);
+        }
+    }
+    assert!(
+        wrong.is_empty(),
+        "{what}: {} coordinates are not the integer nearest to the f64 transform, the first \
+         (point, axis, written, nearest): {:?}",
+        wrong.len(),
+        &wrong[..wrong.len().min(5)]
+    );
+    let f = |at: usize| f64::from_le_bytes(out[at..at + 8].try_into().unwrap());
+    for k in 0..3 {
+        assert_eq!(
+            f(las::AT_BOUNDS + 16 * k + 8),
+            lo[k],
+            "{what}: min {k} of the header's box"
+        );
+        assert_eq!(
+            f(las::AT_BOUNDS + 16 * k),
+            hi[k],
+            "{what}: max {k} of the header's box"
+        );
+    }
+    3 * xyz_in.len()
+}
+
+/// The `--matrix` argument of `m` (column-major).
+fn matrix_arg(m: glam::DMat4) -> String {
+    m.to_cols_array().map(|v| format!("{v:?}")).join(",")
+}
+
+#[test]
+fn a_header_box_that_is_wrong_changes_no_coordinate() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = Spec {
+        points: 100_000,
+        ..Spec::default()
+    };
+    let base = las::build(&spec);
+    let (s, o) = las::scale_offset(&base);
+    // A 250 m tile, and a 1e5 m span (1e7 steps of 1 cm) of a scan line.
+    let tile = |i: usize| {
+        let j = i as i64;
+        [
+            (j * 997 % 50_000 - 25_000) as i32,
+            (j * 7919 % 40_000 - 20_000) as i32,
+            (j * 31 % 9_000) as i32 - 100,
+        ]
+    };
+    let span = |i: usize| {
+        let j = i as i64;
+        [
+            (j * 100 - 5_000_000 + j * 7 % 13) as i32,
+            (j * 37 % 200_000 - 100_000) as i32,
+            (j * 31 % 9_000) as i32 - 100,
+        ]
+    };
+    let true_box = |xyz: &dyn Fn(usize) -> [i32; 3]| {
+        let (mut lo, mut hi) = ([f64::MAX; 3], [f64::MIN; 3]);
+        for i in 0..spec.points {
+            let q = xyz(i);
+            for k in 0..3 {
+                lo[k] = lo[k].min(f64::from(q[k]) * s[k] + o[k]);
+                hi[k] = hi[k].max(f64::from(q[k]) * s[k] + o[k]);
+            }
+        }
+        (lo, hi)
+    };
+    let m = glam::DMat4::from_translation(glam::DVec3::new(2_345.678, -1_234.567, 10.0))
+        * glam::DMat4::from_translation(glam::DVec3::new(637_000.0, 850_000.0, 0.0))
+        * glam::DMat4::from_rotation_z(33f64.to_radians())
+        * glam::DMat4::from_translation(glam::DVec3::new(-637_000.0, -850_000.0, 0.0));
+    let mut checked = 0;
+    for (shape, xyz) in [("tile", &tile as &dyn Fn(usize) -> [i32; 3]), ("span", &span)] {
+        let (lo, hi) = true_box(xyz);
+        let mid = [0, 1, 2].map(|k| 0.5 * (lo[k] + hi[k]));
+        let boxes = [
+            ("zeroed", ([0.0; 3], [0.0; 3])),
+            (
+                "stale",
+                (
+                    [0, 1, 2].map(|k| lo[k] + 3_000.0),
+                    [0, 1, 2].map(|k| hi[k] + 3_000.0),
+                ),
+            ),
+            ("too small", (mid, [0, 1, 2].map(|k| mid[k] + 0.01))),
+        ];
+        for (name, bounds) in boxes {
+            let b = las::with_points(base.clone(), xyz, bounds);
+            let a = dir.path().join("a.las");
+            fs::write(&a, &b).unwrap();
+            for ext in ["las", "laz"] {
+                let out = dir.path().join(format!("o.{ext}"));
+                ok(&apply(&a, &out, &["--matrix", &matrix_arg(m)]));
+                let written = if ext == "laz" {
+                    let back = dir.path().join("back.las");
+                    ok(&apply(&out, &back, &["--translate", "0,0,0"]));
+                    fs::read(&back).unwrap()
+                } else {
+                    fs::read(&out).unwrap()
+                };
+                checked += check_exact(&b, &written, m, &format!("{shape}, {name} box, {ext}"));
+            }
+        }
+    }
+    assert_eq!(checked, 2 * 3 * 2 * 3 * spec.points);
+}
+
+#[test]
+fn autzen_with_a_zeroed_box_is_transformed_exactly() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = las::real_files()
+        .into_iter()
+        .find(|p| p.ends_with("autzen_trim.laz"))
+        .expect("autzen_trim.laz");
+    // As LAS with the header's box zeroed.
+    let plain = dir.path().join("plain.las");
+    ok(&apply(&src, &plain, &["--translate", "0,0,0"]));
+    let mut b = fs::read(&plain).unwrap();
+    b[las::AT_BOUNDS..las::AT_BOUNDS + 48].fill(0);
+    let zeroed_las = dir.path().join("zeroed.las");
+    fs::write(&zeroed_las, &b).unwrap();
+    let zeroed_laz = dir.path().join("zeroed.laz");
+    ok(&apply(&zeroed_las, &zeroed_laz, &["--translate", "0,0,0"]));
+    // The LAZ written keeps no zeroed box: zero it there too.
+    let mut z = fs::read(&zeroed_laz).unwrap();
+    z[las::AT_BOUNDS..las::AT_BOUNDS + 48].fill(0);
+    fs::write(&zeroed_laz, &z).unwrap();
+    let (_, o) = las::scale_offset(&b);
+    let m = glam::DMat4::from_translation(glam::DVec3::new(o[0] + 12.5, o[1] - 7.25, 1.0))
+        * glam::DMat4::from_axis_angle(glam::DVec3::new(0.1, 0.2, 1.0).normalize(), 30f64.to_radians())
+        * glam::DMat4::from_translation(glam::DVec3::new(-o[0], -o[1], 0.0));
+    for input in [&zeroed_las, &zeroed_laz] {
+        let out = dir.path().join("out.las");
+        ok(&apply(input, &out, &["--matrix", &matrix_arg(m)]));
+        let what = format!("{}", input.display());
+        assert_eq!(check_exact(&b, &fs::read(&out).unwrap(), m, &what), 3 * 110_000);
+    }
+}

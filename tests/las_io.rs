@@ -406,3 +406,161 @@ fn empty_files_round_trip() {
         assert!(back == b);
     }
 }
+
+#[test]
+fn a_header_box_that_does_not_hold_the_points_is_not_planned_from() {
+    let spec = Spec {
+        scale: [0.001; 3],
+        offset: [0.0; 3],
+        points: 2000,
+        ..Spec::default()
+    };
+    let b = las::build(&spec);
+    // X near 2e6 m (2e9 steps, close to the i32 limit), the header's box zeroed: moved by
+    // 1e6 m, the points leave the i32 range of the old offset, although the header's box
+    // would not. Then a stale box that plans another offset than the points' own.
+    let far = |i: usize| {
+        [
+            2_000_000_000 + (i as i32 * 997) % 50_000,
+            (i as i32 * 31) % 7_000,
+            5,
+        ]
+    };
+    let cases = [
+        ("zeroed", [0.0; 3], [0.0; 3], DVec3::new(1.0e6, 0.0, 0.0)),
+        ("stale", [-100.0; 3], [-50.0; 3], DVec3::new(5.0e6, 0.0, 0.0)),
+    ];
+    for (name, lo, hi, t) in cases {
+        let v = las::with_points(
+            b.clone(),
+            |i| {
+                if name == "zeroed" {
+                    far(i)
+                } else {
+                    [i as i32 * 13, 0, 0]
+                }
+            },
+            (lo, hi),
+        );
+        let m = DMat4::from_translation(t);
+        for to in [Format::Las, Format::Laz] {
+            let (out, info) =
+                run("w.las", v.clone(), to, 300, Some(m)).unwrap_or_else(|e| panic!("{name}: {e}"));
+            let out = if to == Format::Laz {
+                run("w.laz", out, Format::Las, 1 << 20, None).unwrap().0
+            } else {
+                out
+            };
+            let (xyz_in, _) = las::records(&v);
+            let (xyz_out, _) = las::records(&out);
+            let (_, o) = las::scale_offset(&out);
+            assert_eq!(info.las.as_ref().unwrap().offset, o);
+            // The offset planned from the points' own box: its moved centre, rounded to
+            // 1000 steps.
+            let xs = xyz_in.iter().map(|p| f64::from(p[0]) * 0.001 + t.x);
+            let (a, z) = xs.fold((f64::MAX, f64::MIN), |(a, z), x| (a.min(x), z.max(x)));
+            assert_eq!(o[0], (0.5 * (a + z) / 1.0).round(), "{name}");
+            let mut got_lo = f64::MAX;
+            let mut got_hi = f64::MIN;
+            for (p, q) in xyz_in.iter().zip(&xyz_out) {
+                let want = f64::from(p[0]) * 0.001 + t.x;
+                assert_eq!(f64::from(q[0]), ((want - o[0]) / 0.001).round(), "{name}");
+                got_lo = got_lo.min(f64::from(q[0]) * 0.001 + o[0]);
+                got_hi = got_hi.max(f64::from(q[0]) * 0.001 + o[0]);
+                assert_eq!((p[1], p[2]), (q[1], q[2]));
+            }
+            let f = |at: usize| f64::from_le_bytes(out[at..at + 8].try_into().unwrap());
+            assert_eq!(
+                (f(las::AT_BOUNDS + 8), f(las::AT_BOUNDS)),
+                (got_lo, got_hi),
+                "{name}"
+            );
+        }
+    }
+}
+
+#[test]
+fn las_1_4_counts_that_disagree_are_refused_or_made_consistent() {
+    let spec = Spec {
+        minor: 4,
+        format: 1,
+        points: 300,
+        evlr: false,
+        ..Spec::default()
+    };
+    let b = las::build(&spec);
+    // One EVLR said to start at byte 0.
+    let mut v = b.clone();
+    v[243..247].copy_from_slice(&1u32.to_le_bytes());
+    v[235..243].copy_from_slice(&0u64.to_le_bytes());
+    let e = error_of(v, "evlr.las");
+    assert_eq!(e.location(), Some(Location::Offset(235)), "{e}");
+    assert!(
+        e.to_string().contains("first EVLR") && e.to_string().contains("found 0"),
+        "{e}"
+    );
+    // A 64-bit point count of 2^40 beside the legacy count.
+    for (name, bytes) in [
+        ("big.las", b.clone()),
+        (
+            "big.laz",
+            run("a.las", b.clone(), Format::Laz, 64, None).unwrap().0,
+        ),
+    ] {
+        let mut v = bytes;
+        v[247..255].copy_from_slice(&(1u64 << 40).to_le_bytes());
+        let from = Format::from_path(Path::new(name)).unwrap();
+        let e = match Reader::from_bytes(Path::new(name), from, v, ReadOptions::default()) {
+            Err(e) => e,
+            Ok(_) => panic!("{name}: a 64-bit count of 2^40 beside a legacy count of 300 was read"),
+        };
+        assert_eq!(e.location(), Some(Location::Offset(247)), "{e}");
+        assert!(
+            e.to_string().contains("1099511627776") && e.to_string().contains("300"),
+            "{e}"
+        );
+    }
+    // The legacy count alone (the 64-bit one left 0) is read, and written into both.
+    let mut v = b.clone();
+    v[247..255].fill(0);
+    let (out, info) = run("legacy.las", v.clone(), Format::Las, 64, None).unwrap();
+    assert_eq!(info.points, 300);
+    assert_eq!(u64::from_le_bytes(out[247..255].try_into().unwrap()), 300);
+    assert_eq!(u32::from_le_bytes(out[107..111].try_into().unwrap()), 300);
+    assert!(out[..247] == v[..247] && out[255..] == v[255..]);
+}
+
+#[test]
+fn a_laz_point_count_that_differs_from_the_chunks_is_an_error() {
+    // Point-wise (format 3) and layered (format 6) chunks.
+    for (minor, format) in [(2u8, 3u8), (4, 6)] {
+        let spec = Spec {
+            minor,
+            format,
+            points: 1065,
+            ..Spec::default()
+        };
+        let (laz, _) = run("a.las", las::build(&spec), Format::Laz, 1 << 20, None).unwrap();
+        let at = if minor >= 4 { 247 } else { 107 };
+        for n in [1064u64, 1000, 1066, 0] {
+            let mut v = laz.clone();
+            if minor >= 4 {
+                v[at..at + 8].copy_from_slice(&n.to_le_bytes());
+            } else {
+                v[at..at + 4].copy_from_slice(&(n as u32).to_le_bytes());
+            }
+            let name = format!("n{n}.laz");
+            match run(&name, v, Format::Las, 100, None) {
+                Ok((out, info)) => panic!(
+                    "format {format}: a count of {n} for 1065 points was read as {} points ({} bytes)",
+                    info.points,
+                    out.len()
+                ),
+                Err(e) => {
+                    let msg = e.to_string();
+                    assert!(msg.contains(&name) && e.location().is_some(), "{msg}");
+                }
+            }
+        }
+    }
+}

@@ -158,3 +158,92 @@ def test_laz_round_trip_through_las_keeps_every_byte(tmp_path):
     run_apply(tmp_path / "b.laz", tmp_path / "c.las", ["--translate", "0,0,0"])
     assert (tmp_path / "a.las").read_bytes() == (tmp_path / "c.las").read_bytes()
     assert len(laspy.read(tmp_path / "b.laz").points) == 110_000
+
+
+def apply_raw(src, dst, transform):
+    return subprocess.run(
+        [str(BIN), "apply", str(src), str(dst), "-q", *transform], capture_output=True, text=True, timeout=300
+    )
+
+
+def test_las_1_4_counts_that_disagree(tmp_path):
+    """LAS 1.4 headers whose counts disagree are refused, naming the field and the value, and
+    leave nothing at OUT; a legacy count alone is written consistently, and laspy reads it."""
+    files()
+    src = (DATA / "test1_4.las").read_bytes()
+    assert src[25] == 4
+    n = int.from_bytes(src[247:255], "little")
+    cases = {
+        # One EVLR said to start at byte 0.
+        "evlr.las": (235, (0).to_bytes(8, "little") + (1).to_bytes(4, "little"), "235", "found 0"),
+        # A 64-bit count of 2^40 beside the legacy count.
+        "count.las": (247, (2**40).to_bytes(8, "little"), "247", str(2**40)),
+    }
+    for name, (at, value, offset, found) in cases.items():
+        b = bytearray(src)
+        b[at : at + len(value)] = value
+        if name == "count.las":
+            b[107:111] = n.to_bytes(4, "little")
+        (tmp_path / name).write_bytes(bytes(b))
+        for ext in (".las", ".laz"):
+            out = tmp_path / ("out" + ext)
+            r = apply_raw(tmp_path / name, out, ["--translate", "1,0,0"])
+            assert r.returncode == 1, r.stderr
+            assert name in r.stderr and offset in r.stderr and found in r.stderr, r.stderr
+            assert not out.exists()
+    # The 64-bit count left 0 beside a legacy count: read, and written in both.
+    b = bytearray(src)
+    b[107:111] = n.to_bytes(4, "little")
+    b[247:255] = bytes(8)
+    (tmp_path / "legacy.las").write_bytes(bytes(b))
+    for ext in (".las", ".laz"):
+        out = tmp_path / ("legacy-out" + ext)
+        run_apply(tmp_path / "legacy.las", out, ["--translate", "1,0,0"])
+        assert laspy.read(out).header.point_count == n
+
+
+def test_laz_point_count_lowered_is_an_error(tmp_path):
+    """simple.laz (1065 points) with its count lowered to 1064 or 0, or raised: an error
+    naming the file and a byte offset, nothing at OUT."""
+    files()
+    src = (DATA / "simple.laz").read_bytes()
+    assert int.from_bytes(src[107:111], "little") == 1065
+    for n in (1064, 0, 1066):
+        b = bytearray(src)
+        b[107:111] = n.to_bytes(4, "little")
+        name = f"simple-{n}.laz"
+        (tmp_path / name).write_bytes(bytes(b))
+        out = tmp_path / "out.las"
+        r = apply_raw(tmp_path / name, out, ["--translate", "1,0,0"])
+        assert r.returncode == 1, (n, r.stderr)
+        assert name in r.stderr and "byte offset" in r.stderr, r.stderr
+        assert not out.exists()
+
+
+def test_zeroed_box_is_transformed_exactly(tmp_path):
+    """autzen_trim.laz with its header box zeroed: every X, Y, Z is the integer nearest to
+    numpy's f64 transform, and the written box is the points' own."""
+    files()
+    a = laspy.read(DATA / "autzen_trim.laz")
+    raw = bytearray((DATA / "autzen_trim.laz").read_bytes())
+    raw[179 : 179 + 48] = bytes(48)
+    src = tmp_path / "zeroed.laz"
+    src.write_bytes(bytes(raw))
+    o = np.asarray(a.header.offsets)
+    m = rigid_matrix()
+    # About the file's offset, so that the old offset still fits.
+    m[:3, 3] = o + np.array([12.5, -7.25, 1.0]) - m[:3, :3] @ o
+    cols = ",".join(repr(float(v)) for v in m.T.reshape(-1))
+    for ext in (".las", ".laz"):
+        dst = tmp_path / ("out" + ext)
+        run_apply(src, dst, ["--matrix", cols])
+        b = laspy.read(dst)
+        p = np.stack([np.asarray(a.x), np.asarray(a.y), np.asarray(a.z)], axis=1)
+        want = p @ m[:3, :3].T + m[:3, 3]
+        s, ob = np.asarray(b.header.scales), np.asarray(b.header.offsets)
+        nearest = np.round((want - ob) / s)
+        got = np.stack([b.X, b.Y, b.Z], axis=1)
+        assert np.array_equal(got, nearest), int((got != nearest).sum())
+        xyz = got * s + ob
+        assert np.array_equal(b.header.mins, xyz.min(axis=0))
+        assert np.array_equal(b.header.maxs, xyz.max(axis=0))

@@ -228,6 +228,25 @@ pub fn build(spec: &Spec) -> Vec<u8> {
     b
 }
 
+/// `b` (a file of `files::las::build`) with every point's X, Y, Z from `xyz(i)` and the
+/// header's bounding box set to `bounds` (min, max), whatever the points are.
+pub fn with_points(mut b: Vec<u8>, xyz: impl Fn(usize) -> [i32; 3], bounds: ([f64; 3], [f64; 3])) -> Vec<u8> {
+    let data = u32::from_le_bytes(b[96..100].try_into().unwrap()) as usize;
+    let rl = usize::from(u16::from_le_bytes([b[105], b[106]]));
+    let n = (b.len() - data) / rl;
+    for i in 0..n {
+        let r = &mut b[data + i * rl..data + i * rl + 12];
+        for (k, q) in xyz(i).iter().enumerate() {
+            r[4 * k..4 * k + 4].copy_from_slice(&q.to_le_bytes());
+        }
+    }
+    for k in 0..3 {
+        b[AT_BOUNDS + 16 * k..][..8].copy_from_slice(&bounds.1[k].to_le_bytes());
+        b[AT_BOUNDS + 16 * k + 8..][..8].copy_from_slice(&bounds.0[k].to_le_bytes());
+    }
+    b
+}
+
 /// The stored X, Y, Z and the rest of each record of an uncompressed LAS file.
 pub fn records(b: &[u8]) -> (Vec<[i32; 3]>, Vec<Vec<u8>>) {
     let data = u32::from_le_bytes(b[96..100].try_into().unwrap()) as usize;
