@@ -600,6 +600,34 @@ fn report_offset(old: &io::LasInfo, new: &io::LasInfo) {
     );
 }
 
+/// A device being started on its own thread (its start-up is a fixed cost of a few hundred
+/// milliseconds, paid while the input's header is read); joined when dropped, so that no
+/// early return leaves it starting.
+struct DeviceStart(Option<std::thread::JoinHandle<vkxform::Result<Gpu>>>);
+
+impl DeviceStart {
+    fn spawn(options: vkxform::GpuOptions) -> DeviceStart {
+        DeviceStart(Some(std::thread::spawn(move || Gpu::with_options(options))))
+    }
+
+    /// The device, once started.
+    fn wait(mut self) -> vkxform::Result<Gpu> {
+        match self.0.take().map(|h| h.join()) {
+            Some(Ok(gpu)) => gpu,
+            Some(Err(panic)) => std::panic::resume_unwind(panic),
+            None => Err(vkxform::Error::invalid("device", None, "already taken")),
+        }
+    }
+}
+
+impl Drop for DeviceStart {
+    fn drop(&mut self) {
+        if let Some(h) = self.0.take() {
+            let _ = h.join();
+        }
+    }
+}
+
 /// Runs `vkxform apply`; `matches` are the subcommand's, for the order of the options.
 pub fn run(args: &ApplyArgs, matches: &ArgMatches) -> CliResult {
     let (from, to) = conversions(args);
@@ -612,6 +640,8 @@ pub fn run(args: &ApplyArgs, matches: &ArgMatches) -> CliResult {
     let in_format = format_of(&args.input, args.format.as_deref(), &args.output)?;
     let out_format = format_of(&args.output, args.format.as_deref(), &args.input)?;
     let stop = Stop::install()?;
+    // The device starts on its own thread while the header is read and the output planned.
+    let device = crate::gpu_options(args.device.as_deref()).map(DeviceStart::spawn);
     let read = ReadOptions {
         chunk_points: usize::try_from(args.chunk).unwrap_or(usize::MAX),
         // Doubles stay doubles: they go through the f64 path.
@@ -655,7 +685,7 @@ pub fn run(args: &ApplyArgs, matches: &ArgMatches) -> CliResult {
     let mut writer = open_writer(args, out_format)?;
     io::check_distinct(&reader, &writer)?;
 
-    let gpu = Gpu::with_options(crate::gpu_options(args.device.as_deref())?)?;
+    let gpu = device?.wait()?;
     let mut chunks = ChunkTransform::new(&gpu, m, from, to, origin)?;
 
     let bar = progress_bar(header.points, args.quiet);
