@@ -29,6 +29,8 @@ enum Target {
         writer: Option<BufWriter<File>>,
         tmp: PathBuf,
         committed: bool,
+        /// Writing back what was written so far, on its own thread (see [`Writeback`]).
+        writeback: Writeback,
     },
     Stdout(BufWriter<io::Stdout>),
     Memory(Vec<u8>),
@@ -74,6 +76,7 @@ impl Writer {
                 writer: Some(BufWriter::with_capacity(64 * 1024, file)),
                 tmp,
                 committed: false,
+                writeback: Writeback::default(),
             },
             id: existing.as_ref().and_then(file_id),
             path: target,
@@ -140,7 +143,11 @@ impl Writer {
     /// Writes all of `b` after what was written so far.
     pub(crate) fn write_all(&mut self, b: &[u8]) -> Result<(), FormatError> {
         let res = match &mut self.target {
-            Target::File { writer: Some(w), .. } => w.write_all(b),
+            Target::File {
+                writer: Some(w),
+                writeback,
+                ..
+            } => w.write_all(b).and_then(|_| writeback.wrote(w, b.len())),
             Target::File { writer: None, .. } => Err(io::Error::other("the output is already closed")),
             Target::Stdout(w) => w.write_all(b),
             Target::Memory(v) => {
@@ -180,8 +187,11 @@ impl Writer {
     /// for a stream.
     pub(crate) fn rewind(&mut self) -> Result<(), FormatError> {
         let res = match &mut self.target {
-            Target::File { writer, .. } => match writer.take() {
+            Target::File {
+                writer, writeback, ..
+            } => match writer.take() {
                 Some(w) => {
+                    writeback.wait();
                     // Buffered bytes are dropped, not written.
                     let (mut file, _) = w.into_parts();
                     let r = file
@@ -213,7 +223,9 @@ impl Writer {
                 writer,
                 tmp,
                 committed,
+                writeback,
             } => {
+                writeback.wait();
                 let Some(w) = writer.take() else {
                     return Err(self.write_error(io::Error::other("the output is already closed")));
                 };
@@ -248,8 +260,10 @@ impl Drop for Writer {
             writer,
             tmp,
             committed,
+            writeback,
         } = &mut self.target
         {
+            writeback.wait();
             if let Some(w) = writer.take() {
                 // Discard buffered data instead of flushing it into a doomed file.
                 let _ = w.into_parts();
@@ -257,6 +271,44 @@ impl Drop for Writer {
             if !*committed {
                 let _ = fs::remove_file(tmp);
             }
+        }
+    }
+}
+
+/// Bytes written between two starts of writing back, and the least a file must reach first.
+const WRITEBACK_BYTES: usize = 32 << 20;
+
+/// Writing back a large output while it is being written, so that the sync of the commit
+/// finds little left: every [`WRITEBACK_BYTES`], what was written is synced on a thread of
+/// its own (one at a time) while writing goes on.
+#[derive(Default)]
+struct Writeback {
+    since: usize,
+    running: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Writeback {
+    /// Takes note of `n` bytes written through `w`.
+    fn wrote(&mut self, w: &mut BufWriter<File>, n: usize) -> io::Result<()> {
+        self.since += n;
+        if self.since < WRITEBACK_BYTES || self.running.as_ref().is_some_and(|r| !r.is_finished()) {
+            return Ok(());
+        }
+        self.wait();
+        w.flush()?;
+        // Only a head start: a failure here shows in the commit's own sync.
+        if let Ok(f) = w.get_ref().try_clone() {
+            self.running = Some(std::thread::spawn(move || {
+                let _ = f.sync_data();
+            }));
+        }
+        self.since = 0;
+        Ok(())
+    }
+
+    fn wait(&mut self) {
+        if let Some(r) = self.running.take() {
+            let _ = r.join();
         }
     }
 }
