@@ -197,7 +197,12 @@ fn las_seed(name: &'static str, spec: files::las::Spec, laz: bool) -> Seed {
     let data = u32::from_le_bytes(las[96..100].try_into().unwrap()) as usize;
     let hs = usize::from(u16::from_le_bytes([las[94], las[95]]));
     let rl = usize::from(u16::from_le_bytes([las[105], las[106]]));
+    // The header fields the output depends on (counts, scale, bounds; in 1.4 the EVLR start
+    // and count and the 64-bit point count), the VLRs, the points.
     let mut boundaries = vec![4, 24, 94, 96, 100, 104, 107, 131, 179, 227, hs, hs + 54, data];
+    if spec.minor >= 4 {
+        boundaries.extend([235, 243, 247, 255]);
+    }
     if laz {
         let bytes = identity("s.las", Format::Las, las, 1 << 20).expect("LAZ seed");
         let reader =
