@@ -7,6 +7,7 @@
 //! path), and the output is written to a temporary file that replaces OUT only on success.
 
 use crate::coords::{parse_axes, parse_origin, ChunkTransform, Conversion};
+use crate::device_start::DeviceStart;
 use crate::signals::Stop;
 use crate::CliResult;
 use clap::{ArgMatches, Args};
@@ -18,7 +19,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 use vkxform::io::{self, Arithmetic, Chunk, ChunkKind, Coords, Format, PlyEncoding, Precision};
 use vkxform::io::{ReadOptions, Reader, TranscodeError, WriteOptions, Writer};
-use vkxform::{Gpu, Handedness};
+use vkxform::Handedness;
 
 /// Shown after the options by `vkxform apply --help`.
 const AFTER_HELP: &str = "\
@@ -598,34 +599,6 @@ fn report_offset(old: &io::LasInfo, new: &io::LasInfo) {
          scale with the old one",
         changed.join(", ")
     );
-}
-
-/// A device being started on its own thread (its start-up is a fixed cost of a few hundred
-/// milliseconds, paid while the input's header is read); joined when dropped, so that no
-/// early return leaves it starting.
-struct DeviceStart(Option<std::thread::JoinHandle<vkxform::Result<Gpu>>>);
-
-impl DeviceStart {
-    fn spawn(options: vkxform::GpuOptions) -> DeviceStart {
-        DeviceStart(Some(std::thread::spawn(move || Gpu::with_options(options))))
-    }
-
-    /// The device, once started.
-    fn wait(mut self) -> vkxform::Result<Gpu> {
-        match self.0.take().map(|h| h.join()) {
-            Some(Ok(gpu)) => gpu,
-            Some(Err(panic)) => std::panic::resume_unwind(panic),
-            None => Err(vkxform::Error::invalid("device", None, "already taken")),
-        }
-    }
-}
-
-impl Drop for DeviceStart {
-    fn drop(&mut self) {
-        if let Some(h) = self.0.take() {
-            let _ = h.join();
-        }
-    }
 }
 
 /// Runs `vkxform apply`; `matches` are the subcommand's, for the order of the options.

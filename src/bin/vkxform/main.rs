@@ -8,6 +8,7 @@ mod bench_anim;
 mod bench_layouts;
 mod bench_spherical;
 mod coords;
+mod device_start;
 mod info;
 mod model_info;
 mod npy_out;
