@@ -7,6 +7,7 @@
 //! path), and the output is written to a temporary file that replaces OUT only on success.
 
 use crate::coords::{parse_axes, parse_origin, ChunkTransform, Conversion};
+use crate::device_start::DeviceStart;
 use crate::signals::Stop;
 use crate::CliResult;
 use clap::{ArgMatches, Args};
@@ -18,7 +19,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 use vkxform::io::{self, Arithmetic, Chunk, ChunkKind, Coords, Format, PlyEncoding, Precision};
 use vkxform::io::{ReadOptions, Reader, TranscodeError, WriteOptions, Writer};
-use vkxform::{Gpu, Handedness};
+use vkxform::Handedness;
 
 /// Shown after the options by `vkxform apply --help`.
 const AFTER_HELP: &str = "\
@@ -612,6 +613,8 @@ pub fn run(args: &ApplyArgs, matches: &ArgMatches) -> CliResult {
     let in_format = format_of(&args.input, args.format.as_deref(), &args.output)?;
     let out_format = format_of(&args.output, args.format.as_deref(), &args.input)?;
     let stop = Stop::install()?;
+    // The device starts on its own thread while the header is read and the output planned.
+    let device = crate::gpu_options(args.device.as_deref()).map(DeviceStart::spawn);
     let read = ReadOptions {
         chunk_points: usize::try_from(args.chunk).unwrap_or(usize::MAX),
         // Doubles stay doubles: they go through the f64 path.
@@ -655,7 +658,7 @@ pub fn run(args: &ApplyArgs, matches: &ArgMatches) -> CliResult {
     let mut writer = open_writer(args, out_format)?;
     io::check_distinct(&reader, &writer)?;
 
-    let gpu = Gpu::with_options(crate::gpu_options(args.device.as_deref())?)?;
+    let gpu = device?.wait()?;
     let mut chunks = ChunkTransform::new(&gpu, m, from, to, origin)?;
 
     let bar = progress_bar(header.points, args.quiet);
