@@ -7,6 +7,27 @@ use gltf::accessor::{DataType, Dimensions};
 /// Why an accessor cannot be read, for the caller to place (which accessor, which use).
 pub(crate) type Reason = String;
 
+/// The bytes of a model's buffers, and how far accessors without a buffer view may expand.
+pub(crate) struct Data {
+    /// Every buffer, each its `byteLength` long.
+    pub buffers: Vec<Vec<u8>>,
+    /// Most components (of 4 bytes each once read) an accessor without a buffer view may have.
+    pub zeros_limit: usize,
+}
+
+impl Data {
+    /// `buffers` of a model whose file and buffers are `input` bytes in all: an accessor
+    /// without a buffer view (zeros, then its sparse values) may expand to 1 MiB plus 64
+    /// bytes per input byte, so that a small file cannot claim gigabytes.
+    pub(crate) fn new(buffers: Vec<Vec<u8>>, input: usize) -> Data {
+        let bytes = (1usize << 20).saturating_add(input.saturating_mul(64));
+        Data {
+            buffers,
+            zeros_limit: bytes / 4,
+        }
+    }
+}
+
 fn components(d: Dimensions) -> usize {
     match d {
         Dimensions::Scalar => 1,
@@ -50,6 +71,11 @@ fn elements<T>(
     let elem = n * size_of(t);
     if count == 0 {
         return Ok(Vec::new());
+    }
+    if stride < elem {
+        return Err(format!(
+            "elements of {elem} bytes cannot be {stride} bytes apart (byteStride smaller than the element)"
+        ));
     }
     let last = stride
         .checked_mul(count - 1)
@@ -106,7 +132,7 @@ fn uint(b: &[u8], t: DataType) -> u32 {
 /// and `types` (the component types the use allows).
 fn read<T: Copy + Default>(
     a: &gltf::Accessor<'_>,
-    buffers: &[Vec<u8>],
+    data: &Data,
     dims: Dimensions,
     types: &[DataType],
     read: &dyn Fn(&[u8], DataType) -> T,
@@ -120,13 +146,24 @@ fn read<T: Copy + Default>(
     }
     let n = components(dims);
     let count = a.count();
+    let buffers = &data.buffers[..];
     let mut out = match a.view() {
         Some(view) => {
             let bytes = view_bytes(&view, buffers)?;
             let stride = view.stride().unwrap_or(n * size_of(t));
             elements(bytes, a.offset(), stride, count, n, t, read)?
         }
-        None => vec![T::default(); count * n],
+        None => {
+            let total = count.checked_mul(n).filter(|c| *c <= data.zeros_limit);
+            let Some(total) = total else {
+                return Err(format!(
+                    "has no buffer view: its {count} elements of zeros would take more than the {} bytes \
+                     the model's size allows (1 MiB + 64 per byte of the file and its buffers)",
+                    4 * data.zeros_limit
+                ));
+            };
+            vec![T::default(); total]
+        }
     };
     if let Some(sparse) = a.sparse() {
         let k = sparse.count();
@@ -157,7 +194,7 @@ fn read<T: Copy + Default>(
 /// Floats: `F32`, or normalised integers of the `normalized` types the use allows.
 pub(crate) fn floats(
     a: &gltf::Accessor<'_>,
-    buffers: &[Vec<u8>],
+    data: &Data,
     dims: Dimensions,
     normalized_types: &[DataType],
 ) -> Result<Vec<f32>, Reason> {
@@ -170,7 +207,7 @@ pub(crate) fn floats(
         });
     }
     let norm = a.normalized();
-    let values = read(a, buffers, dims, &[t], &|b, t| float(b, t, norm))?;
+    let values = read(a, data, dims, &[t], &|b, t| float(b, t, norm))?;
     if let Some(i) = values.iter().position(|v| !v.is_finite()) {
         return Err(format!(
             "component {} of element {} is {}",
@@ -185,14 +222,14 @@ pub(crate) fn floats(
 /// Unsigned integers of the given types (not normalised).
 pub(crate) fn uints(
     a: &gltf::Accessor<'_>,
-    buffers: &[Vec<u8>],
+    data: &Data,
     dims: Dimensions,
     types: &[DataType],
 ) -> Result<Vec<u32>, Reason> {
     if a.normalized() {
         return Err("is normalized, expected integers".into());
     }
-    read(a, buffers, dims, types, &|b, t| uint(b, t))
+    read(a, data, dims, types, &|b, t| uint(b, t))
 }
 
 #[cfg(test)]

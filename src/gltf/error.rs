@@ -26,12 +26,29 @@ pub enum LoadError {
         /// What is wrong.
         message: String,
     },
-    /// Valid glTF whose data does not make sense for skinning: named by the glTF object.
+    /// An index in the JSON that names no object: a node, mesh, skin, accessor, buffer view,
+    /// buffer, sampler, scene, camera, material, texture or image that the file does not have.
+    #[error("{}: {at}: index {index} is out of range ({array} has {len})", path.display())]
+    BadIndex {
+        /// The file.
+        path: PathBuf,
+        /// The JSON path of the index, e.g. `animations[0].channels[2].target.node`.
+        at: String,
+        /// The index found there.
+        index: usize,
+        /// The array it indexes, e.g. `nodes` or `animations[0].samplers`.
+        array: String,
+        /// How many entries that array has.
+        len: usize,
+    },
+    /// Data that breaks a rule of the specification, or that cannot be skinned or animated as
+    /// it is: named by its JSON path or glTF object.
     #[error("{}: {what}: {reason}", path.display())]
     Invalid {
         /// The file.
         path: PathBuf,
-        /// The glTF object at fault, e.g. `accessor 3 (JOINTS_0 of mesh "Body")`.
+        /// What is at fault: a JSON path (`bufferViews[2].byteStride`, `buffers[0].uri`) or a
+        /// glTF object (`accessor 3 (JOINTS_0 of mesh "Body" primitive 0)`).
         what: String,
         /// What is wrong with it.
         reason: String,

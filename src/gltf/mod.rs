@@ -18,34 +18,86 @@
 //! - The scene (the default one, else the first) and every mesh instance in it. A skinned
 //!   vertex is `sum_j w_j * jointWorld_j * inverseBind_j * v`; the skinned mesh node's own
 //!   transform is ignored. A mesh without a skin follows its node rigidly (weight 1 on it, an
-//!   identity inverse bind matrix). All instances are merged into one [`SkinnedMesh`] with one
-//!   [`Skin`], in node order, then primitive order.
+//!   identity inverse bind matrix), so a file without skins loads too, for rigid node
+//!   animation. All instances are merged into one [`SkinnedMesh`] with one [`Skin`], in node
+//!   order, then primitive order. A scene without any mesh is an error.
 //! - The [`Skeleton`] holds the nodes those need: every joint (or rigid mesh node) and all its
 //!   ancestors, so plain nodes between joints and animated nodes above the skin count.
 //!   Joint `j` is glTF node [`Model::node`]`(j)`; joints need not be in hierarchy order.
 //! - Each animation is a [`Clip`]: translation, rotation and scale channels with LINEAR, STEP
 //!   or CUBICSPLINE samplers and their own key times; normalised integer rotations are
-//!   converted. Channels of nodes nothing skinned depends on are left out.
+//!   converted. Channels of nodes nothing drawn depends on are left out of the clip (their keys
+//!   are still read and checked).
 //! - `JOINTS_0` as bytes or shorts, `WEIGHTS_0` as floats or normalised bytes or shorts. A
-//!   joint index past the skin's joints is an error where its weight is not zero (the
-//!   specification asks for 0 in unused slots; other values there are read as 0).
+//!   joint index past the skin's joints is an error, also in a slot of weight 0 (the
+//!   specification asks for valid indices there).
+//!
+//! What is checked before anything is used, so that a bad file is an error naming the JSON
+//! path or glTF object, never a panic or a silently wrong result:
+//! - The GLB container: version 2, the header's length equal to the file's, a JSON chunk
+//!   first, an optional BIN chunk second, chunk lengths inside the file and multiples of 4;
+//!   chunks of other types are ignored.
+//! - Every index (nodes, children, meshes, skins, joints, skeletons, inverse bind matrices,
+//!   accessors, buffer views, buffers, animation samplers and targets, scenes, cameras,
+//!   materials, textures, images): out of range is [`LoadError::BadIndex`] with its JSON path,
+//!   e.g. `animations[0].channels[2].target.node`.
+//! - Byte layout: buffer views inside their buffers, accessors inside their views, offsets and
+//!   strides multiples of the component size, a `byteStride` no smaller than the element and
+//!   only on views of vertex attributes (not on inverse bind matrices, animation keys, indices
+//!   or sparse data).
+//! - Formats: each use's element and component types (e.g. `POSITION` VEC3 float, key times
+//!   scalar float), the attributes of a primitive with one count, an animation output with one
+//!   value per key (three for CUBICSPLINE), key times increasing.
+//! - The node hierarchy is a forest: no node its own child, no cycle, at most one parent;
+//!   scenes list root nodes once; a skin's joints are distinct and below its `skeleton`; each
+//!   animation target is used once; node transforms are finite, a matrix is a translation,
+//!   rotation and scale, and an animated node has no matrix.
+//! - Composed transforms: bounds on every joint's model matrix over the rest pose and every
+//!   clip's keys, and on the skinned vertices through the inverse bind matrices, must stay
+//!   within f32's range; a chain of scales that would overflow is an error naming the node.
+//! - Memory: nothing is allocated before the bytes it describes are known to be there; an
+//!   accessor without a buffer view (zeros, then sparse values) may expand to at most 1 MiB
+//!   plus 64 bytes per byte of the file and its buffers.
+//!
+//! Buffers are the GLB binary chunk (`buffers[0]` without a URI), base64 `data:` URIs, or
+//! files named by relative URIs (percent-encoding decoded first) that resolve inside the
+//! model's folder: the path is canonicalised (symbolic links and `..` resolved) and must stay
+//! inside the canonical folder, and must be a regular file (not a FIFO, device or directory,
+//! which are refused without being opened) of at least `byteLength` bytes, of which exactly
+//! `byteLength` are read. Absolute paths, queries and fragments, and any other scheme are
+//! refused, naming `buffers[i].uri` and why. Image URIs are never read.
 //!
 //! What is not supported is named ([`LoadError::Unsupported`]), never skipped silently: morph
 //! targets, more than four influences (`JOINTS_1`), extensions that change geometry or
 //! animation (mesh quantization, Draco, meshopt, animation pointers, GPU instancing) and any
-//! extension in `extensionsRequired`, URIs other than `data:` and relative files. With
+//! extension in `extensionsRequired`, URI schemes other than `data:`. With
 //! [`LoadOptions::ignore_unsupported`] the first three are skipped instead and listed in
 //! [`Model::ignored`].
 
 mod accessor;
+mod bounds;
 mod buffers;
+mod document;
 mod error;
+mod formats;
+mod glb;
+mod graph;
+mod indices;
+mod layout;
 mod model;
 
 pub use error::LoadError;
 
 use crate::anim::{Clip, Skeleton, Skin, SkinnedMesh, Trs};
 use std::path::{Path, PathBuf};
+
+/// The folder of `path`, where its external buffers must be.
+pub(crate) fn folder_of(path: &Path) -> &Path {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    }
+}
 
 /// How a model is loaded.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -103,15 +155,13 @@ impl Model {
             what: "reading the file".into(),
             source,
         })?;
-        model::build(&bytes, None, path, opts)
+        model::build(&bytes, Some(folder_of(path)), path, opts)
     }
 
-    /// Loads a model from memory; external buffers are read relative to `base` (none when
-    /// `None`: only GLB and `data:` buffers then).
+    /// Loads a model from memory; external buffers are files inside the folder `base` (none
+    /// when `None`: only the GLB binary chunk and `data:` buffers then).
     pub fn from_slice(bytes: &[u8], base: Option<&Path>, opts: LoadOptions) -> Result<Model, LoadError> {
-        let path = Path::new("<memory>");
-        let base = base.unwrap_or(Path::new("/nonexistent-base-for-in-memory-models"));
-        model::build(bytes, Some(base), path, opts)
+        model::build(bytes, base, Path::new("<memory>"), opts)
     }
 
     /// The file it was loaded from.

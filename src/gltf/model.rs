@@ -3,8 +3,9 @@
 //! skinned (and rigid) mesh instance of the scene, and one [`Clip`] per animation.
 
 use crate::anim::{Channel, ChannelData, Clip, JointStorage, Skeleton, Skin, SkinnedMesh, Trs};
-use crate::gltf::accessor::{floats, uints};
+use crate::gltf::accessor::{floats, uints, Data};
 use crate::gltf::error::LoadError;
+use crate::gltf::{bounds, document};
 use crate::gltf::{LoadOptions, Model, Summary};
 use crate::{Error, Interpolation};
 use glam::{Mat4, Quat, Vec3, Vec4};
@@ -67,29 +68,29 @@ fn animation_name(a: &gltf::Animation<'_>) -> String {
     }
 }
 
-/// Parses and checks the document: required extensions are named, then the `gltf` crate
-/// validates the rest.
-fn parse(bytes: &[u8], path: &Path) -> Result<(gltf::Document, Option<Vec<u8>>), LoadError> {
-    let malformed = |e: gltf::Error| LoadError::Malformed {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    };
-    let raw = gltf::Gltf::from_slice_without_validation(bytes).map_err(malformed)?;
-    if let Some(ext) = raw.document.extensions_required().next() {
-        return Err(LoadError::Unsupported {
-            path: path.to_path_buf(),
-            feature: format!("extension {ext} (listed in extensionsRequired)"),
-        });
-    }
-    let doc = gltf::Document::from_json(raw.document.into_json()).map_err(malformed)?;
-    Ok((doc, raw.blob))
-}
-
 /// A mesh instance: the node that places the mesh, and its skin.
 struct Instance<'a> {
     node: gltf::Node<'a>,
     mesh: gltf::Mesh<'a>,
     skin: Option<gltf::Skin<'a>>,
+}
+
+/// Each node's membership of the scene that is loaded: the default one, else the first, else
+/// (a file without scenes) every node.
+pub(crate) fn scene_nodes(doc: &gltf::Document) -> Vec<bool> {
+    let count = doc.nodes().len();
+    let scene = doc.default_scene().or_else(|| doc.scenes().next());
+    let mut in_scene = vec![scene.is_none(); count];
+    if let Some(s) = &scene {
+        let mut stack: Vec<gltf::Node<'_>> = s.nodes().collect();
+        while let Some(n) = stack.pop() {
+            if !in_scene[n.index()] {
+                in_scene[n.index()] = true;
+                stack.extend(n.children());
+            }
+        }
+    }
+    in_scene
 }
 
 pub(crate) fn build(
@@ -103,38 +104,19 @@ pub(crate) fn build(
         opts,
         ignored: Vec::new(),
     };
-    let (doc, blob) = parse(bytes, path)?;
+    let checked = document::parse(bytes, path)?;
+    let doc = &checked.doc;
     for ext in doc.extensions_used() {
         if GEOMETRY_EXTENSIONS.contains(&ext) {
             cx.unsupported(format!("extension {ext}"))?;
         }
     }
-    let buffers = crate::gltf::buffers::load(&doc, blob, base, path)?;
+    let buffers = crate::gltf::buffers::load(doc, checked.blob, base, path)?;
+    let input = buffers.iter().fold(bytes.len(), |n, b| n.saturating_add(b.len()));
+    let data = Data::new(buffers, input);
     let count = doc.nodes().len();
-    let mut parent: Vec<Option<usize>> = vec![None; count];
-    for n in doc.nodes() {
-        for c in n.children() {
-            if let Some(p) = parent[c.index()] {
-                return Err(cx.invalid(
-                    format!("node {}", c.index()),
-                    format!("is a child of nodes {p} and {}", n.index()),
-                ));
-            }
-            parent[c.index()] = Some(n.index());
-        }
-    }
-    // The scene's nodes: the default scene, else the first, else every node.
-    let scene = doc.default_scene().or_else(|| doc.scenes().next());
-    let mut in_scene = vec![scene.is_none(); count];
-    if let Some(s) = &scene {
-        let mut stack: Vec<gltf::Node<'_>> = s.nodes().collect();
-        while let Some(n) = stack.pop() {
-            if !in_scene[n.index()] {
-                in_scene[n.index()] = true;
-                stack.extend(n.children());
-            }
-        }
-    }
+    let parent = &checked.parent;
+    let in_scene = scene_nodes(doc);
     let instances: Vec<Instance<'_>> = doc
         .nodes()
         .filter(|n| in_scene[n.index()])
@@ -146,17 +128,15 @@ pub(crate) fn build(
             })
         })
         .collect();
-    if !instances.iter().any(|i| i.skin.is_some()) {
-        return Err(cx.invalid("the scene", "has no skinned mesh"));
+    if instances.is_empty() {
+        return Err(cx.invalid("the scene", "has no mesh: there is nothing to skin or move"));
     }
-    // The nodes whose model matrices the skins need: every joint (or rigid mesh node) and all
-    // its ancestors, in node order.
+    // The nodes whose model matrices the meshes need: every joint (or rigid mesh node) and
+    // all its ancestors, in node order.
     let mut needed = vec![false; count];
     let mark = |mut n: usize, needed: &mut Vec<bool>| {
-        let mut steps = 0;
-        while !needed[n] && steps <= count {
+        while !needed[n] {
             needed[n] = true;
-            steps += 1;
             match parent[n] {
                 Some(p) => n = p,
                 None => break,
@@ -181,22 +161,54 @@ pub(crate) fn build(
         }
         other => cx.invalid("the node hierarchy", other.to_string()),
     })?;
-    let rest: Vec<Trs> = nodes
+    let rest: Vec<Trs> = nodes.iter().map(|n| checked.rest[*n]).collect();
+    let (skin, mesh, summary) = merge_meshes(&mut cx, &instances, &data, &joint_of, &skeleton)?;
+    let extent = mesh
+        .positions()
         .iter()
-        .map(|n| {
-            let (t, r, s) = doc
+        .map(|p| f64::from(p.length()))
+        .fold(0.0, f64::max);
+    let fits = |reach: &[bounds::Reach], during: &str| {
+        bounds::check(
+            &parents,
+            skeleton.order(),
+            reach,
+            skin.joints(),
+            skin.inverse_bind(),
+            extent,
+        )
+        .map_err(|o| {
+            let node = nodes[o.joint];
+            let name = doc
                 .nodes()
-                .nth(*n)
-                .expect("node index in range")
-                .transform()
-                .decomposed();
-            Trs::new(Vec3::from(t), Quat::from_array(r), Vec3::from(s))
+                .nth(node)
+                .and_then(|n| n.name())
+                .map_or(String::new(), |n| format!(" ({n:?})"));
+            let what = if o.skinned {
+                "the vertices it skins (through its inverse bind matrix) can reach"
+            } else {
+                "its transform composed with its ancestors' reaches"
+            };
+            LoadError::Invalid {
+                path: path.to_path_buf(),
+                what: format!("nodes[{node}]{name}"),
+                reason: format!(
+                    "{what} {:.3e} {during}, beyond f32's range: the output would be infinite or NaN",
+                    o.bound
+                ),
+            }
         })
-        .collect();
-    let (skin, mesh, summary) = merge_meshes(&mut cx, &instances, &buffers, &joint_of, &skeleton)?;
+    };
+    let reach = bounds::rest(&rest);
+    fits(&reach, "in the rest pose")?;
     let mut clips = Vec::new();
     for a in doc.animations() {
-        clips.push(clip(&mut cx, &a, &buffers, &joint_of, &rest)?);
+        let (channels, sources) = channels(&mut cx, &a, &data, &joint_of)?;
+        fits(
+            &bounds::widen(&reach, &channels),
+            &format!("in {}", animation_name(&a)),
+        )?;
+        clips.push(clip(&cx, &a, &rest, &channels, &sources)?);
     }
     let names = nodes
         .iter()
@@ -224,7 +236,7 @@ pub(crate) fn build(
 fn merge_meshes(
     cx: &mut Ctx<'_>,
     instances: &[Instance<'_>],
-    buffers: &[Vec<u8>],
+    buffers: &Data,
     joint_of: &[usize],
     skeleton: &Skeleton,
 ) -> Result<(Skin, SkinnedMesh, Summary), LoadError> {
@@ -343,14 +355,18 @@ fn merge_meshes(
                 let mut idx = [0u16; 4];
                 for s in 0..4 {
                     let j = jv[4 * v + s] as usize;
-                    // A zero-weight slot may hold any index (the specification asks for 0).
-                    if j >= skin_joints && wv[4 * v + s] != 0.0 {
+                    // Zero-weight slots too: the specification asks for valid indices (0)
+                    // there, and a validator rejects others.
+                    if j >= skin_joints {
                         return Err(cx.invalid(
                             format!("{what} vertex {v}"),
-                            format!("joint index {j} is past the skin's {skin_joints} joints"),
+                            format!(
+                                "joint index {j} (slot {s}, weight {}) is past the skin's {skin_joints} joints",
+                                wv[4 * v + s]
+                            ),
                         ));
                     }
-                    let merged = base + if j < skin_joints { j } else { 0 };
+                    let merged = base + j;
                     idx[s] = u16::try_from(merged)
                         .map_err(|_| cx.invalid(&what, "more than 65,536 joints in all skins"))?;
                 }
@@ -384,15 +400,16 @@ fn merge_meshes(
     Ok((skin, mesh, summary))
 }
 
-/// One animation as a clip over the skeleton's joints; channels of nodes the skins do not
-/// depend on are left out (they move nothing that is skinned).
-fn clip(
+/// The channels of one animation over the skeleton's joints, with the glTF channel each came
+/// from; channels of nodes the meshes do not depend on are left out (they move nothing).
+type Channels = (Vec<(usize, ChannelData)>, Vec<usize>);
+
+fn channels(
     cx: &mut Ctx<'_>,
     a: &gltf::Animation<'_>,
-    buffers: &[Vec<u8>],
+    buffers: &Data,
     joint_of: &[usize],
-    rest: &[Trs],
-) -> Result<Clip, LoadError> {
+) -> Result<Channels, LoadError> {
     let name = animation_name(a);
     let mut channels = Vec::new();
     let mut sources = Vec::new();
@@ -400,17 +417,30 @@ fn clip(
         let what = format!("{name} channel {}", c.index());
         let target = c.target();
         let joint = joint_of[target.node().index()];
-        if target.property() == Property::MorphTargetWeights {
-            cx.unsupported(format!("morph target weights ({what})"))?;
-            continue;
-        }
-        if joint == usize::MAX {
-            continue;
-        }
+        // Every channel's keys are read and checked, also those left out.
         let s = c.sampler();
         let input = s.input();
         let times = floats(&input, buffers, Dimensions::Scalar, &[])
             .map_err(|r| cx.invalid(format!("accessor {} (input of {what})", input.index()), r))?;
+        if let Some(k) = (1..times.len()).find(|k| times[*k] <= times[k - 1]) {
+            return Err(cx.invalid(
+                format!(
+                    "animations[{}].samplers[{}].input (of {what})",
+                    a.index(),
+                    s.index()
+                ),
+                format!(
+                    "key time {k} ({}) is not greater than key time {} ({}): times must increase",
+                    times[k],
+                    k - 1,
+                    times[k - 1]
+                ),
+            ));
+        }
+        if target.property() == Property::MorphTargetWeights {
+            cx.unsupported(format!("morph target weights ({what})"))?;
+            continue;
+        }
         let output = s.output();
         let (dims, norm): (Dimensions, &[DataType]) = match target.property() {
             Property::Rotation => (
@@ -443,6 +473,9 @@ fn clip(
                 ),
             ));
         }
+        if joint == usize::MAX {
+            continue;
+        }
         let data = if width == 4 {
             let q: Vec<Quat> = values.chunks_exact(4).map(Quat::from_slice).collect();
             ChannelData::Rotation(split(times, q, interpolation))
@@ -458,12 +491,24 @@ fn clip(
         channels.push((joint, data));
         sources.push(c.index());
     }
+    Ok((channels, sources))
+}
+
+/// One animation as a clip over the skeleton's joints.
+fn clip(
+    cx: &Ctx<'_>,
+    a: &gltf::Animation<'_>,
+    rest: &[Trs],
+    channels: &[(usize, ChannelData)],
+    sources: &[usize],
+) -> Result<Clip, LoadError> {
+    let name = animation_name(a);
     Clip::new(
         a.name()
             .map(str::to_string)
             .or(Some(format!("animation {}", a.index()))),
         rest,
-        &channels,
+        channels,
     )
     .map_err(|e| match e {
         Error::InvalidInput {
