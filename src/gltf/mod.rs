@@ -1,7 +1,7 @@
 //! glTF 2.0 characters (`.glb`, and `.gltf` with external `.bin` files or `data:` URIs): the
 //! skeleton, skins, meshes and animation clips a skinning needs, ready for
-//! [`crate::Gpu::upload_skin`] and [`crate::Gpu::upload_clip`]. Images and materials are not
-//! read (nor decoded).
+//! [`crate::Gpu::upload_skin`] and [`crate::Gpu::upload_clip`]; and [`Overview`], what any
+//! file holds. Images and materials are not read (nor decoded).
 //!
 //! ```no_run
 //! use vkxform::gltf::Model;
@@ -20,7 +20,8 @@
 //!   transform is ignored. A mesh without a skin follows its node rigidly (weight 1 on it, an
 //!   identity inverse bind matrix), so a file without skins loads too, for rigid node
 //!   animation. All instances are merged into one [`SkinnedMesh`] with one [`Skin`], in node
-//!   order, then primitive order. A scene without any mesh is an error.
+//!   order, then primitive order. A scene without any mesh is an error; [`Overview`] describes
+//!   any file, meshes or not.
 //! - The [`Skeleton`] holds the nodes those need: every joint (or rigid mesh node) and all its
 //!   ancestors, so plain nodes between joints and animated nodes above the skin count.
 //!   Joint `j` is glTF node [`Model::node`]`(j)`; joints need not be in hierarchy order.
@@ -85,8 +86,10 @@ mod graph;
 mod indices;
 mod layout;
 mod model;
+mod overview;
 
 pub use error::LoadError;
+pub use overview::{AnimationOverview, MeshOverview, Overview, SkinOverview};
 
 use crate::anim::{Clip, Skeleton, Skin, SkinnedMesh, Trs};
 use std::path::{Path, PathBuf};

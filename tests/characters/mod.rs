@@ -4,6 +4,7 @@
 #![allow(dead_code)]
 
 pub mod gltf;
+pub mod rigid;
 
 use glam::{Mat4, Quat, Vec3, Vec4};
 use rand::seq::SliceRandom;
