@@ -1,16 +1,18 @@
 //! glTF loading: models written by the tests (serde_json, not the loader's crate) as .glb,
 //! .gltf with an external .bin and with a data URI; u8 and u16 joints, float and normalised
 //! weights, sparse positions, a rigid mesh, two clips; skinned on the device against the f64
-//! reference of the character the file was written from. Unsupported features are named.
+//! reference of the character the file was written from; a model without skins, whose meshes
+//! follow their nodes; `Overview` of what a file holds. Unsupported features are named.
 mod characters;
 mod common;
 
 use characters::gltf::{write, Write, RIGID};
+use characters::rigid::{rigid, Rigid, QUAD, REST, STEPS, TRIANGLE};
 use characters::*;
 use common::*;
 use glam::Vec3;
 use vkxform::cpu::clip as cc;
-use vkxform::gltf::{LoadError, LoadOptions, Model};
+use vkxform::gltf::{LoadError, LoadOptions, Model, Overview};
 use vkxform::{ClipOptions, Interpolation};
 
 const SHAPE: Shape = Shape {
@@ -19,6 +21,20 @@ const SHAPE: Shape = Shape {
     scale: true,
     interpolations: ALL,
 };
+
+/// The loaded model's skinned positions on the device at `times` (`[time * vertices + v]`).
+fn play(gpu: &vkxform::Gpu, model: &Model, clip: &vkxform::Clip, times: &[f32]) -> Vec<Vec3> {
+    let skin = gpu
+        .upload_skin(model.skeleton(), model.skin(), model.mesh())
+        .unwrap();
+    gpu.evaluate_clip(
+        &gpu.upload_clip(clip).unwrap(),
+        &skin,
+        times,
+        ClipOptions::default(),
+    )
+    .unwrap()
+}
 
 /// Skins the loaded model on the device and compares with the f64 reference of the character
 /// it was written from (whose node numbering, skeleton and clip the loader had to recover).
@@ -29,12 +45,7 @@ fn check_against_character(model: &Model, ch: &Character) {
     assert_eq!(model.clip("1").unwrap().1.name(), Some("slide"));
     let times = ch.times(5, 11);
     let opts = ClipOptions::default();
-    let skin = gpu
-        .upload_skin(model.skeleton(), model.skin(), model.mesh())
-        .unwrap();
-    let got = gpu
-        .evaluate_clip(&gpu.upload_clip(clip).unwrap(), &skin, &times, opts)
-        .unwrap();
+    let got = play(gpu, model, clip, &times);
     let v = ch.positions.len();
     // The reference: the character's own skeleton, skin and clip, with the mesh as loaded
     // (its weights may be quantised).
@@ -144,17 +155,7 @@ fn gltf_with_a_data_uri_sparse_positions_and_a_rigid_mesh() {
     // The rigid mesh follows its node: translated by 0.5 in y below the node.
     let Some(gpu) = gpu() else { return };
     let times = [0.3f32];
-    let skin = gpu
-        .upload_skin(model.skeleton(), model.skin(), model.mesh())
-        .unwrap();
-    let got = gpu
-        .evaluate_clip(
-            &gpu.upload_clip(model.clip("test").unwrap().1).unwrap(),
-            &skin,
-            &times,
-            ClipOptions::default(),
-        )
-        .unwrap();
+    let got = play(gpu, &model, model.clip("test").unwrap().1, &times);
     let world =
         cc::evaluate_clip_model(&ch.clip(), &ch.skeleton(), &times, ClipOptions::default()).unwrap()[on];
     for (k, p) in RIGID.iter().enumerate() {
@@ -291,7 +292,9 @@ fn bad_data_is_named_by_its_gltf_object() {
     j["accessors"][pos]["count"] = serde_json::json!(100_000);
     let m = invalid(&j);
     assert!(
-        m.contains(&format!("accessor {pos}")) && m.contains("POSITION"),
+        m.contains(&format!(
+            "accessors[{pos}] (meshes[0].primitives[0].attributes.POSITION)"
+        )) && m.contains("100000 elements"),
         "{m}"
     );
     let mut j = files.json.clone();
@@ -305,6 +308,109 @@ fn bad_data_is_named_by_its_gltf_object() {
         LoadError::Malformed { .. } => {}
         other => panic!("{other}"),
     }
+}
+
+#[test]
+fn a_model_without_skins_moves_its_meshes_with_their_nodes() {
+    let files = rigid(Rigid {
+        meshes: true,
+        animation: true,
+    });
+    let model = Model::from_slice(&files.glb(), None, LoadOptions::default()).unwrap();
+    let s = model.summary();
+    assert_eq!(
+        (
+            s.skins,
+            s.meshes,
+            s.skinned_vertices,
+            s.rigid_vertices,
+            s.primitives
+        ),
+        (0, 2, 0, 7, 2)
+    );
+    assert_eq!(model.skeleton().len(), 3);
+    assert!(model.mesh().normals().is_none(), "the triangle has no normals");
+    let (_, clip) = model.clip("spin").unwrap();
+    assert_eq!((clip.start(), clip.end()), (0.0, 2.0));
+    let Some(gpu) = gpu() else { return };
+    let times = [-1.0f32, 0.0, 0.4, 0.5, 0.75, 1.0, 1.49, 1.5, 2.0, 3.0];
+    let got = play(gpu, &model, clip, &times);
+    for (c, &t) in times.iter().enumerate() {
+        // LINEAR turns about one axis: the angle is linear in time, held past the keys.
+        let root = glam::Mat4::from_translation(REST[0])
+            * glam::Mat4::from_quat(glam::Quat::from_rotation_y(0.5 * t.clamp(0.0, 2.0)));
+        let arm = root * glam::Mat4::from_translation(REST[1]);
+        let step = if t < 1.5 { STEPS[0] } else { STEPS[1] };
+        let hand = arm * glam::Mat4::from_translation(step);
+        let want: Vec<Vec3> = TRIANGLE
+            .iter()
+            .map(|p| arm.transform_point3(*p))
+            .chain(QUAD.iter().map(|p| hand.transform_point3(*p)))
+            .collect();
+        for (v, w) in want.iter().enumerate() {
+            let g = got[c * 7 + v];
+            assert!(g.abs_diff_eq(*w, 1e-5), "time {t} vertex {v}: {g} vs {w}");
+        }
+    }
+}
+
+#[test]
+fn overview_describes_what_a_file_holds() {
+    let o = Overview::from_slice(
+        &rigid(Rigid {
+            meshes: true,
+            animation: true,
+        })
+        .glb(),
+        None,
+    )
+    .unwrap();
+    assert_eq!(
+        (o.nodes, o.scenes, o.scene, o.scene_nodes, o.roots, o.depth),
+        (3, 1, Some(0), 3, 1, 3)
+    );
+    let m: Vec<_> = o
+        .meshes
+        .iter()
+        .map(|m| (m.name.as_deref(), m.vertices, m.normals, m.instances))
+        .collect();
+    assert_eq!(m, [(Some("triangle"), 3, false, 1), (Some("quad"), 4, true, 1)]);
+    assert!(o.skins.is_empty());
+    let a = &o.animations[0];
+    assert_eq!(
+        (a.channels, a.nodes, a.rotation, a.translation, a.scale),
+        (2, 2, 1, 1, 0)
+    );
+    assert_eq!((a.start, a.end, a.duration()), (0.0, 2.0, 2.0));
+    assert_eq!(a.interpolations, ["LINEAR", "STEP"]);
+    // Without meshes: described, but nothing to load.
+    let bare = rigid(Rigid {
+        meshes: false,
+        animation: false,
+    })
+    .glb();
+    let o = Overview::from_slice(&bare, None).unwrap();
+    assert_eq!((o.nodes, o.meshes.len(), o.animations.len()), (3, 0, 0));
+    match Model::from_slice(&bare, None, LoadOptions::default()).unwrap_err() {
+        LoadError::Invalid { what, reason, .. } => {
+            assert!(
+                what == "the scene" && reason.contains("has no mesh"),
+                "{what}: {reason}"
+            )
+        }
+        other => panic!("{other}"),
+    }
+    // A skinned character.
+    let ch = character(8, SHAPE);
+    let o = Overview::from_slice(&write(&ch, Write::default()).glb(), None).unwrap();
+    assert_eq!(o.skins[0].joints, ch.skin_joints.len());
+    assert_eq!(
+        (o.meshes[0].vertices, o.meshes[0].skinned_instances),
+        (SHAPE.vertices, 1)
+    );
+    assert_eq!(o.animations.len(), 2);
+    assert_eq!(o.animations[0].start, ch.clip().start());
+    assert_eq!(o.animations[0].end, ch.clip().end());
 }
 
 /// Writes a model and this library's skinned positions for the optional three.js cross-check
@@ -346,17 +452,7 @@ fn write_threejs_crosscheck() {
     let clip = model.clip("test").unwrap().1;
     let d = clip.duration();
     let times: Vec<f32> = (0..=40).map(|k| d * k as f32 / 36.0).collect();
-    let skin = gpu
-        .upload_skin(model.skeleton(), model.skin(), model.mesh())
-        .unwrap();
-    let got = gpu
-        .evaluate_clip(
-            &gpu.upload_clip(clip).unwrap(),
-            &skin,
-            &times,
-            ClipOptions::default(),
-        )
-        .unwrap();
+    let got = play(gpu, &model, clip, &times);
     let flat: Vec<f32> = got.iter().flat_map(|p| p.to_array()).collect();
     let json = serde_json::json!({"times": times, "vertices": model.mesh().len(), "positions": flat});
     std::fs::write(dir.join("expected.json"), serde_json::to_vec(&json).unwrap()).unwrap();

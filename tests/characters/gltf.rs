@@ -280,26 +280,7 @@ pub fn write(ch: &Character, w: Write) -> Files {
 impl Files {
     /// A binary glTF.
     pub fn glb(&self) -> Vec<u8> {
-        let mut j = serde_json::to_vec(&self.json).unwrap();
-        while j.len() % 4 != 0 {
-            j.push(b' ');
-        }
-        let mut bin = self.bin.clone();
-        while bin.len() % 4 != 0 {
-            bin.push(0);
-        }
-        let total = 12 + 8 + j.len() + 8 + bin.len();
-        let mut out = Vec::with_capacity(total);
-        out.extend_from_slice(b"glTF");
-        out.extend_from_slice(&2u32.to_le_bytes());
-        out.extend_from_slice(&(total as u32).to_le_bytes());
-        out.extend_from_slice(&(j.len() as u32).to_le_bytes());
-        out.extend_from_slice(b"JSON");
-        out.extend_from_slice(&j);
-        out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
-        out.extend_from_slice(b"BIN\0");
-        out.extend_from_slice(&bin);
-        out
+        glb_bytes(&self.json, &self.bin)
     }
 
     /// A `.gltf` whose buffer is the file `uri` (to be written next to it).
@@ -314,4 +295,24 @@ impl Files {
         let data = base64::engine::general_purpose::STANDARD.encode(&self.bin);
         self.gltf_with_uri(&format!("data:application/octet-stream;base64,{data}"))
     }
+}
+
+/// A binary glTF of `json` and `bin`, each chunk padded to 4 bytes.
+pub fn glb_bytes(json: &Value, bin: &[u8]) -> Vec<u8> {
+    let mut j = serde_json::to_vec(json).unwrap();
+    j.resize(j.len().next_multiple_of(4), b' ');
+    let mut bin = bin.to_vec();
+    bin.resize(bin.len().next_multiple_of(4), 0);
+    let total = 12 + 8 + j.len() + 8 + bin.len();
+    let mut out = Vec::with_capacity(total);
+    out.extend_from_slice(b"glTF");
+    out.extend_from_slice(&2u32.to_le_bytes());
+    out.extend_from_slice(&(total as u32).to_le_bytes());
+    out.extend_from_slice(&(j.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"JSON");
+    out.extend_from_slice(&j);
+    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"BIN\0");
+    out.extend_from_slice(&bin);
+    out
 }
