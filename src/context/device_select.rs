@@ -7,10 +7,10 @@
 use crate::context::options::{DeviceSelector, PciAddress};
 use crate::error::{Error, Result, INSTALL_HINT};
 use ash::vk;
-use serde::Serialize;
 
 /// One memory heap of a device.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct HeapInfo {
     /// Size in bytes.
     pub size: u64,
@@ -19,7 +19,8 @@ pub struct HeapInfo {
 }
 
 /// What vkxform knows about one physical device.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct DeviceInfo {
     /// Position in `vkEnumeratePhysicalDevices` order (what [`DeviceSelector::Index`] means).
     pub index: usize,
@@ -214,7 +215,8 @@ pub fn access_rule(info: &DeviceInfo) -> crate::context::options::AccessPath {
 
 /// The outcome of a device choice: the index chosen and, for every device, why it was or was
 /// not chosen.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct Choice {
     /// Index (into the device list) of the chosen device.
     pub chosen: usize,

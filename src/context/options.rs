@@ -36,7 +36,8 @@ impl std::fmt::Display for DeviceSelector {
 }
 
 /// A PCI address: domain, bus, device and function (`0000:3b:00.0`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct PciAddress {
     /// PCI domain (segment).
     pub domain: u32,
