@@ -50,6 +50,7 @@ mod input;
 pub mod las;
 mod npy;
 mod output;
+mod output_file;
 mod ply;
 mod raw;
 mod reader;
@@ -62,7 +63,8 @@ pub use chunk::{Arithmetic, Chunk, ChunkKind, Coords};
 pub use error::{FormatError, Location, TranscodeError};
 pub use las::{LasInfo, VlrInfo};
 pub use npy::NpyInfo;
-pub use output::{output_folder, remove_stale_temps, WriteOptions, Writer};
+pub use output::Writer;
+pub use output_file::{output_folder, remove_stale_temps, resolve_output, OutputFile, WriteOptions};
 pub use ply::{ElementInfo, PlyEncoding, PlyInfo, PropertyInfo, PropertyKind, ScalarType};
 pub use reader::{check_distinct, transcode, ReadOptions, Reader, DEFAULT_CHUNK_POINTS};
 
