@@ -443,63 +443,11 @@ fn order_matters() {
     check_points(&f32s(&c), &pts, &(t2 * q2 * s1 * t1 * q1));
 }
 
-fn list(m: &[f32]) -> String {
-    m.iter().map(f32::to_string).collect::<Vec<_>>().join(",")
-}
-
-#[test]
-fn matrix_with_and_without_row_major() {
-    let d = tempfile::tempdir().expect("tempdir");
-    let pts = points(64);
-    let input = xyz32(&pts);
-    let m = Mat4::from_scale_rotation_translation(
-        Vec3::new(2.0, 0.5, 1.5),
-        glam::Quat::from_rotation_y(0.7),
-        Vec3::new(4.0, -3.0, 9.0),
-    ) * Mat4::from_translation(Vec3::new(0.25, 0.0, -1.0));
-    // glam's column-major array (also: a row-vector matrix typed row by row).
-    let cols = list(&m.to_cols_array());
-    let a = apply_ok(d.path(), "in.xyz32", &input, "a.xyz32", &["--matrix", &cols]);
-    check_points(&f32s(&a), &pts, &m);
-    // The column-vector matrix typed row by row, with --row-major.
-    let rows = list(&m.transpose().to_cols_array());
-    let b = apply_ok(
-        d.path(),
-        "in.xyz32",
-        &input,
-        "b.xyz32",
-        &["--row-major", "--matrix", &rows],
-    );
-    check_points(&f32s(&b), &pts, &m);
-    assert_eq!(a, b);
-    // --row-major applies wherever it is given, and composes with other options in order.
-    let args = ["--matrix", &rows, "--translate", "1,1,1", "--row-major"];
-    let c = apply_ok(d.path(), "in.xyz32", &input, "c.xyz32", &args);
-    check_points(&f32s(&c), &pts, &(Mat4::from_translation(Vec3::ONE) * m));
-    // The rows without the flag are a projective matrix: refused.
-    let e = apply_fails(
-        "in.xyz32",
-        &input,
-        &["--matrix", &rows],
-        1,
-        &["--matrix", "not affine"],
-    );
-    assert!(e.contains("numbers 4, 8, 12, 16"), "{e}");
-    let e = apply_fails(
-        "in.xyz32",
-        &input,
-        &["--row-major", "--matrix", &cols],
-        1,
-        &["not affine"],
-    );
-    assert!(e.contains("numbers 13, 14, 15, 16"), "{e}");
-}
-
 #[test]
 fn bad_transforms_are_refused() {
     let input = xyz32(&points(5));
     let ident15 = "1,0,0,0,0,1,0,0,0,0,1,0,0,0,0";
-    let proj = "1,0,0,0,0,1,0,0,0,0,1,0.5,0,0,0,1";
+    let proj = "1,0,0,0,0,1,0,0,0,0,1,0,0,0,0.5,2";
     let cases: &[(&[&str], &[&str])] = &[
         (&["--matrix", proj], &["--matrix", "not affine", "0.5"]),
         (&["--matrix", ident15], &["--matrix", "16", "found 15"]),
@@ -667,8 +615,11 @@ fn help_documents_order_and_matrix_layout() {
     assert_eq!(out.status.code(), Some(0));
     for p in [
         "order given",
-        "--row-major",
-        "column-major",
+        "--row-vectors",
+        "p' = M p",
+        "PDAL",
+        "--matrix-file",
+        "--print-matrix",
         "B * A",
         "renormalised",
     ] {
