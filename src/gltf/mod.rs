@@ -40,6 +40,7 @@
 mod accessor;
 mod buffers;
 mod error;
+mod faces;
 mod model;
 
 pub use error::LoadError;
@@ -85,6 +86,7 @@ pub struct Model {
     rest: Vec<Trs>,
     skin: Skin,
     mesh: SkinnedMesh,
+    triangles: Vec<[u32; 3]>,
     clips: Vec<Clip>,
     ignored: Vec<String>,
     summary: Summary,
@@ -147,6 +149,13 @@ impl Model {
     /// The merged mesh in its bind pose.
     pub fn mesh(&self) -> &SkinnedMesh {
         &self.mesh
+    }
+
+    /// The merged mesh's triangles (indices into [`Model::mesh`]'s vertices, counter-clockwise
+    /// as glTF winds them): every triangle primitive's, strips and fans unrolled; points and
+    /// lines have none.
+    pub fn triangles(&self) -> &[[u32; 3]] {
+        &self.triangles
     }
 
     /// Every animation, in file order.

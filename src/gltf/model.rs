@@ -194,6 +194,11 @@ pub(crate) fn build(
         })
         .collect();
     let (skin, mesh, summary) = merge_meshes(&mut cx, &instances, &buffers, &joint_of, &skeleton)?;
+    let meshes = instances.iter().map(|i| i.mesh.clone());
+    let triangles = crate::gltf::faces::merged(meshes, &buffers, |m, p| {
+        format!("{} primitive {}", mesh_name(m), p.index())
+    })
+    .map_err(|(what, reason)| cx.invalid(what, reason))?;
     let mut clips = Vec::new();
     for a in doc.animations() {
         clips.push(clip(&mut cx, &a, &buffers, &joint_of, &rest)?);
@@ -210,6 +215,7 @@ pub(crate) fn build(
         rest,
         skin,
         mesh,
+        triangles,
         clips,
         ignored: cx.ignored,
         summary: Summary {

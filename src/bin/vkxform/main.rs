@@ -2,16 +2,23 @@
 //! animation clips.
 
 mod animate;
+mod animate_out;
 mod apply;
+mod apply_help;
+mod apply_matrix;
+mod apply_ops;
 mod bench;
 mod bench_anim;
 mod bench_layouts;
 mod bench_spherical;
 mod coords;
+mod glb_out;
 mod info;
 mod model_info;
 mod npy_out;
+mod output;
 mod plot;
+mod ply_out;
 mod signals;
 mod sweep;
 
@@ -35,7 +42,8 @@ enum Command {
     Bench(bench::BenchArgs),
     /// Transform every point of a PLY, NPY or xyz32 file on the GPU (transforms in the order given).
     Apply(apply::ApplyArgs),
-    /// Play a glTF clip on the GPU and write every frame's skinned vertices to a .npy array.
+    /// Play a glTF clip on the GPU and write every frame's skinned vertices: a .npy array,
+    /// one .ply per frame, or a .glb.
     Animate(animate::AnimateArgs),
 }
 

@@ -1,23 +1,21 @@
-//! An N-dimensional float32 `.npy` file written in pieces: into a temporary file beside the
-//! output, renamed over it only when every piece has been written, so that a failed or
-//! interrupted run leaves no half-written output.
+//! An N-dimensional float32 `.npy` file written in pieces through an [`OutputFile`], which
+//! replaces the output only when every piece has been written.
 
-use std::fs::File;
-use std::io::{BufWriter, Write};
-use std::path::{Path, PathBuf};
+use crate::CliResult;
+use std::io::Write;
+use std::path::Path;
+use vkxform::io::OutputFile;
 
 /// A `.npy` being written.
 pub struct NpyOut {
-    file: Option<BufWriter<File>>,
-    tmp: PathBuf,
-    path: PathBuf,
+    file: OutputFile,
     /// Floats still to come.
     left: u64,
 }
 
 /// The NPY 1.0 header of a little-endian float32 C-order array of `shape`, padded to 64 bytes.
-fn header(shape: &[usize]) -> Vec<u8> {
-    let dims: Vec<String> = shape.iter().map(usize::to_string).collect();
+pub fn header(shape: &[u64]) -> Vec<u8> {
+    let dims: Vec<String> = shape.iter().map(u64::to_string).collect();
     let shape = if dims.len() == 1 {
         format!("({},)", dims[0])
     } else {
@@ -33,61 +31,61 @@ fn header(shape: &[usize]) -> Vec<u8> {
     out
 }
 
+/// The size of the `.npy` of a float32 array of `shape` (`None` past 2^64 bytes).
+pub fn file_bytes(shape: &[u64]) -> Option<u64> {
+    let floats = shape.iter().try_fold(1u64, |a, d| a.checked_mul(*d))?;
+    floats.checked_mul(4)?.checked_add(header(shape).len() as u64)
+}
+
 impl NpyOut {
-    /// Starts `path` for an array of `shape`.
-    pub fn create(path: &Path, shape: &[usize]) -> std::io::Result<NpyOut> {
-        let name = path
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        let tmp = path.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
-        let mut file = BufWriter::with_capacity(1 << 20, File::create(&tmp)?);
-        file.write_all(&header(shape))?;
-        Ok(NpyOut {
-            file: Some(file),
-            tmp,
-            path: path.to_path_buf(),
-            left: shape.iter().map(|d| *d as u64).product(),
-        })
+    /// Starts an array of `shape` in `file`.
+    pub fn new(mut file: OutputFile, shape: &[u64]) -> CliResult<NpyOut> {
+        let left = shape
+            .iter()
+            .try_fold(1u64, |a, d| a.checked_mul(*d))
+            .ok_or("the array would hold more than 2^64 floats")?;
+        file.write_all(&header(shape)).map_err(|e| error(&file, e))?;
+        Ok(NpyOut { file, left })
     }
 
     /// Appends floats (little-endian).
-    pub fn write(&mut self, values: &[f32]) -> std::io::Result<()> {
-        self.left = self.left.checked_sub(values.len() as u64).ok_or_else(|| {
-            std::io::Error::new(
-                std::io::ErrorKind::InvalidInput,
-                "more values than the array holds",
-            )
-        })?;
-        let file = self.file.as_mut().expect("open until finished");
-        if cfg!(target_endian = "little") {
-            file.write_all(bytemuck::cast_slice(values))
+    pub fn write(&mut self, values: &[f32]) -> CliResult {
+        self.left = self
+            .left
+            .checked_sub(values.len() as u64)
+            .ok_or("internal error: more values than the array holds")?;
+        let res = if cfg!(target_endian = "little") {
+            self.file.write_all(bytemuck::cast_slice(values))
         } else {
-            values.iter().try_for_each(|v| file.write_all(&v.to_le_bytes()))
-        }
+            values
+                .iter()
+                .try_for_each(|v| self.file.write_all(&v.to_le_bytes()))
+        };
+        res.map_err(|e| error(&self.file, e))
     }
 
-    /// Flushes, syncs and renames the file over the output.
-    pub fn finish(mut self) -> std::io::Result<()> {
+    /// Closes the file (flushed and synced), to be committed later.
+    pub fn close(mut self) -> CliResult<OutputFile> {
         if self.left != 0 {
-            return Err(std::io::Error::new(
-                std::io::ErrorKind::InvalidInput,
-                "fewer values than the array holds",
-            ));
+            return Err("internal error: fewer values than the array holds".into());
         }
-        let file = self.file.take().expect("open until finished");
-        file.into_inner().map_err(|e| e.into_error())?.sync_all()?;
-        std::fs::rename(&self.tmp, &self.path)
+        self.file.close()?;
+        Ok(self.file)
     }
 }
 
-impl Drop for NpyOut {
-    fn drop(&mut self) {
-        // Not finished: remove the temporary file.
-        if self.file.take().is_some() {
-            let _ = std::fs::remove_file(&self.tmp);
-        }
-    }
+fn error(file: &OutputFile, e: std::io::Error) -> Box<dyn std::error::Error + Send + Sync> {
+    format!(
+        "{}: writing the temporary file {}: {e}",
+        file.path().display(),
+        file.temp_path().display()
+    )
+    .into()
+}
+
+/// Whether `path` names a `.npy` (case-insensitive).
+pub fn is_npy(path: &Path) -> bool {
+    path.extension().is_some_and(|e| e.eq_ignore_ascii_case("npy"))
 }
 
 #[cfg(test)]
@@ -98,5 +96,7 @@ mod tests {
         assert_eq!(h.len() % 64, 0);
         assert!(String::from_utf8_lossy(&h).contains("'shape': (3, 1000, 3)"));
         assert_eq!(h[h.len() - 1], b'\n');
+        assert_eq!(super::file_bytes(&[3, 1000, 3]), Some(h.len() as u64 + 36_000));
+        assert_eq!(super::file_bytes(&[1 << 62, 4]), None);
     }
 }
