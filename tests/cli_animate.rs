@@ -1,6 +1,7 @@
 //! `vkxform animate` and `vkxform info MODEL`: the real binary on a model written by the test.
 mod characters;
 mod common;
+mod files;
 
 use characters::gltf::{write, Write};
 use characters::*;
@@ -199,4 +200,190 @@ fn animate_and_info_report_bad_input() {
     assert_eq!(v["skin_joints"], ch.skin_joints.len());
     let o = vkxform(&["info".as_ref(), dir.path().join("missing.glb").as_os_str()]);
     assert_eq!(o.status.code(), Some(1));
+}
+
+/// A model of `SHAPE` in a new folder; the folder and the model's path.
+fn model() -> (tempfile::TempDir, std::path::PathBuf) {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("walker.glb");
+    std::fs::write(&path, write(&character(1, SHAPE), Write::default()).glb()).unwrap();
+    (dir, path)
+}
+
+/// Runs `animate MODEL ARGS`; checks that it failed with `code`, naming `parts`, and that the
+/// folder holds only what it held before.
+#[track_caller]
+fn refused(dir: &std::path::Path, model: &std::path::Path, args: &[&str], code: i32, parts: &[&str]) {
+    let before = files::listing(dir);
+    let mut all: Vec<&std::ffi::OsStr> = vec!["animate".as_ref(), model.as_os_str()];
+    all.extend(args.iter().map(|a| std::ffi::OsStr::new(a)));
+    let o = vkxform(&all);
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(code), "{args:?}: {err}");
+    for p in parts {
+        assert!(err.contains(p), "{args:?}: {p:?} missing in: {err}");
+    }
+    assert_eq!(files::listing(dir), before, "{args:?}: files left");
+}
+
+#[test]
+fn sizes_are_checked_before_anything_is_written() {
+    let (dir, path) = model();
+    let out = dir.path().join("f.npy");
+    let out = out.to_str().unwrap();
+    // 2^62 instances: the product of the sizes overflows (it used to divide by zero).
+    refused(
+        dir.path(),
+        &path,
+        &["--out", out, "--instances", "4611686018427387904"],
+        1,
+        &["instances"],
+    );
+    // An allocation that used to abort, leaving the temporary file.
+    refused(
+        dir.path(),
+        &path,
+        &["--out", out, "--instances", "1537228672809129302"],
+        1,
+        &["samples"],
+    );
+    // A frame count that used to wrap to 0 frames with rc 0.
+    refused(
+        dir.path(),
+        &path,
+        &["--out", out, "--fps", "1e300"],
+        1,
+        &["frames", "--fps"],
+    );
+    // A clip spanning 1e9 s: more than the free space.
+    refused(
+        dir.path(),
+        &path,
+        &["--out", out, "--fps", "1", "--end", "1e9"],
+        1,
+        &["free", "bytes"],
+    );
+    // --max-bytes: refused up front, with the size it would have had.
+    refused(
+        dir.path(),
+        &path,
+        &["--out", out, "--max-bytes", "10k"],
+        1,
+        &["more than --max-bytes 10000"],
+    );
+    refused(
+        dir.path(),
+        &path,
+        &["--out", out, "--max-bytes", "lots"],
+        2,
+        &["--max-bytes", "500M"],
+    );
+    let o = vkxform(&[
+        "animate".as_ref(),
+        path.as_os_str(),
+        "--out".as_ref(),
+        out.as_ref(),
+        "--max-bytes".as_ref(),
+        "1MiB".as_ref(),
+        "--quiet".as_ref(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+}
+
+#[test]
+fn two_outputs_on_one_file_and_an_output_on_the_model_are_refused() {
+    let (dir, path) = model();
+    let x = dir.path().join("x.npy");
+    std::fs::write(&x, b"keep").unwrap();
+    let xs = x.to_str().unwrap();
+    refused(
+        dir.path(),
+        &path,
+        &["--out", xs, "--normals", xs],
+        1,
+        &["same file", "--normals"],
+    );
+    // Another spelling of the same path, and a link to it.
+    let other = format!("{}/./x.npy", dir.path().display());
+    refused(
+        dir.path(),
+        &path,
+        &["--out", xs, "--normals", &other],
+        1,
+        &["same file"],
+    );
+    let link = dir.path().join("l.npy");
+    std::os::unix::fs::symlink("x.npy", &link).unwrap();
+    refused(
+        dir.path(),
+        &path,
+        &["--out", link.to_str().unwrap(), "--normals", xs],
+        1,
+        &["same file"],
+    );
+    // Two outputs that do not exist yet.
+    let new = dir.path().join("new.npy");
+    refused(
+        dir.path(),
+        &path,
+        &["--out", new.to_str().unwrap(), "--normals", new.to_str().unwrap()],
+        1,
+        &["same file"],
+    );
+    assert_eq!(std::fs::read(&x).unwrap(), b"keep");
+    // OUT is the model.
+    let before = std::fs::read(&path).unwrap();
+    refused(
+        dir.path(),
+        &path,
+        &["--out", path.to_str().unwrap()],
+        1,
+        &["same file", "MODEL"],
+    );
+    assert_eq!(std::fs::read(&path).unwrap(), before);
+}
+
+#[test]
+fn out_extensions_are_checked() {
+    let (dir, path) = model();
+    let obj = dir.path().join("f.obj");
+    refused(
+        dir.path(),
+        &path,
+        &["--out", obj.to_str().unwrap()],
+        1,
+        &["`.obj`", ".npy", ".ply", ".glb"],
+    );
+    refused(
+        dir.path(),
+        &path,
+        &["--out", dir.path().join("f").to_str().unwrap()],
+        1,
+        &["(none)"],
+    );
+    // Several frames into one .ply name: the pattern is suggested.
+    let ply = dir.path().join("f.ply");
+    refused(
+        dir.path(),
+        &path,
+        &["--out", ply.to_str().unwrap()],
+        1,
+        &["f_%04d.ply"],
+    );
+    // --normals alone needs an OUT that holds normals; --normals FILE must be a .npy.
+    let npy = dir.path().join("f.npy");
+    refused(
+        dir.path(),
+        &path,
+        &["--out", npy.to_str().unwrap(), "--normals"],
+        2,
+        &["--normals FILE.npy"],
+    );
+    refused(
+        dir.path(),
+        &path,
+        &["--out", npy.to_str().unwrap(), "--normals", ply.to_str().unwrap()],
+        2,
+        &[".npy"],
+    );
 }
