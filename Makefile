@@ -33,6 +33,7 @@ test-python: setup
 check:
 	$(CARGO) fmt --all -- --check
 	$(CARGO) clippy --release --workspace --all-targets -- -D warnings
+	$(CARGO) clippy --release --lib --no-default-features -- -D warnings
 
 clean:
 	$(CARGO) clean

@@ -80,10 +80,11 @@ def rigid(centre):
 def run_vkxform(src, dst, m):
     """Seconds from start to exit, and the streaming part the summary line reports (after
     the device's start-up)."""
-    cols = ",".join(repr(float(v)) for v in m.T.reshape(-1))
+    # --matrix takes the rows of M (p' = M p), as numpy holds it.
+    rows = ",".join(repr(float(v)) for v in m.reshape(-1))
     t = time.perf_counter()
     r = subprocess.run(
-        [str(BIN), "apply", "-q", str(src), str(dst), "--matrix", cols], check=True, capture_output=True, text=True
+        [str(BIN), "apply", "-q", str(src), str(dst), "--matrix", rows], check=True, capture_output=True, text=True
     )
     total = time.perf_counter() - t
     streaming = float(re.search(r" in ([0-9.]+) s", r.stdout).group(1))

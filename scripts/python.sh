@@ -61,6 +61,14 @@ if ! "$env_dir/bin/python" -c "import laspy, lazrs" >/dev/null 2>&1; then
   "$env_dir/bin/python" -m pip install -q "${las_requirements[@]}"
 fi
 
+# plyfile and pygltflib: the independent readers of python/tests/test_animate_outputs.py (the
+# PLY frames and the .glb of `vkxform animate`), installed on top like laspy.
+animate_requirements=("plyfile>=1.0" "pygltflib>=1.16")
+if ! "$env_dir/bin/python" -c "import plyfile, pygltflib" >/dev/null 2>&1; then
+  echo "python: installing ${animate_requirements[*]}"
+  "$env_dir/bin/python" -m pip install -q "${animate_requirements[@]}"
+fi
+
 # The wheel, built as a newcomer's `pip install ./python` builds it (release, abi3).
 rm -f target/wheels/vkxform-*.whl
 VIRTUAL_ENV="$env_dir" "$env_dir/bin/maturin" build --release --quiet \

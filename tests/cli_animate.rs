@@ -216,7 +216,7 @@ fn model() -> (tempfile::TempDir, std::path::PathBuf) {
 fn refused(dir: &std::path::Path, model: &std::path::Path, args: &[&str], code: i32, parts: &[&str]) {
     let before = files::listing(dir);
     let mut all: Vec<&std::ffi::OsStr> = vec!["animate".as_ref(), model.as_os_str()];
-    all.extend(args.iter().map(|a| std::ffi::OsStr::new(a)));
+    all.extend(args.iter().map(std::ffi::OsStr::new));
     let o = vkxform(&all);
     let err = text(&o.stderr);
     assert_eq!(o.status.code(), Some(code), "{args:?}: {err}");

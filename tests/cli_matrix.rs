@@ -174,15 +174,17 @@ fn npy4x4(m: &[[f64; 4]; 4], descr: &str, fortran: bool) -> Vec<u8> {
         "{{'descr': '{descr}', 'fortran_order': {}, 'shape': (4, 4), }}",
         if fortran { "True" } else { "False" }
     ));
-    for a in 0..4 {
-        for c in 0..4 {
-            let v = if fortran { m[c][a] } else { m[a][c] };
-            match descr {
-                "<f8" => b.extend_from_slice(&v.to_le_bytes()),
-                "<f4" => b.extend_from_slice(&(v as f32).to_le_bytes()),
-                ">f8" => b.extend_from_slice(&v.to_be_bytes()),
-                _ => unreachable!(),
-            }
+    // Memory order: C runs along a row, Fortran down a column.
+    let order: Vec<(usize, usize)> = (0..16)
+        .map(|k| if fortran { (k % 4, k / 4) } else { (k / 4, k % 4) })
+        .collect();
+    for (i, j) in order {
+        let v = m[i][j];
+        match descr {
+            "<f8" => b.extend_from_slice(&v.to_le_bytes()),
+            "<f4" => b.extend_from_slice(&(v as f32).to_le_bytes()),
+            ">f8" => b.extend_from_slice(&v.to_be_bytes()),
+            _ => unreachable!(),
         }
     }
     b

@@ -132,11 +132,13 @@ fn check_args(args: &AnimateArgs) -> CliResult<(Kind, Option<u64>)> {
     };
     let kind = Kind::of(&args.out)?;
     match &args.normals {
-        Some(Some(p)) if !crate::npy_out::is_npy(p) => return Err(UsageError(format!(
+        Some(Some(p)) if !crate::npy_out::is_npy(p) => {
+            return Err(UsageError(format!(
             "--normals {}: expected a .npy file (or --normals alone, to put them into a .ply or .glb OUT)",
             p.display()
         ))
-        .into()),
+            .into())
+        }
         Some(None) if kind == Kind::Npy => {
             return Err(UsageError(
                 "--normals without FILE puts them into OUT, but a .npy OUT holds the positions \

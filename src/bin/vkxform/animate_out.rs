@@ -223,7 +223,10 @@ impl Plan<'_> {
                     self.normals_in_out,
                     self.force,
                 );
-                seq.check()?;
+                // The frames share a folder: what killed runs left there is removed once.
+                if let Some(first) = self.ply_paths.first() {
+                    crate::output::remove_stale_temps(first);
+                }
                 Frames::Ply(seq)
             }
             Kind::Glb => {

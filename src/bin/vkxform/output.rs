@@ -58,39 +58,40 @@ fn file_id(path: &Path) -> Option<(u64, u64)> {
 /// is one of the inputs (also through a link or a hard link), before anything is written:
 /// one would silently replace the other.
 pub fn check_distinct(outputs: &[Named<'_>], inputs: &[Named<'_>]) -> CliResult {
-    let outs: Vec<(PathBuf, Option<(u64, u64)>)> = outputs
-        .iter()
-        .map(|o| (resolved(o.path), file_id(o.path)))
-        .collect();
-    for (i, a) in outputs.iter().enumerate() {
-        for (j, b) in outputs.iter().enumerate().skip(i + 1) {
-            let same = outs[i].0 == outs[j].0 || (outs[i].1.is_some() && outs[i].1 == outs[j].1);
-            if same {
-                return Err(format!(
-                    "{} {} and {} {} name the same file ({}): each output needs a path of its own",
-                    a.flag,
-                    a.path.display(),
-                    b.flag,
-                    b.path.display(),
-                    outs[i].0.display()
-                )
-                .into());
-            }
+    use std::collections::HashMap;
+    let mut by_path: HashMap<PathBuf, usize> = HashMap::new();
+    let mut by_id: HashMap<(u64, u64), usize> = HashMap::new();
+    for (i, o) in outputs.iter().enumerate() {
+        let path = resolved(o.path);
+        let earlier = by_path.insert(path.clone(), i);
+        let earlier = earlier.or_else(|| file_id(o.path).and_then(|id| by_id.insert(id, i)));
+        if let Some(j) = earlier {
+            let a = &outputs[j];
+            return Err(format!(
+                "{} {} and {} {} name the same file ({}): each output needs a path of its own",
+                a.flag,
+                a.path.display(),
+                o.flag,
+                o.path.display(),
+                path.display()
+            )
+            .into());
         }
     }
     for input in inputs {
-        let (path, id) = (resolved(input.path), file_id(input.path));
-        for (o, (opath, oid)) in outputs.iter().zip(&outs) {
-            if *opath == path || (id.is_some() && id == *oid) {
-                return Err(format!(
-                    "{} {} is the same file as {} {}: an output must not replace an input",
-                    o.flag,
-                    o.path.display(),
-                    input.flag,
-                    input.path.display()
-                )
-                .into());
-            }
+        let hit = by_path
+            .get(&resolved(input.path))
+            .or_else(|| file_id(input.path).and_then(|id| by_id.get(&id)));
+        if let Some(&i) = hit {
+            let o = &outputs[i];
+            return Err(format!(
+                "{} {} is the same file as {} {}: an output must not replace an input",
+                o.flag,
+                o.path.display(),
+                input.flag,
+                input.path.display()
+            )
+            .into());
         }
     }
     Ok(())
@@ -147,7 +148,9 @@ pub fn check_space(outputs: &[Planned<'_>], max_bytes: Option<u64>) -> CliResult
             .into());
         }
     }
-    let mut by_fs: Vec<(u64, PathBuf, u64, Option<u64>, Vec<&str>)> = Vec::new();
+    // Per file system: its device, a folder on it, the bytes needed, the bytes free, the flags.
+    type Need<'a> = (u64, PathBuf, u64, Option<u64>, Vec<&'a str>);
+    let mut by_fs: Vec<Need<'_>> = Vec::new();
     for o in outputs {
         let folder = resolved(o.path)
             .parent()

@@ -141,15 +141,6 @@ impl<'a> PlySequence<'a> {
             .checked_add(h)
     }
 
-    /// Checks every file that will be written before any is.
-    pub fn check(&self) -> CliResult {
-        let options = WriteOptions { force: self.force };
-        for p in &self.paths {
-            OutputFile::check(p, options)?;
-        }
-        Ok(())
-    }
-
     fn flush(&mut self) -> CliResult {
         if let Some((file, _)) = self.current.as_mut() {
             file.write_all(&self.buf).map_err(|e| {
@@ -195,7 +186,6 @@ impl<'a> PlySequence<'a> {
             .paths
             .get(k)
             .ok_or("internal error: more frames than files")?;
-        crate::output::remove_stale_temps(path);
         let file = OutputFile::create(path, WriteOptions { force: self.force })?;
         self.current = Some((file, 0));
         let v = self.instances * self.vertices;
