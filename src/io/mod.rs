@@ -24,6 +24,11 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 //!
+//! A file [`Writer`] writes through an [`OutputFile`]: a temporary file beside OUT, renamed
+//! over it only on success, with the rules for what may be replaced (links written through;
+//! directories, FIFOs and devices refused; read-only files only with
+//! [`WriteOptions::force`]). `OutputFile` takes any bytes, for writers of other formats.
+//!
 //! Coordinates come in the precision they are stored in ([`Arithmetic::AsStored`]: PLY
 //! `double` and NPY `f8` give [`Coords::F64`]) or always in f32 ([`Arithmetic::F32`]).
 //! Every problem with a file is a [`FormatError`] naming the file, the byte offset or line,
