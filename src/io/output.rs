@@ -137,6 +137,24 @@ impl Writer {
         res.map_err(|e| self.write_error(e))
     }
 
+    /// Drops everything written so far, to write the output again from its first byte; not
+    /// for a stream.
+    pub(crate) fn rewind(&mut self) -> Result<(), FormatError> {
+        let res = match &mut self.target {
+            Target::File(f) => f.rewind(),
+            Target::Stdout(_) => Err(io::Error::new(
+                io::ErrorKind::Unsupported,
+                "a stream cannot be written again",
+            )),
+            Target::Memory(v) => {
+                v.clear();
+                Ok(())
+            }
+        };
+        self.pos = 0;
+        res.map_err(|e| self.write_error(e))
+    }
+
     /// Finishes the output: a file is flushed, synced, renamed over OUT and its folder
     /// synced ([`OutputFile::commit`]), so that a finished run survives a power cut.
     pub(crate) fn commit(&mut self) -> Result<(), FormatError> {

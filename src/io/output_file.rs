@@ -36,6 +36,8 @@ pub struct OutputFile {
     /// Device and inode of the file replaced, when it exists.
     id: Option<(u64, u64)>,
     committed: bool,
+    /// Writing back what was written so far, on its own thread (see [`Writeback`]).
+    writeback: Writeback,
 }
 
 impl OutputFile {
@@ -54,6 +56,7 @@ impl OutputFile {
             id: existing.as_ref().and_then(file_id),
             target,
             committed: false,
+            writeback: Writeback::default(),
         };
         if let (Some(m), Some(w)) = (&existing, &out.writer) {
             keep_mode_and_owner(w.get_ref(), m)
@@ -113,10 +116,27 @@ impl OutputFile {
         write_all_at(w.get_ref(), b, offset)
     }
 
+    /// Drops everything written so far, to write the file again from its first byte.
+    pub fn rewind(&mut self) -> io::Result<()> {
+        self.writeback.wait();
+        let w = self
+            .writer
+            .take()
+            .ok_or_else(|| io::Error::other("the output is already closed"))?;
+        // Buffered bytes are dropped, not written.
+        let (mut file, _) = w.into_parts();
+        let r = file
+            .set_len(0)
+            .and_then(|_| file.seek(SeekFrom::Start(0)).map(|_| ()));
+        self.writer = Some(BufWriter::with_capacity(1 << 20, file));
+        r
+    }
+
     /// Flushes, syncs and closes the temporary file, which stays until [`OutputFile::commit`]
     /// renames it (or drop removes it), so that many outputs can be finished before any
     /// replaces its path without holding a descriptor each.
     pub fn close(&mut self) -> Result<(), FormatError> {
+        self.writeback.wait();
         let Some(w) = self.writer.take() else {
             return Ok(());
         };
@@ -141,11 +161,22 @@ impl OutputFile {
 
 impl Write for OutputFile {
     fn write(&mut self, b: &[u8]) -> io::Result<usize> {
-        self.open()?.write(b)
+        let w = self
+            .writer
+            .as_mut()
+            .ok_or_else(|| io::Error::other("the output is already closed"))?;
+        let n = w.write(b)?;
+        self.writeback.wrote(w, n)?;
+        Ok(n)
     }
 
     fn write_all(&mut self, b: &[u8]) -> io::Result<()> {
-        self.open()?.write_all(b)
+        let w = self
+            .writer
+            .as_mut()
+            .ok_or_else(|| io::Error::other("the output is already closed"))?;
+        w.write_all(b)?;
+        self.writeback.wrote(w, b.len())
     }
 
     fn flush(&mut self) -> io::Result<()> {
@@ -161,6 +192,7 @@ impl Seek for OutputFile {
 
 impl Drop for OutputFile {
     fn drop(&mut self) {
+        self.writeback.wait();
         if let Some(w) = self.writer.take() {
             // Discard buffered data instead of flushing it into a doomed file.
             let _ = w.into_parts();
@@ -184,6 +216,44 @@ fn checked(path: &Path, options: WriteOptions) -> Result<(PathBuf, Option<fs::Me
         check_replaceable(path, &target, m, options)?;
     }
     Ok((target, existing))
+}
+
+/// Bytes written between two starts of writing back.
+const WRITEBACK_BYTES: usize = 32 << 20;
+
+/// Writing back a large output while it is being written, so that the sync of the commit
+/// finds little left: every [`WRITEBACK_BYTES`], what was written is synced on a thread of
+/// its own (one at a time) while writing goes on.
+#[derive(Default)]
+struct Writeback {
+    since: usize,
+    running: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Writeback {
+    /// Takes note of `n` bytes written through `w`.
+    fn wrote(&mut self, w: &mut BufWriter<File>, n: usize) -> io::Result<()> {
+        self.since += n;
+        if self.since < WRITEBACK_BYTES || self.running.as_ref().is_some_and(|r| !r.is_finished()) {
+            return Ok(());
+        }
+        self.wait();
+        w.flush()?;
+        // Only a head start: a failure here shows in the commit's own sync.
+        if let Ok(f) = w.get_ref().try_clone() {
+            self.running = Some(std::thread::spawn(move || {
+                let _ = f.sync_data();
+            }));
+        }
+        self.since = 0;
+        Ok(())
+    }
+
+    fn wait(&mut self) {
+        if let Some(r) = self.running.take() {
+            let _ = r.join();
+        }
+    }
 }
 
 /// The file a write to `path` replaces: symbolic links followed (the last one's target

@@ -11,6 +11,7 @@ use crate::apply_help::AFTER_HELP;
 use crate::apply_matrix::Convention;
 use crate::apply_ops::{compose, ordered_ops};
 use crate::coords::{parse_origin, ChunkTransform, Conversion};
+use crate::device_start::DeviceStart;
 use crate::signals::Stop;
 use crate::CliResult;
 use clap::{ArgMatches, Args};
@@ -22,7 +23,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 use vkxform::io::{self, Arithmetic, Chunk, ChunkKind, Coords, Format, PlyEncoding, Precision};
 use vkxform::io::{ReadOptions, Reader, TranscodeError, WriteOptions, Writer};
-use vkxform::{Gpu, Handedness};
+use vkxform::Handedness;
 
 /// Arguments of `vkxform apply`.
 #[derive(Args)]
@@ -318,6 +319,8 @@ pub fn run(args: &ApplyArgs, matches: &ArgMatches) -> CliResult {
     let in_format = format_of(input, args.format.as_deref(), output)?;
     let out_format = format_of(output, args.format.as_deref(), input)?;
     let stop = Stop::install()?;
+    // The device starts on its own thread while the header is read and the output planned.
+    let device = crate::gpu_options(args.device.as_deref()).map(DeviceStart::spawn);
     let read = ReadOptions {
         chunk_points: usize::try_from(args.chunk).unwrap_or(usize::MAX),
         // Doubles stay doubles: they go through the f64 path.
@@ -361,7 +364,7 @@ pub fn run(args: &ApplyArgs, matches: &ArgMatches) -> CliResult {
     let mut writer = open_writer(output, args.force, out_format)?;
     io::check_distinct(&reader, &writer)?;
 
-    let gpu = Gpu::with_options(crate::gpu_options(args.device.as_deref())?)?;
+    let gpu = device?.wait()?;
     let mut chunks = ChunkTransform::new(&gpu, m, from, to, origin)?;
 
     let bar = progress_bar(header.points, args.quiet);

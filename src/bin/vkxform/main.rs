@@ -12,6 +12,7 @@ mod bench_anim;
 mod bench_layouts;
 mod bench_spherical;
 mod coords;
+mod device_start;
 mod glb_out;
 mod info;
 mod model_info;
