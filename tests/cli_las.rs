@@ -202,9 +202,9 @@ fn check_exact(input: &[u8], out: &[u8], m: glam::DMat4, what: &str) -> usize {
     3 * xyz_in.len()
 }
 
-/// The `--matrix` argument of `m` (column-major).
+/// The `--matrix` argument of `m`: its rows (p' = M p).
 fn matrix_arg(m: glam::DMat4) -> String {
-    m.to_cols_array().map(|v| format!("{v:?}")).join(",")
+    m.transpose().to_cols_array().map(|v| format!("{v:?}")).join(",")
 }
 
 #[test]

@@ -233,10 +233,11 @@ def test_zeroed_box_is_transformed_exactly(tmp_path):
     m = rigid_matrix()
     # About the file's offset, so that the old offset still fits.
     m[:3, 3] = o + np.array([12.5, -7.25, 1.0]) - m[:3, :3] @ o
-    cols = ",".join(repr(float(v)) for v in m.T.reshape(-1))
+    # --matrix takes the rows of M (p' = M p), as numpy holds it.
+    rows = ",".join(repr(float(v)) for v in m.reshape(-1))
     for ext in (".las", ".laz"):
         dst = tmp_path / ("out" + ext)
-        run_apply(src, dst, ["--matrix", cols])
+        run_apply(src, dst, ["--matrix", rows])
         b = laspy.read(dst)
         p = np.stack([np.asarray(a.x), np.asarray(a.y), np.asarray(a.z)], axis=1)
         want = p @ m[:3, :3].T + m[:3, 3]
