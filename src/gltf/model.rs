@@ -201,6 +201,11 @@ pub(crate) fn build(
     };
     let reach = bounds::rest(&rest);
     fits(&reach, "in the rest pose")?;
+    let meshes = instances.iter().map(|i| i.mesh.clone());
+    let triangles = crate::gltf::faces::merged(meshes, &data, |m, p| {
+        format!("{} primitive {}", mesh_name(m), p.index())
+    })
+    .map_err(|(what, reason)| cx.invalid(what, reason))?;
     let mut clips = Vec::new();
     for a in doc.animations() {
         let (channels, sources) = channels(&mut cx, &a, &data, &joint_of)?;
@@ -222,6 +227,7 @@ pub(crate) fn build(
         rest,
         skin,
         mesh,
+        triangles,
         clips,
         ignored: cx.ignored,
         summary: Summary {

@@ -24,6 +24,11 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 //!
+//! A file [`Writer`] writes through an [`OutputFile`]: a temporary file beside OUT, renamed
+//! over it only on success, with the rules for what may be replaced (links written through;
+//! directories, FIFOs and devices refused; read-only files only with
+//! [`WriteOptions::force`]). `OutputFile` takes any bytes, for writers of other formats.
+//!
 //! Coordinates come in the precision they are stored in ([`Arithmetic::AsStored`]: PLY
 //! `double` and NPY `f8` give [`Coords::F64`]) or always in f32 ([`Arithmetic::F32`]).
 //! Every problem with a file is a [`FormatError`] naming the file, the byte offset or line,
@@ -50,6 +55,7 @@ mod input;
 pub mod las;
 mod npy;
 mod output;
+mod output_file;
 mod ply;
 mod raw;
 mod reader;
@@ -62,7 +68,8 @@ pub use chunk::{Arithmetic, Chunk, ChunkKind, Coords};
 pub use error::{FormatError, Location, TranscodeError};
 pub use las::{LasInfo, VlrInfo};
 pub use npy::NpyInfo;
-pub use output::{output_folder, remove_stale_temps, WriteOptions, Writer};
+pub use output::Writer;
+pub use output_file::{output_folder, remove_stale_temps, resolve_output, OutputFile, WriteOptions};
 pub use ply::{ElementInfo, PlyEncoding, PlyInfo, PropertyInfo, PropertyKind, ScalarType};
 pub use reader::{check_distinct, transcode, ReadOptions, Reader, DEFAULT_CHUNK_POINTS};
 
