@@ -13,6 +13,7 @@ struct Classes {
     memory: Py<PyType>,
     unsupported: Py<PyType>,
     device_lost: Py<PyType>,
+    file: Py<PyType>,
 }
 
 static CLASSES: PyOnceLock<Classes> = PyOnceLock::new();
@@ -30,6 +31,7 @@ fn classes(py: Python<'_>) -> PyResult<&Classes> {
             memory: get("OutOfMemoryError")?,
             unsupported: get("UnsupportedError")?,
             device_lost: get("DeviceLostError")?,
+            file: get("FileFormatError")?,
         })
     })
 }
@@ -59,6 +61,59 @@ pub fn invalid(py: Python<'_>, argument: &str, index: Option<usize>, reason: imp
     match classes(py) {
         Ok(c) => raise(py, &c.invalid, (message, argument, index, reason)),
         Err(e) => e,
+    }
+}
+
+/// A plain `VkxformError` with `message`.
+pub fn base(py: Python<'_>, message: impl Into<String>) -> PyErr {
+    match classes(py) {
+        Ok(c) => raise(py, &c.base, (message.into(),)),
+        Err(e) => e,
+    }
+}
+
+/// Runs `f`, turning a Rust panic into a `VkxformError` (a `PanicException` is not an
+/// `Exception`, so `except Exception` would not catch it). Every entry point runs in one.
+pub fn guard<T>(py: Python<'_>, f: impl FnOnce() -> PyResult<T>) -> PyResult<T> {
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)) {
+        Ok(r) => r,
+        Err(payload) => {
+            let what = payload
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown panic".to_string());
+            Err(base(
+                py,
+                format!("internal error in vkxform ({what}); the call did not complete. Please report it"),
+            ))
+        }
+    }
+}
+
+/// A problem with a file: `kind` "io" (an `OSError`: `FileNotFoundError` and
+/// `PermissionError` where the cause says so), "unsupported" (`UnsupportedError`) or "format"
+/// (`FileFormatError`, naming the file).
+pub fn file_error(
+    py: Python<'_>,
+    kind: &str,
+    message: String,
+    path: &std::path::Path,
+    io: Option<std::io::ErrorKind>,
+) -> PyErr {
+    use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyPermissionError};
+    let c = match classes(py) {
+        Ok(c) => c,
+        Err(e) => return e,
+    };
+    match kind {
+        "io" => match io {
+            Some(std::io::ErrorKind::NotFound) => PyFileNotFoundError::new_err(message),
+            Some(std::io::ErrorKind::PermissionDenied) => PyPermissionError::new_err(message),
+            _ => PyOSError::new_err(message),
+        },
+        "unsupported" => raise(py, &c.unsupported, (message.clone(), message)),
+        _ => raise(py, &c.file, (message, path.to_path_buf())),
     }
 }
 

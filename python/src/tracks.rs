@@ -1,72 +1,44 @@
 //! Keyframe tracks: `RotationTracks`, `Vec3Tracks`, `TransformTracks`.
+//!
+//! Each keeps the keys it was built from, so that it pickles (for Ray and Dask workers) into
+//! exactly the tracks it is: building validates and normalises, and building again from the
+//! normalised keys could move a key by an ulp.
 
-use crate::arrays::{host_arg, Counters, Kind};
-use crate::errors::{invalid, IntoPy};
-use numpy::PyArray1;
+use crate::clip::PyClip;
+use crate::errors::{guard, invalid, IntoPy};
+use crate::input::{host_arg, Counters};
+use crate::kinds::{Item, Kind};
+use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
+use pyo3::types::PyList;
 use std::sync::Arc;
 use vkxform::glam::{Quat, Vec3};
-use vkxform::{Extrapolation, Interpolation, RotationTracks, SampleOptions, TransformTracks, Vec3Tracks};
+use vkxform::{RotationTracks, TransformTracks, Vec3Tracks};
 
-/// Parses the interpolation and extrapolation names.
-pub fn sample_options(py: Python<'_>, interpolation: &str, extrapolation: &str) -> PyResult<SampleOptions> {
-    let interpolation = match interpolation {
-        "slerp" => Interpolation::Slerp,
-        "nlerp" => Interpolation::Nlerp,
-        "step" => Interpolation::Step,
-        other => {
-            return Err(invalid(
-                py,
-                "interpolation",
-                None,
-                format!("expected \"slerp\", \"nlerp\" or \"step\", got {other:?}"),
-            ))
-        }
-    };
-    let extrapolation = match extrapolation {
-        "clamp" => Extrapolation::Clamp,
-        "loop" => Extrapolation::Loop,
-        other => {
-            return Err(invalid(
-                py,
-                "extrapolation",
-                None,
-                format!("expected \"clamp\" or \"loop\", got {other:?}"),
-            ))
-        }
-    };
-    Ok(SampleOptions {
-        interpolation,
-        extrapolation,
-    })
-}
-
-/// The elements of an array-like as a `Vec` of `T` (of `kind`), converted as needed.
-fn read_vec<T: bytemuck::Pod>(
+/// The elements of an array-like as a `Vec` of `T`, converted as needed.
+pub fn read_vec<T: Item>(
     py: Python<'_>,
     obj: &Bound<'_, PyAny>,
     name: &str,
-    kind: Kind,
 ) -> PyResult<(Vec<usize>, Vec<T>)> {
-    let h = host_arg(py, obj, name, kind, false, &Counters::default())?;
-    // SAFETY: `T` is the type of `kind` (the callers pair them); `h` is alive here.
+    let h = host_arg(py, obj, name, T::KIND, false, &Counters::default())?;
+    // SAFETY: `T` is the type of its kind; `h` is alive here.
     let v = unsafe { h.raw().get::<T>() }.to_vec();
     Ok((h.lead.clone(), v))
 }
 
+/// `(times, keys)` pairs of tracks.
+pub type Pairs<K> = Vec<(Vec<f32>, Vec<K>)>;
+
 /// `(times, keys)` pairs from a sequence, converted.
-fn read_pairs<T: bytemuck::Pod>(
-    py: Python<'_>,
-    tracks: &Bound<'_, PyAny>,
-    kind: Kind,
-) -> PyResult<Vec<(Vec<f32>, Vec<T>)>> {
+fn read_pairs<T: Item>(py: Python<'_>, tracks: &Bound<'_, PyAny>) -> PyResult<Pairs<T>> {
     let mut pairs = Vec::new();
     for (i, item) in tracks.try_iter()?.enumerate() {
         let item = item?;
         let (times, keys): (Bound<'_, PyAny>, Bound<'_, PyAny>) = item
             .extract()
             .map_err(|_| invalid(py, &format!("tracks[{i}]"), None, "expected a (times, keys) pair"))?;
-        let (tl, t) = read_vec::<f32>(py, &times, &format!("tracks[{i}].times"), Kind::F32)?;
+        let (tl, t) = read_vec::<f32>(py, &times, &format!("tracks[{i}].times"))?;
         if tl.len() != 1 {
             return Err(invalid(
                 py,
@@ -75,13 +47,13 @@ fn read_pairs<T: bytemuck::Pod>(
                 "expected a 1-D array of key times",
             ));
         }
-        let (kl, k) = read_vec::<T>(py, &keys, &format!("tracks[{i}].keys"), kind)?;
+        let (kl, k) = read_vec::<T>(py, &keys, &format!("tracks[{i}].keys"))?;
         if kl.len() != 1 {
             return Err(invalid(
                 py,
                 &format!("tracks[{i}].keys"),
                 None,
-                format!("expected {} keys", kind.shape_text()),
+                format!("expected {} keys", T::KIND.shape_text()),
             ));
         }
         pairs.push((t, k));
@@ -90,25 +62,24 @@ fn read_pairs<T: bytemuck::Pod>(
 }
 
 /// Pairs from `times` ((K,) shared by all, or (T, K)) and `keys` ((T, K, ...)).
-fn read_arrays<T: bytemuck::Pod>(
+fn read_arrays<T: Item>(
     py: Python<'_>,
     times: &Bound<'_, PyAny>,
     keys: &Bound<'_, PyAny>,
-    kind: Kind,
-) -> PyResult<Vec<(Vec<f32>, Vec<T>)>> {
-    let (kl, k) = read_vec::<T>(py, keys, "keys", kind)?;
+) -> PyResult<Pairs<T>> {
+    let (kl, k) = read_vec::<T>(py, keys, "keys")?;
     let [ntracks, nkeys] = kl[..] else {
         return Err(invalid(
             py,
             "keys",
             None,
             format!(
-                "expected (tracks, keys{}) ",
-                if kind == Kind::Quat { ", 4" } else { ", 3" }
+                "expected (tracks, keys{})",
+                if T::KIND == Kind::Quat { ", 4" } else { ", 3" }
             ),
         ));
     };
-    let (tl, t) = read_vec::<f32>(py, times, "times", Kind::F32)?;
+    let (tl, t) = read_vec::<f32>(py, times, "times")?;
     let shared = match tl[..] {
         [n] if n == nkeys => true,
         [a, b] if a == ntracks && b == nkeys => false,
@@ -133,8 +104,26 @@ fn read_arrays<T: bytemuck::Pod>(
         .collect())
 }
 
-fn f32_array<'py>(py: Python<'py>, v: &[f32]) -> Bound<'py, PyAny> {
-    PyArray1::from_slice(py, v).into_any()
+fn f32_array<'py>(py: Python<'py>, v: &[f32], width: usize) -> PyResult<Bound<'py, PyAny>> {
+    let a = PyArray1::from_slice(py, v);
+    if width == 1 {
+        return Ok(a.into_any());
+    }
+    Ok(a.reshape([v.len() / width, width])?.into_any())
+}
+
+/// The source pairs as a Python list of `(times, keys)` arrays, for `__reduce__`.
+fn pairs_list<'py, K: bytemuck::Pod>(
+    py: Python<'py>,
+    pairs: &Pairs<K>,
+    width: usize,
+) -> PyResult<Bound<'py, PyList>> {
+    let list = PyList::empty(py);
+    for (t, k) in pairs {
+        let flat: &[f32] = bytemuck::cast_slice(k);
+        list.append((f32_array(py, t, 1)?, f32_array(py, flat, width)?))?;
+    }
+    Ok(list)
 }
 
 /// Rotation keyframe tracks, validated once: each track's times finite and strictly
@@ -143,6 +132,19 @@ fn f32_array<'py>(py: Python<'py>, v: &[f32]) -> Bound<'py, PyAny> {
 #[pyclass(frozen, module = "vkxform", name = "RotationTracks")]
 pub struct PyRotationTracks {
     pub inner: Arc<RotationTracks>,
+    source: Arc<Pairs<Quat>>,
+}
+
+impl PyRotationTracks {
+    fn build(py: Python<'_>, pairs: Pairs<Quat>) -> PyResult<Self> {
+        let t = py
+            .detach(|| RotationTracks::new(pairs.iter().map(|(t, k)| (&t[..], &k[..]))))
+            .py(py)?;
+        Ok(PyRotationTracks {
+            inner: Arc::new(t),
+            source: Arc::new(pairs),
+        })
+    }
 }
 
 #[pymethods]
@@ -151,22 +153,14 @@ impl PyRotationTracks {
     /// ``keys`` (K, 4) or a ``Rotation`` of K rotations.
     #[new]
     fn new(py: Python<'_>, tracks: &Bound<'_, PyAny>) -> PyResult<Self> {
-        let pairs = read_pairs::<Quat>(py, tracks, Kind::Quat)?;
-        let t = py
-            .detach(|| RotationTracks::new(pairs.iter().map(|(t, k)| (&t[..], &k[..]))))
-            .py(py)?;
-        Ok(PyRotationTracks { inner: Arc::new(t) })
+        guard(py, || Self::build(py, read_pairs::<Quat>(py, tracks)?))
     }
 
     /// Tracks of equally many keys from arrays: ``times`` (K,) shared by every track or
     /// (T, K), ``keys`` (T, K, 4).
     #[staticmethod]
     fn from_arrays(py: Python<'_>, times: &Bound<'_, PyAny>, keys: &Bound<'_, PyAny>) -> PyResult<Self> {
-        let pairs = read_arrays::<Quat>(py, times, keys, Kind::Quat)?;
-        let t = py
-            .detach(|| RotationTracks::new(pairs.iter().map(|(t, k)| (&t[..], &k[..]))))
-            .py(py)?;
-        Ok(PyRotationTracks { inner: Arc::new(t) })
+        guard(py, || Self::build(py, read_arrays::<Quat>(py, times, keys)?))
     }
 
     fn __len__(&self) -> usize {
@@ -185,11 +179,7 @@ impl PyRotationTracks {
             .inner
             .track(i)
             .ok_or_else(|| invalid(py, "i", Some(i), format!("there are {} tracks", self.inner.len())))?;
-        let flat: &[f32] = bytemuck::cast_slice(k);
-        Ok((
-            f32_array(py, t),
-            f32_array(py, flat).call_method1("reshape", ((k.len(), 4),))?,
-        ))
+        Ok((f32_array(py, t, 1)?, f32_array(py, bytemuck::cast_slice(k), 4)?))
     }
 
     fn __repr__(&self) -> String {
@@ -199,12 +189,34 @@ impl PyRotationTracks {
             self.inner.key_count()
         )
     }
+
+    /// Pickles as the keys it was built from (the same tracks, bit for bit).
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyList>,))> {
+        let py = slf.py();
+        Ok((
+            slf.get_type().into_any(),
+            (pairs_list(py, &slf.get().source, 4)?,),
+        ))
+    }
 }
 
 /// Translation or scale keyframe tracks (finite values), validated as ``RotationTracks``.
 #[pyclass(frozen, module = "vkxform", name = "Vec3Tracks")]
 pub struct PyVec3Tracks {
     pub inner: Arc<Vec3Tracks>,
+    source: Arc<Pairs<Vec3>>,
+}
+
+impl PyVec3Tracks {
+    fn build(py: Python<'_>, pairs: Pairs<Vec3>) -> PyResult<Self> {
+        let t = py
+            .detach(|| Vec3Tracks::new(pairs.iter().map(|(t, k)| (&t[..], &k[..]))))
+            .py(py)?;
+        Ok(PyVec3Tracks {
+            inner: Arc::new(t),
+            source: Arc::new(pairs),
+        })
+    }
 }
 
 #[pymethods]
@@ -212,21 +224,13 @@ impl PyVec3Tracks {
     /// tracks: a sequence of ``(times, values)`` pairs: ``times`` (K,), ``values`` (K, 3).
     #[new]
     fn new(py: Python<'_>, tracks: &Bound<'_, PyAny>) -> PyResult<Self> {
-        let pairs = read_pairs::<Vec3>(py, tracks, Kind::Vec3)?;
-        let t = py
-            .detach(|| Vec3Tracks::new(pairs.iter().map(|(t, k)| (&t[..], &k[..]))))
-            .py(py)?;
-        Ok(PyVec3Tracks { inner: Arc::new(t) })
+        guard(py, || Self::build(py, read_pairs::<Vec3>(py, tracks)?))
     }
 
     /// Tracks of equally many keys: ``times`` (K,) or (T, K), ``values`` (T, K, 3).
     #[staticmethod]
     fn from_arrays(py: Python<'_>, times: &Bound<'_, PyAny>, values: &Bound<'_, PyAny>) -> PyResult<Self> {
-        let pairs = read_arrays::<Vec3>(py, times, values, Kind::Vec3)?;
-        let t = py
-            .detach(|| Vec3Tracks::new(pairs.iter().map(|(t, k)| (&t[..], &k[..]))))
-            .py(py)?;
-        Ok(PyVec3Tracks { inner: Arc::new(t) })
+        guard(py, || Self::build(py, read_arrays::<Vec3>(py, times, values)?))
     }
 
     fn __len__(&self) -> usize {
@@ -245,11 +249,7 @@ impl PyVec3Tracks {
             .inner
             .track(i)
             .ok_or_else(|| invalid(py, "i", Some(i), format!("there are {} tracks", self.inner.len())))?;
-        let flat: &[f32] = bytemuck::cast_slice(k);
-        Ok((
-            f32_array(py, t),
-            f32_array(py, flat).call_method1("reshape", ((k.len(), 3),))?,
-        ))
+        Ok((f32_array(py, t, 1)?, f32_array(py, bytemuck::cast_slice(k), 3)?))
     }
 
     fn __repr__(&self) -> String {
@@ -259,6 +259,21 @@ impl PyVec3Tracks {
             self.inner.key_count()
         )
     }
+
+    /// Pickles as the values it was built from.
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyList>,))> {
+        let py = slf.py();
+        Ok((
+            slf.get_type().into_any(),
+            (pairs_list(py, &slf.get().source, 3)?,),
+        ))
+    }
+}
+
+/// Where transform tracks came from, for pickling.
+enum Source {
+    Channels(Py<PyRotationTracks>, Py<PyVec3Tracks>, Py<PyVec3Tracks>),
+    Clip(Py<PyClip>),
 }
 
 /// Rotation, translation and scale channels of the same tracks (e.g. joints), each with its
@@ -267,6 +282,18 @@ impl PyVec3Tracks {
 pub struct PyTransformTracks {
     pub inner: Arc<TransformTracks>,
     pub rotations: Arc<RotationTracks>,
+    source: Source,
+}
+
+impl PyTransformTracks {
+    /// The tracks of a clip.
+    pub fn of_clip(clip: Py<PyClip>, inner: &TransformTracks) -> Self {
+        PyTransformTracks {
+            rotations: Arc::new(inner.rotations().clone()),
+            inner: Arc::new(inner.clone()),
+            source: Source::Clip(clip),
+        }
+    }
 }
 
 #[pymethods]
@@ -275,19 +302,19 @@ impl PyTransformTracks {
     #[new]
     fn new(
         py: Python<'_>,
-        rotations: PyRef<'_, PyRotationTracks>,
-        translations: PyRef<'_, PyVec3Tracks>,
-        scales: PyRef<'_, PyVec3Tracks>,
+        rotations: Bound<'_, PyRotationTracks>,
+        translations: Bound<'_, PyVec3Tracks>,
+        scales: Bound<'_, PyVec3Tracks>,
     ) -> PyResult<Self> {
-        let t = TransformTracks::new(
-            (*rotations.inner).clone(),
-            (*translations.inner).clone(),
-            (*scales.inner).clone(),
-        )
-        .py(py)?;
-        Ok(PyTransformTracks {
-            inner: Arc::new(t),
-            rotations: rotations.inner.clone(),
+        guard(py, || {
+            let (r, t, s) = (rotations.get(), translations.get(), scales.get());
+            let tt =
+                TransformTracks::new((*r.inner).clone(), (*t.inner).clone(), (*s.inner).clone()).py(py)?;
+            Ok(PyTransformTracks {
+                inner: Arc::new(tt),
+                rotations: r.inner.clone(),
+                source: Source::Channels(rotations.unbind(), translations.unbind(), scales.unbind()),
+            })
         })
     }
 
@@ -295,15 +322,41 @@ impl PyTransformTracks {
         self.inner.len()
     }
 
-    /// The rotation channel.
+    /// The rotation channel (as ``RotationTracks`` where these were built from them).
     #[getter]
-    fn rotations(&self) -> PyRotationTracks {
-        PyRotationTracks {
-            inner: self.rotations.clone(),
+    fn rotations<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        match &self.source {
+            Source::Channels(r, _, _) => Ok(r.bind(py).clone().into_any()),
+            Source::Clip(_) => Err(invalid(
+                py,
+                "rotations",
+                None,
+                "the tracks of a clip are sampled as a whole (sample_tracks and sample_poses take them)",
+            )),
         }
     }
 
     fn __repr__(&self) -> String {
         format!("TransformTracks(tracks={})", self.inner.len())
+    }
+
+    /// Pickles as its channels (or its clip).
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, pyo3::types::PyTuple>)> {
+        let py = slf.py();
+        match &slf.get().source {
+            Source::Channels(r, t, s) => Ok((
+                slf.get_type().into_any(),
+                pyo3::types::PyTuple::new(
+                    py,
+                    [r.bind(py).as_any(), t.bind(py).as_any(), s.bind(py).as_any()],
+                )?,
+            )),
+            Source::Clip(c) => Ok((
+                py.import("operator")?.getattr("attrgetter")?.call1(("tracks",))?,
+                pyo3::types::PyTuple::new(py, [c.bind(py).as_any()])?,
+            )),
+        }
     }
 }

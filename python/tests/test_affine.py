@@ -96,8 +96,8 @@ def test_transform_points_each(gpu, rng):
     want = np.einsum("nij,nj->ni", ms[:, :3, :3].astype(np.float32).astype(np.float64), p) + ms[:, :3, 3].astype(
         np.float32
     )
-    got = gpu.transform_points_each(ms, p)
-    assert np.abs(got - want).max() < 1e-5
+    got = gpu.transform_points_each(ms, p, dtype=np.float32)  # the float32 path
+    assert got.dtype == np.float32 and np.abs(got - want).max() < 1e-5
     # Column-major stacks (as vkxform returns matrices) are read in place.
     col = np.ascontiguousarray(ms.astype(np.float32).transpose(0, 2, 1)).transpose(0, 2, 1)
     before = gpu.stats()["converted_arrays"]

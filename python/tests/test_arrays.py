@@ -78,14 +78,11 @@ def test_fortran_order_is_converted_not_scrambled(gpu, rng):
 @pytest.mark.parametrize(
     "make",
     [
-        lambda p: p.astype(np.float64),
         lambda p: p.astype(np.float16),
-        lambda p: (p * 100).astype(np.int32),
         lambda p: p.astype(">f4"),
         lambda p: np.repeat(p, 2, axis=0)[::2],
-        lambda p: p.tolist(),
     ],
-    ids=["float64", "float16", "int32", "big-endian", "strided", "list"],
+    ids=["float16", "big-endian", "strided"],
 )
 def test_other_inputs_are_converted_once(gpu, rng, make):
     p = rng.normal(size=(999, 3)).astype(np.float32)
@@ -99,11 +96,38 @@ def test_other_inputs_are_converted_once(gpu, rng, make):
         gpu.transform_points(np.eye(4), x, strict=True)
 
 
+@pytest.mark.parametrize(
+    "make, converted",
+    [
+        (lambda p: p.astype(np.float64), 0),
+        (lambda p: (p * 100).astype(np.int32), 1),
+        (lambda p: p.astype(np.float64).tolist(), 1),
+    ],
+    ids=["float64", "int32", "list"],
+)
+def test_float64_inputs_keep_float64(gpu, rng, make, converted):
+    # numpy's rule: what float32 promotes with to float64 gives float64, through the f64 path;
+    # C-ordered float64 is read there in place.
+    p = rng.normal(size=(999, 3)).astype(np.float32)
+    x = make(p)
+    want = np.asarray(x, np.float64)
+    r, d = stats_delta(gpu, lambda: gpu.transform_points(np.eye(4), x))
+    assert d["converted_arrays"] == converted and d["borrowed_arrays"] == 1 - converted
+    assert r.dtype == np.float64
+    assert np.array_equal(r, want)
+    assert gpu.transform_points(np.eye(4), x, dtype=np.float32).dtype == np.float32
+    if converted:
+        with pytest.raises(TypeError):
+            gpu.transform_points(np.eye(4), x, strict=True)
+
+
 def test_strict_gpu_default(gpu):
     g = vkxform.Gpu(strict=True)
     with pytest.raises(TypeError, match="dtype"):
-        g.rotate_vectors([0, 0, 0, 1], np.ones((3, 3)))
-    assert g.rotate_vectors([0, 0, 0, 1], np.ones((3, 3)), strict=False).shape == (3, 3)
+        g.rotate_vectors([0, 0, 0, 1], np.ones((3, 3), np.float16))
+    assert g.rotate_vectors([0, 0, 0, 1], np.ones((3, 3), np.float16), strict=False).shape == (3, 3)
+    # float64 is read in place by the f64 path: nothing to refuse.
+    assert g.rotate_vectors([0, 0, 0, 1], np.ones((3, 3))).dtype == np.float64
     assert g.rotate_vectors([0, 0, 0, 1], np.ones((3, 3), np.float32)).shape == (3, 3)
 
 
@@ -175,8 +199,12 @@ def test_out_arrays(gpu, rng):
     mats = np.zeros((100, 4, 4), np.float32)
     gpu.quats_to_matrix(qs, dim=4, out=mats)
     assert mats.flags.c_contiguous and np.array_equal(mats, gpu.quats_to_matrix(qs, dim=4))
+    # A float64 out asks for the float64 result.
+    out64 = np.empty((3000, 3))
+    assert gpu.transform_points(m, p, out=out64) is out64
+    assert np.abs(out64 - want).max() < 1e-4
     for bad, why in [
-        (np.empty((3000, 3)), "float32"),
+        (np.empty((3000, 3), np.int32), "float32"),
         (np.empty((2999, 3), np.float32), "(3000, 3)"),
         ([[0.0] * 3] * 3000, "numpy array"),
     ]:

@@ -19,28 +19,49 @@ Conventions
     * Arrays may have any leading shape: ``(..., 3)`` points, ``(..., 4)`` quaternions,
       ``(..., 4, 4)`` matrices; results keep it.
 
+dtype
+    The result's dtype is the input's, as in numpy: float64 points, vectors and matrices (and
+    lists, and 32- or 64-bit integers: numpy's ``result_type`` with float32) give float64.
+    Operations with an f64 path (``transform_points``, ``transform_points_each``,
+    ``rotate_vectors``, ``rotate_vectors_each``, ``transform_points_rigid_each``) compute it
+    there: relative to a local origin per block, so UTM coordinates keep their tenths of a
+    millimetre. The others compute float64 input in float32 and return float64, with the
+    float32 accuracy their docstrings state. ``dtype=numpy.float32`` forces the fast float32
+    path, ``dtype=numpy.float64`` the float64 one; a numpy ``out=`` decides by its dtype.
+    ``Rotation`` objects and plain numbers do not decide. Device arrays are float32.
+
 Zero-copy rule
-    C-contiguous, aligned, native float32 input is read in place (borrowed, never copied;
-    large arrays are even read by the device directly where it supports
-    ``VK_EXT_external_memory_host``). float64, integer, Fortran-ordered or strided input, lists
-    and ``Rotation`` objects are converted once to float32; ``strict=True`` (per call, or
-    ``Gpu(strict=True)``) makes that a ``TypeError`` instead. Matrix stacks are read in place
-    when stored column-major per matrix (as vkxform returns them); C-ordered stacks are
-    converted once. Results are new float32 arrays that own the device's output without a
-    copy, or are written into ``out=`` (a float32 array of the result's shape, or a
-    ``GpuArray``), which is returned.
+    C-contiguous, aligned, native input of the call's dtype (float32, or float64 on the f64
+    path) is read in place (borrowed, never copied; large float32 arrays are even read by the
+    device directly where it supports ``VK_EXT_external_memory_host``). Other dtypes, integer,
+    Fortran-ordered, strided or misaligned input, lists and ``Rotation`` objects are converted
+    once; ``strict=True`` (per call, or ``Gpu(strict=True)``) makes that a ``TypeError``
+    instead. Matrix stacks are read in place when stored column-major per matrix (as vkxform
+    returns them); C-ordered stacks are converted once. Results are new arrays that own the
+    library's output without a copy, or are written into ``out=`` (an array of the result's
+    shape, or a ``GpuArray``), which is returned.
 
 Errors
     :class:`InvalidInputError` (a ``ValueError`` with ``.argument``, ``.index``, ``.reason``),
     :class:`NoDeviceError` (with the install hint), :class:`TimeoutError` (a ``TimeoutError``),
-    :class:`OutOfMemoryError` (a ``MemoryError``), all :class:`VkxformError`.
+    :class:`OutOfMemoryError` (a ``MemoryError``), :class:`FileFormatError` (a
+    ``ValueError`` naming the file), all :class:`VkxformError`. No Rust panic reaches Python:
+    an internal error is a ``VkxformError`` too.
 
-Threads
-    Every device call releases the GIL; one ``Gpu`` may be shared by many threads.
+Characters, files
+    :class:`Skeleton`, :class:`Skin`, :class:`SkinnedMesh`, :class:`Clip` (and the tracks)
+    are host types that pickle; ``vkxform.gltf.load`` reads them from glTF, ``vkxform.io``
+    reads and writes point files.
+
+Threads and processes
+    Every device call releases the GIL; one ``Gpu`` may be shared by many threads. A ``Gpu``
+    (and its device arrays) belongs to the process that made it: after ``os.fork()`` use
+    raises at once; create a new ``Gpu`` in the child.
 """
 
 from ._errors import (
     DeviceLostError,
+    FileFormatError,
     InvalidInputError,
     NoDeviceError,
     OutOfMemoryError,
@@ -50,23 +71,42 @@ from ._errors import (
 )
 from ._vkxform import (
     INSTALL_HINT,
-    Gpu,
+    Clip,
     GpuArray,
+    GpuClip,
+    GpuSkin,
     GpuTracks,
     RotationTracks,
+    Skeleton,
+    Skin,
+    SkinnedMesh,
     TransformTracks,
     Vec3Tracks,
     __version__,
     devices,
 )
+from ._gpu import Gpu
+from ._methods import ALIASES, Operation, operations
+
+#: Every library operation, in the library's order: each is a ``Gpu`` method of its name.
+OPERATIONS = operations()
 
 __all__ = [
     "Gpu",
     "GpuArray",
     "GpuTracks",
+    "GpuSkin",
+    "GpuClip",
     "RotationTracks",
     "Vec3Tracks",
     "TransformTracks",
+    "Skeleton",
+    "Skin",
+    "SkinnedMesh",
+    "Clip",
+    "OPERATIONS",
+    "Operation",
+    "ALIASES",
     "devices",
     "INSTALL_HINT",
     "VkxformError",
@@ -76,5 +116,6 @@ __all__ = [
     "OutOfMemoryError",
     "UnsupportedError",
     "DeviceLostError",
+    "FileFormatError",
     "__version__",
 ]

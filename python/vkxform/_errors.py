@@ -15,6 +15,7 @@ __all__ = [
     "OutOfMemoryError",
     "UnsupportedError",
     "DeviceLostError",
+    "FileFormatError",
 ]
 
 
@@ -93,3 +94,12 @@ class DeviceLostError(VkxformError, RuntimeError):
     def __init__(self, message: str, during: str = "") -> None:
         super().__init__(message, during)
         self.during = during
+
+
+class FileFormatError(VkxformError, ValueError):
+    """A file is not what its format says (or what vkxform reads): ``path`` names it and the
+    message the byte offset, line or object at fault and what was expected."""
+
+    def __init__(self, message: str, path: object = "") -> None:
+        super().__init__(message, path)
+        self.path = str(path)

@@ -1,17 +1,15 @@
-"""Type stubs of the native module (see ``vkxform`` for the conventions)."""
+"""Type stubs of the native module (see ``vkxform`` for the conventions; the ``Gpu`` operation
+methods are in ``_gpu.pyi``, written from the operation table)."""
 
+from pathlib import Path
 from typing import Any, Dict, List, Literal, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
 
-ArrayLike = Union[npt.ArrayLike, "GpuArray"]
 QuatLike = Any  # (..., 4) array-like (x, y, z, w) or a scipy Rotation
-MatrixLike = Any  # (4, 4), (3, 4), (3, 3) array-like used as M @ p, or a scipy Rotation
-Result = Union[npt.NDArray[np.float32], "GpuArray"]
-Interpolation = Literal["slerp", "nlerp", "step"]
-Extrapolation = Literal["clamp", "loop"]
-Kind = Literal["vec3", "quat", "f32", "u32", "mat4", "mat3"]
+Kind = Literal["vec3", "quat", "f32", "u32", "mat4", "mat3", "vec4", "vec3a"]
+PathLike = Union[str, Path]
 
 INSTALL_HINT: str
 __version__: str
@@ -20,9 +18,38 @@ def devices(device: Optional[Union[int, str]] = None) -> List[Dict[str, Any]]:
     """Every Vulkan device as ``vkxform info`` lists it (name, type, driver, limits, ``uuid``,
     ``pci``), each with ``chosen`` and ``reason`` for the selector given (or ``VKXFORM_DEVICE``)."""
 
+def table() -> List[Dict[str, Any]]:
+    """The operation table: one dict per library operation."""
+
+def registry() -> List[str]:
+    """The names of the library's operations (``vkxform::OPERATIONS``)."""
+
+def load_gltf(path: PathLike, ignore_unsupported: bool = False) -> Dict[str, Any]:
+    """A glTF character's parts (see ``vkxform.gltf.load``)."""
+
+def inspect(path: PathLike) -> Dict[str, Any]:
+    """A point file's header (see ``vkxform.io.inspect``)."""
+
+def transcode_file(src: PathLike, dst: PathLike, force: bool = False) -> Dict[str, Any]:
+    """``src`` into ``dst`` with the coordinates as they are (LAZ to LAS and back)."""
+
+def transform_file(
+    gpu: "_Gpu",
+    src: PathLike,
+    dst: PathLike,
+    matrix: Any = None,
+    origin: Any = None,
+    from_coords: Optional[str] = None,
+    to_coords: Optional[str] = None,
+    force: bool = False,
+    chunk_points: int = 1_000_000,
+) -> Dict[str, Any]:
+    """What ``vkxform apply`` does (see ``vkxform.io.transform_file``)."""
+
 class GpuArray:
     """An array kept on the device (``Gpu.array``, ``Gpu.zeros``, or the result of a call
-    whose inputs were device arrays). Usable wherever an array is, and as ``out=``."""
+    whose inputs were device arrays). Usable wherever an array is, and as ``out=``. Does not
+    pickle: pickle ``numpy()``."""
 
     @property
     def shape(self) -> Tuple[int, ...]: ...
@@ -49,9 +76,33 @@ class GpuTracks:
     def has_poses(self) -> bool: ...
     def __len__(self) -> int: ...
 
+class GpuSkin:
+    """A skeleton, skin and mesh uploaded once by ``Gpu.upload_skin``."""
+
+    @property
+    def joints(self) -> int: ...
+    @property
+    def vertices(self) -> int: ...
+    @property
+    def nodes(self) -> int: ...
+    @property
+    def has_normals(self) -> bool: ...
+
+class GpuClip:
+    """A clip uploaded once by ``Gpu.upload_clip``."""
+
+    @property
+    def joints(self) -> int: ...
+    @property
+    def start(self) -> float: ...
+    @property
+    def end(self) -> float: ...
+    @property
+    def name(self) -> Optional[str]: ...
+
 class RotationTracks:
     """Rotation keyframe tracks, validated once (times finite and strictly increasing, keys
-    finite and non-zero), keys normalised and hemisphere-fixed."""
+    finite and non-zero), keys normalised and hemisphere-fixed. Pickles."""
 
     def __init__(self, tracks: Sequence[Tuple[npt.ArrayLike, QuatLike]]) -> None:
         """``tracks``: one ``(times (K,), keys (K, 4) or Rotation)`` pair per track."""
@@ -64,7 +115,7 @@ class RotationTracks:
     def __len__(self) -> int: ...
 
 class Vec3Tracks:
-    """Translation or scale keyframe tracks (finite values)."""
+    """Translation or scale keyframe tracks (finite values). Pickles."""
 
     def __init__(self, tracks: Sequence[Tuple[npt.ArrayLike, npt.ArrayLike]]) -> None: ...
     @staticmethod
@@ -82,15 +133,82 @@ class TransformTracks:
     def rotations(self) -> RotationTracks: ...
     def __len__(self) -> int: ...
 
-class Gpu:
-    """A Vulkan device ready to transform numpy arrays. Thread-safe; every call releases the GIL.
+class Skeleton:
+    """A joint hierarchy: ``parents[j]`` (-1 or None for roots), optional names. Pickles."""
 
-    Every call takes ``out=`` (a float32 array of the result's shape, or a ``GpuArray``; it is
-    written and returned) and ``strict=`` (``True``: an input that would be converted raises
-    ``TypeError``; default: the ``Gpu``'s ``strict``). Inputs that are ``GpuArray`` s give a
-    ``GpuArray`` result.
-    """
+    def __init__(self, parents: Sequence[Optional[int]], names: Optional[Sequence[Optional[str]]] = None) -> None: ...
+    @property
+    def parents(self) -> npt.NDArray[np.int64]: ...
+    @property
+    def names(self) -> Optional[List[Optional[str]]]: ...
+    @property
+    def order(self) -> npt.NDArray[np.uint32]: ...
+    @property
+    def depth(self) -> int: ...
+    @property
+    def levels(self) -> List[npt.NDArray[np.uint32]]: ...
+    def index(self, name: str) -> int: ...
+    def __len__(self) -> int: ...
 
+class Skin:
+    """Skin joints (skeleton indices) and their inverse bind matrices (used as M @ p)."""
+
+    def __init__(self, skeleton: Skeleton, joints: npt.ArrayLike, inverse_bind: npt.ArrayLike) -> None: ...
+    @property
+    def joints(self) -> npt.NDArray[np.uint32]: ...
+    @property
+    def inverse_bind(self) -> npt.NDArray[np.float32]: ...
+    @property
+    def skeleton(self) -> Skeleton: ...
+    def __len__(self) -> int: ...
+
+class SkinnedMesh:
+    """A bind-pose mesh with four joint influences per vertex (uint8 or uint16 indices)."""
+
+    def __init__(
+        self,
+        positions: npt.ArrayLike,
+        joint_indices: npt.ArrayLike,
+        weights: npt.ArrayLike,
+        normals: Optional[npt.ArrayLike] = None,
+        joints: Optional[Union[int, Skin]] = None,
+    ) -> None: ...
+    @property
+    def positions(self) -> npt.NDArray[np.float32]: ...
+    @property
+    def normals(self) -> Optional[npt.NDArray[np.float32]]: ...
+    @property
+    def joint_indices(self) -> npt.NDArray[Any]: ...
+    @property
+    def weights(self) -> npt.NDArray[np.float32]: ...
+    @property
+    def joints(self) -> int: ...
+    def __len__(self) -> int: ...
+
+class Clip:
+    """An animation clip: translation, rotation and scale channels over a rest pose."""
+
+    def __init__(self, rest: Any, channels: Sequence[Any], name: Optional[str] = None) -> None: ...
+    @property
+    def name(self) -> Optional[str]: ...
+    @property
+    def joints(self) -> int: ...
+    @property
+    def start(self) -> float: ...
+    @property
+    def end(self) -> float: ...
+    @property
+    def duration(self) -> float: ...
+    @property
+    def tracks(self) -> TransformTracks: ...
+    @property
+    def interpolations(self) -> List[str]: ...
+    @property
+    def rest(self) -> Tuple[npt.NDArray[np.float32], npt.NDArray[np.float32], npt.NDArray[np.float32]]: ...
+    @property
+    def channels(self) -> List[Dict[str, Any]]: ...
+
+class _Gpu:
     def __init__(
         self,
         device: Optional[Union[int, str]] = None,
@@ -102,79 +220,29 @@ class Gpu:
     ) -> None:
         """``None`` arguments come from ``VKXFORM_*`` or the defaults. device: index, name
         substring, ``"uuid:..."`` or ``"pci:DOMAIN:BUS:DEVICE.FUNCTION"``; memory_budget: bytes
-        or ``"256M"``; timeout: seconds."""
+        or ``"256M"``; timeout: seconds (``inf``: no limit)."""
     @property
     def device(self) -> Dict[str, Any]: ...
     @property
     def zero_copy(self) -> bool: ...
     @property
     def validation(self) -> bool: ...
+    @property
+    def strict(self) -> bool: ...
     def stats(self) -> Dict[str, int]:
         """Device memory (current, peak, imported, blocks) and the arrays borrowed or converted."""
     def validation_errors(self) -> List[str]: ...
     def array(self, a: Any, kind: Optional[Kind] = None) -> GpuArray: ...
     def zeros(self, count: Union[int, Sequence[int]], kind: Kind = "vec3") -> GpuArray: ...
     def upload_tracks(self, tracks: Union[RotationTracks, TransformTracks]) -> GpuTracks: ...
-    def transform_points(self, m: MatrixLike, points: ArrayLike, *, out: Any = None, strict: Optional[bool] = None) -> Result:
-        """``p' = M p`` (w = 1): ``points @ M[:3, :3].T + M[:3, 3]``."""
-    def transform_vectors(self, m: MatrixLike, v: ArrayLike, *, out: Any = None, strict: Optional[bool] = None) -> Result:
-        """``v' = M v`` (w = 0, no translation)."""
-    def transform_normals(self, m: MatrixLike, n: ArrayLike, *, out: Any = None, strict: Optional[bool] = None) -> Result:
-        """Normals by the inverse transpose of M's upper 3x3 (not renormalised)."""
-    def transform_points_each(self, ms: ArrayLike, points: ArrayLike, *, out: Any = None, strict: Optional[bool] = None) -> Result:
-        """``p'_i = M_i p_i``, ``ms`` (..., 4, 4)."""
-    def rotate_vectors(self, q: QuatLike, v: ArrayLike, *, out: Any = None, strict: Optional[bool] = None) -> Result:
-        """``v' = q v q^-1`` = ``Rotation.apply``, one quaternion (x, y, z, w) or Rotation."""
-    def rotate_vectors_each(self, qs: QuatLike, v: ArrayLike, *, out: Any = None, strict: Optional[bool] = None) -> Result: ...
-    def transform_points_rigid_each(
-        self, rot: QuatLike, trans: ArrayLike, p: ArrayLike, *, out: Any = None, strict: Optional[bool] = None
-    ) -> Result:
-        """``p'_i = q_i p_i q_i^-1 + t_i``."""
-    def quat_mul_each(self, a: QuatLike, b: QuatLike, *, out: Any = None, strict: Optional[bool] = None) -> Result:
-        """``a_i b_i`` (b first) = scipy's ``Ra * Rb``."""
-    def quat_normalize_each(self, q: QuatLike, *, out: Any = None, strict: Optional[bool] = None) -> Result: ...
-    def quat_inverse_each(self, q: QuatLike, *, out: Any = None, strict: Optional[bool] = None) -> Result: ...
-    def quats_from_axis_angle(
-        self, axes: ArrayLike, angles: Union[ArrayLike, float], *, out: Any = None, strict: Optional[bool] = None
-    ) -> Result: ...
-    def quats_to_matrix(self, q: QuatLike, dim: Literal[3, 4] = 3, *, out: Any = None, strict: Optional[bool] = None) -> Result:
-        """(..., 3, 3) = ``Rotation.as_matrix()``, or (..., 4, 4) with ``dim=4``."""
-    def slerp_each(
-        self, a: QuatLike, b: QuatLike, t: Union[ArrayLike, float], *, out: Any = None, strict: Optional[bool] = None
-    ) -> Result: ...
-    def nlerp_each(
-        self, a: QuatLike, b: QuatLike, t: Union[ArrayLike, float], *, out: Any = None, strict: Optional[bool] = None
-    ) -> Result: ...
-    def sample_tracks(
+    def upload_skin(self, skeleton: Skeleton, skin: Skin, mesh: SkinnedMesh) -> GpuSkin: ...
+    def upload_clip(self, clip: Clip) -> GpuClip: ...
+    def _call(
         self,
-        tracks: Union[RotationTracks, TransformTracks, GpuTracks],
-        times: ArrayLike,
-        *,
-        interpolation: Interpolation = "slerp",
-        extrapolation: Extrapolation = "clamp",
+        index: int,
+        args: Tuple[Any, ...],
         out: Any = None,
         strict: Optional[bool] = None,
-    ) -> Result:
-        """``times.shape + (len(tracks), 4)``: result ``[j, i]`` is track i at ``times[j]``."""
-    def sample_poses(
-        self,
-        tracks: Union[TransformTracks, GpuTracks],
-        times: ArrayLike,
-        *,
-        interpolation: Interpolation = "slerp",
-        extrapolation: Extrapolation = "clamp",
-        out: Any = None,
-        strict: Optional[bool] = None,
-    ) -> Result:
-        """``times.shape + (len(tracks), 4, 4)`` matrices T R S used as ``M @ p``."""
-    def sample_tracks_at(
-        self,
-        tracks: Union[RotationTracks, TransformTracks],
-        track: ArrayLike,
-        time: Union[ArrayLike, float],
-        *,
-        interpolation: Interpolation = "slerp",
-        extrapolation: Extrapolation = "clamp",
-        out: Any = None,
-        strict: Optional[bool] = None,
-    ) -> Result: ...
+        dtype: Any = None,
+        extra: Optional[Dict[str, Any]] = None,
+    ) -> Any: ...

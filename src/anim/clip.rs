@@ -75,7 +75,12 @@ pub struct Clip {
     interpolation: Vec<Interpolation>,
     start: f32,
     end: f32,
+    /// What the clip was built from, for [`Clip::source`].
+    source: std::sync::Arc<ClipSource>,
 }
+
+/// The rest pose and channels a [`Clip`] was built from.
+type ClipSource = (Vec<Trs>, Vec<(usize, ChannelData)>);
 
 const PROPERTIES: [&str; 3] = ["rotation", "translation", "scale"];
 
@@ -222,7 +227,14 @@ impl Clip {
             interpolation,
             start,
             end,
+            source: std::sync::Arc::new((rest.to_vec(), channels.to_vec())),
         })
+    }
+
+    /// The rest pose and channels the clip was built from: [`Clip::new`] of them (with the
+    /// clip's name) builds the same clip, bit for bit, which is how a clip is serialised.
+    pub fn source(&self) -> (&[Trs], &[(usize, ChannelData)]) {
+        (&self.source.0, &self.source.1)
     }
 
     /// The clip's name, where it has one.
