@@ -9,20 +9,19 @@
 //! releases the GIL while the library works, and hands the result to numpy without a copy or
 //! writes `out=`. Which precision a call runs in is decided before, in [`crate::table::call`].
 
+pub use crate::call::Call;
 use crate::errors::{invalid, IntoPy};
 use crate::gpu::PyGpu;
-use crate::input::{full, host_arg, is_scalar, np, HostArg, RawSlice};
+use crate::input::{full, host_arg, is_scalar, np, HostArg};
 use crate::kinds::{shape_text, Item, Kind};
 use crate::output::{assign, out_array, wrap_vec, OutArray};
 use crate::params::{convert, Param, ParamType};
-use crate::resident::{upload_raw, zeroed_kind, Buf, Device, GpuArray};
-use crate::trs::{trs_arg, TrsArg};
+use crate::resident::{Device, GpuArray};
+use crate::trs::trs_arg;
 use numpy::{PyUntypedArray, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::sync::Arc;
-use vkxform::anim::JointIndices;
-use vkxform::glam::{DMat4, DQuat, Mat4, Quat};
 use vkxform::{Gpu, GpuBuffer};
 
 /// How an operation relates its inputs and output (as the library's registry classifies it).
@@ -111,164 +110,6 @@ pub struct Op<O: Item> {
     pub shape: Option<ShapeFn>,
 }
 
-/// A device buffer locked for the duration of a call.
-#[derive(Clone, Copy)]
-pub struct BufPtr(*const Buf);
-
-// SAFETY: the pointer is only dereferenced while the dispatcher holds the buffer (locked or
-// owned) for the call; `Buf` itself is `Sync`.
-unsafe impl Send for BufPtr {}
-// SAFETY: as above.
-unsafe impl Sync for BufPtr {}
-
-/// The converted arguments of one call, by argument position; read by the entries' functions.
-#[derive(Default)]
-pub struct Call {
-    pub params: Vec<Option<Param>>,
-    pub slices: Vec<Option<RawSlice>>,
-    pub bufs: Vec<Option<BufPtr>>,
-    pub trs: Vec<Option<TrsArg>>,
-    /// Leading shapes of the host streams.
-    pub leads: Vec<Option<Vec<usize>>>,
-}
-
-macro_rules! param_access {
-    ($($f:ident -> $t:ty: $v:ident;)*) => {
-        $(
-            #[doc = concat!("Parameter `i` as ", stringify!($t), ".")]
-            pub fn $f(&self, i: usize) -> $t {
-                match &self.params[i] {
-                    Some(Param::$v(x)) => x,
-                    _ => panic!("argument {i} is not a {}", stringify!($v)),
-                }
-            }
-        )*
-    };
-}
-
-impl Call {
-    param_access! {
-        mat4 -> &Mat4: Mat4;
-        dmat4 -> &DMat4: DMat4;
-        axes -> &vkxform::AxisChange: AxisChange;
-        skeleton -> &vkxform::Skeleton: Skeleton;
-        rotation_tracks -> &vkxform::RotationTracks: RotationTracks;
-        transform_tracks -> &vkxform::TransformTracks: TransformTracks;
-    }
-
-    /// Parameter `i` as a quaternion.
-    pub fn quat(&self, i: usize) -> Quat {
-        match &self.params[i] {
-            Some(Param::Quat(q)) => *q,
-            _ => panic!("argument {i} is not a Quat"),
-        }
-    }
-
-    /// Parameter `i` as a double-precision quaternion.
-    pub fn dquat(&self, i: usize) -> DQuat {
-        match &self.params[i] {
-            Some(Param::DQuat(q)) => *q,
-            _ => panic!("argument {i} is not a DQuat"),
-        }
-    }
-
-    /// Parameter `i` as sampling options.
-    pub fn sample(&self, i: usize) -> vkxform::SampleOptions {
-        match &self.params[i] {
-            Some(Param::SampleOptions(o)) => *o,
-            _ => panic!("argument {i} is not SampleOptions"),
-        }
-    }
-
-    /// Parameter `i` as skinning options.
-    pub fn skin_options(&self, i: usize) -> vkxform::SkinOptions {
-        match &self.params[i] {
-            Some(Param::SkinOptions(o)) => *o,
-            _ => panic!("argument {i} is not SkinOptions"),
-        }
-    }
-
-    /// Parameter `i` as clip options.
-    pub fn clip_options(&self, i: usize) -> vkxform::ClipOptions {
-        match &self.params[i] {
-            Some(Param::ClipOptions(o)) => *o,
-            _ => panic!("argument {i} is not ClipOptions"),
-        }
-    }
-
-    /// Parameter `i` as uploaded tracks.
-    pub fn gpu_tracks(&self, i: usize) -> &vkxform::GpuTracks<'static> {
-        match &self.params[i] {
-            Some(Param::GpuTracks(t)) => &t.get().tracks,
-            _ => panic!("argument {i} is not GpuTracks"),
-        }
-    }
-
-    /// Parameter `i` as an uploaded skin.
-    pub fn gpu_skin(&self, i: usize) -> &vkxform::GpuSkin<'static> {
-        match &self.params[i] {
-            Some(Param::GpuSkin(t)) => &t.get().skin,
-            _ => panic!("argument {i} is not a GpuSkin"),
-        }
-    }
-
-    /// Parameter `i` as an uploaded clip.
-    pub fn gpu_clip(&self, i: usize) -> &vkxform::GpuClip<'static> {
-        match &self.params[i] {
-            Some(Param::GpuClip(t)) => &t.get().clip,
-            _ => panic!("argument {i} is not a GpuClip"),
-        }
-    }
-
-    /// Parameter `i` as a device array of matrices (locked for reading for the call).
-    pub fn gpu_mat4(&self, i: usize) -> &GpuArray {
-        match &self.params[i] {
-            Some(Param::GpuMat4(a)) => a.get(),
-            _ => panic!("argument {i} is not a GpuArray of matrices"),
-        }
-    }
-
-    /// Host stream `i`.
-    pub fn s<T: Item>(&self, i: usize) -> &[T] {
-        let s = self.slices[i].unwrap_or_else(|| panic!("argument {i} is not a host stream"));
-        assert_eq!(s.kind, T::KIND, "argument {i} is read as another kind");
-        // SAFETY: the kind matches `T`; the dispatcher keeps the memory alive and unchanged in
-        // size for as long as the `Call` exists.
-        unsafe { s.get::<T>() }
-    }
-
-    /// Device stream `i`.
-    pub fn b<T: Device>(&self, i: usize) -> &GpuBuffer<'static, T> {
-        let p = self.bufs[i].unwrap_or_else(|| panic!("argument {i} is not a device stream"));
-        // SAFETY: the dispatcher holds the buffer (locked for reading, or a temporary it owns)
-        // until the call returns, and clears the pointer then.
-        let b = unsafe { &*p.0 };
-        T::buf(b).expect("stream kinds are checked before the call")
-    }
-
-    /// Joint indices `i`, as given (bytes or shorts).
-    pub fn joints(&self, i: usize) -> JointIndices<'_> {
-        let s = self.slices[i].unwrap_or_else(|| panic!("argument {i} is not a host stream"));
-        // SAFETY: as in `s`; the kind says which element type the memory holds.
-        unsafe {
-            match s.kind {
-                Kind::U8x4 => JointIndices::U8(s.get::<[u8; 4]>()),
-                _ => JointIndices::U16(s.get::<[u16; 4]>()),
-            }
-        }
-    }
-
-    /// Local transforms `i`.
-    pub fn trs(&self, i: usize) -> &[vkxform::Trs] {
-        &self.trs[i].as_ref().expect("a Trs argument").0
-    }
-
-    /// The leading shape of host stream `i`.
-    pub fn lead(&self, i: usize) -> &[usize] {
-        self.leads[i].as_deref().unwrap_or(&[])
-    }
-}
-
 /// The Python arguments of one call, in the order of the entry's `args`.
 pub struct Given<'py> {
     pub args: Vec<Bound<'py, PyAny>>,
@@ -325,80 +166,6 @@ pub fn dev_arg(
         ));
     }
     Ok(Some(a.clone().unbind()))
-}
-
-/// Locks for one call: reads on every device input, a write on the device output.
-enum Guard<'a> {
-    Read(std::sync::RwLockReadGuard<'a, Buf>),
-    Write(std::sync::RwLockWriteGuard<'a, Buf>),
-}
-
-/// Runs `f` with the buffers of `arrays` locked (reads) and `out` locked (write), in address
-/// order so that calls in several threads never wait on each other in a cycle.
-fn with_locks<R>(
-    arrays: &[&GpuArray],
-    out: Option<&GpuArray>,
-    f: impl FnOnce(Vec<&Buf>, Option<&mut Buf>) -> R,
-) -> R {
-    let addr = |a: &GpuArray| a as *const GpuArray as usize;
-    let mut order: Vec<(usize, &GpuArray, bool)> = arrays.iter().map(|a| (addr(a), *a, false)).collect();
-    if let Some(o) = out {
-        order.push((addr(o), o, true));
-    }
-    order.sort_by_key(|(a, _, write)| (*a, *write));
-    order.dedup_by_key(|(a, _, _)| *a);
-    let mut guards: Vec<(usize, Guard<'_>)> = order
-        .iter()
-        .map(|(a, arr, write)| {
-            let g = if *write {
-                Guard::Write(arr.write())
-            } else {
-                Guard::Read(arr.read())
-            };
-            (*a, g)
-        })
-        .collect();
-    let out_addr = out.map(addr);
-    let mut out_buf: Option<&mut Buf> = None;
-    let mut reads: Vec<(usize, &Buf)> = Vec::new();
-    for (a, g) in guards.iter_mut() {
-        match g {
-            Guard::Read(r) => reads.push((*a, &**r)),
-            Guard::Write(w) if Some(*a) == out_addr => out_buf = Some(&mut **w),
-            Guard::Write(_) => unreachable!("only the output is written"),
-        }
-    }
-    let ins: Vec<&Buf> = arrays
-        .iter()
-        .map(|a| {
-            reads
-                .iter()
-                .find(|(r, _)| *r == addr(a))
-                .expect("every input is locked")
-                .1
-        })
-        .collect();
-    f(ins, out_buf)
-}
-
-/// The expected shape of a device `out` for a result of `lead` elements of `kind`.
-fn check_dev_out(py: Python<'_>, o: &GpuArray, lead: &[usize], kind: Kind) -> PyResult<()> {
-    let mut want = lead.to_vec();
-    want.extend_from_slice(kind.item_shape());
-    let got = o.full_shape();
-    if got != want {
-        return Err(invalid(
-            py,
-            "out",
-            None,
-            format!(
-                "expected shape {} for this result, got {}",
-                shape_text(&want),
-                shape_text(&got)
-            ),
-        ));
-    }
-    Ok(())
 }
 
 /// Converts the parameters and reads the streams of a call of `spec` (`device`: whether the
@@ -622,118 +389,6 @@ impl<O: Item + Device> Entry for Op<O> {
             return Ok(wide);
         }
         Ok(result)
-    }
-}
-
-impl<O: Item + Device> Op<O> {
-    /// The device path: a device stream or a device `out`.
-    #[allow(clippy::too_many_arguments)]
-    fn run_device<'py>(
-        &self,
-        gpu: &PyGpu,
-        py: Python<'py>,
-        mut call: Call,
-        reads: &[Option<Read<'py>>],
-        lead: Vec<usize>,
-        out_dev: Option<Py<GpuArray>>,
-        out: Option<&Bound<'py, PyAny>>,
-    ) -> PyResult<Bound<'py, PyAny>> {
-        let Some(buf) = self.buf else {
-            return Err(invalid(
-                py,
-                "out",
-                None,
-                format!("{} has no device form: pass numpy arrays", self.spec.name),
-            ));
-        };
-        if let Some(o) = &out_dev {
-            check_dev_out(py, o.get(), &lead, O::KIND)?;
-        }
-        let generate = self.spec.kind == OpKind::Generate;
-        let g = &*gpu.gpu;
-        let n: usize = lead.iter().product();
-        let kinds: Vec<Option<(RawSlice, bool)>> = reads
-            .iter()
-            .map(|r| match r {
-                Some(Read::Host(h)) => Some((h.raw(), true)),
-                _ => None,
-            })
-            .collect();
-        let devs: Vec<&GpuArray> = reads
-            .iter()
-            .filter_map(|r| match r {
-                Some(Read::Dev(d)) => Some(d.get()),
-                _ => None,
-            })
-            .collect();
-        let out_ref: Option<&GpuArray> = out_dev.as_ref().map(|o| o.get());
-        let dev_slots: Vec<usize> = reads
-            .iter()
-            .enumerate()
-            .filter_map(|(i, r)| matches!(r, Some(Read::Dev(_))).then_some(i))
-            .collect();
-        let result = py.detach(|| -> vkxform::Result<Option<Buf>> {
-            // Host streams of a map operation are uploaded for the call; a generating one
-            // reads its host data as it is.
-            let mut temps: Vec<Option<Buf>> = Vec::with_capacity(kinds.len());
-            for k in &kinds {
-                temps.push(match k {
-                    // SAFETY: `gpu.gpu` outlives the temporary; `reads` keeps the slice alive.
-                    Some((raw, _)) if !generate => {
-                        Some(unsafe { upload_raw(g, *raw) }.expect("device kinds only")?)
-                    }
-                    _ => None,
-                });
-            }
-            let aliased = out_ref.is_some_and(|o| devs.iter().any(|d| std::ptr::eq(*d, o)));
-            let run = |ins: Vec<&Buf>, dst_buf: &mut Buf, call: &mut Call| {
-                let mut it = ins.into_iter();
-                for slot in &dev_slots {
-                    call.bufs[*slot] = it.next().map(|b| BufPtr(b as *const Buf));
-                }
-                for (i, t) in temps.iter().enumerate() {
-                    if let Some(t) = t {
-                        call.bufs[i] = Some(BufPtr(t as *const Buf));
-                    } else if let Some((raw, _)) = kinds[i] {
-                        call.slices[i] = Some(raw);
-                    }
-                }
-                let r = buf(
-                    g,
-                    call,
-                    O::buf_mut(dst_buf).expect("the output's kind is checked"),
-                );
-                call.bufs.iter_mut().for_each(|b| *b = None);
-                r
-            };
-            match out_ref {
-                Some(o) if !aliased => with_locks(&devs, Some(o), |ins, d| {
-                    run(ins, d.expect("out is locked"), &mut call)
-                })?,
-                Some(o) => {
-                    // In place on a device array: into a temporary, then a device copy.
-                    // SAFETY: `gpu.gpu` outlives the temporary.
-                    let mut tmp = unsafe { zeroed_kind(g, O::KIND, n) }.expect("device kind")?;
-                    with_locks(&devs, None, |ins, _| run(ins, &mut tmp, &mut call))?;
-                    let mut w = o.write();
-                    O::buf_mut(&mut w)
-                        .expect("kind")
-                        .copy_from(O::buf_mut(&mut tmp).expect("kind"))?;
-                }
-                None => {
-                    // SAFETY: `gpu.gpu` outlives the buffer, which the new `GpuArray` holds
-                    // next to an `Arc` of it.
-                    let mut fresh = unsafe { zeroed_kind(g, O::KIND, n) }.expect("device kind")?;
-                    with_locks(&devs, None, |ins, _| run(ins, &mut fresh, &mut call))?;
-                    return Ok(Some(fresh));
-                }
-            }
-            Ok(None)
-        });
-        match result.py(py)? {
-            Some(b) => Ok(Bound::new(py, GpuArray::new(b, lead, gpu.gpu.clone()))?.into_any()),
-            None => Ok(out.expect("device output given").clone()),
-        }
     }
 }
 

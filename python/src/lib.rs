@@ -8,7 +8,9 @@
 //! writes the `Gpu` methods, their docstrings and the stubs from the table.
 
 mod anim;
+mod call;
 mod clip;
+mod device;
 mod dispatch;
 mod errors;
 mod fork;

@@ -107,12 +107,12 @@ macro_rules! soa {
                 f64: None,
                 accuracy: $acc,
                 outputs: &[
-            ("xs", crate::kinds::Kind::F32),
+                    ("xs", crate::kinds::Kind::F32),
                     ("ys", crate::kinds::Kind::F32),
                     ("zs", crate::kinds::Kind::F32),
                 ],
             },
-            host: |g, c| g.$f(soa!(@param c, $p), c.s(1), c.s(2), c.s(3)),
+    host: |g, c| g.$f(soa!(@param c, $p), c.s(1), c.s(2), c.s(3)),
             shape: None,
         };
     };
