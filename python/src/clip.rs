@@ -159,7 +159,7 @@ impl PyClip {
                 ));
             }
             let ch = self::channels(py, channels)?;
-            let clip = py.detach(|| Clip::new(name, &rest.0, &ch)).py(py)?;
+            let clip = crate::fork::detach(py, || Clip::new(name, &rest.0, &ch)).py(py)?;
             Ok(PyClip {
                 inner: Arc::new(clip),
             })

@@ -132,7 +132,7 @@ impl<O: Item + Device> Op<O> {
             .enumerate()
             .filter_map(|(i, r)| matches!(r, Some(Read::Dev(_))).then_some(i))
             .collect();
-        let result = py.detach(|| -> vkxform::Result<Option<Buf>> {
+        let result = crate::fork::detach(py, || -> vkxform::Result<Option<Buf>> {
             // Host streams of a map operation are uploaded for the call; a generating one
             // reads its host data as it is.
             let mut temps: Vec<Option<Buf>> = Vec::with_capacity(kinds.len());

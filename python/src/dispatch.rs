@@ -358,7 +358,7 @@ impl<O: Item + Device> Entry for Op<O> {
             let call = &call;
             match target {
                 Some(OutArray::Direct(o, raw)) => {
-                    py.detach(|| {
+                    crate::fork::detach(py, || {
                         // SAFETY: `o` is alive and writeable, of the result's kind, and
                         // overlaps no input; nothing else in this call touches it.
                         let dst = unsafe { raw.get::<O>() };
@@ -368,12 +368,12 @@ impl<O: Item + Device> Entry for Op<O> {
                     o
                 }
                 Some(OutArray::Assign(o)) => {
-                    let v = py.detach(|| (self.host)(g, call)).py(py)?;
+                    let v = crate::fork::detach(py, || (self.host)(g, call)).py(py)?;
                     assign(&o, &wrap_vec(py, v, &lead)?)?;
                     o
                 }
                 None => {
-                    let v = py.detach(|| (self.host)(g, call)).py(py)?;
+                    let v = crate::fork::detach(py, || (self.host)(g, call)).py(py)?;
                     wrap_vec(py, v, &lead)?
                 }
             }

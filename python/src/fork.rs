@@ -26,6 +26,39 @@ pub fn forked() -> bool {
     LOADED_IN.get().is_some_and(|p| *p != std::process::id())
 }
 
+/// A thread pool made in this process, for a forked child: rayon's global pool was started
+/// in the parent, and its threads do not exist here (a parallel loop would wait forever).
+static CHILD_POOL: std::sync::Mutex<Option<(u32, &'static rayon::ThreadPool)>> = std::sync::Mutex::new(None);
+
+fn child_pool() -> Option<&'static rayon::ThreadPool> {
+    let mut g = CHILD_POOL.lock().unwrap_or_else(|e| e.into_inner());
+    let pid = std::process::id();
+    if let Some((p, pool)) = *g {
+        if p == pid {
+            return Some(pool);
+        }
+    }
+    // A pool of an earlier process (forked again) is leaked with its dead threads.
+    let pool = rayon::ThreadPoolBuilder::new().build().ok()?;
+    let pool: &'static rayon::ThreadPool = Box::leak(Box::new(pool));
+    *g = Some((pid, pool));
+    Some(pool)
+}
+
+/// Runs library work `f`: as it is, or in a forked child on a pool of the child's own, so
+/// that the library's parallel loops (large copies, result allocation, LAZ) find threads.
+pub fn run<R: Send>(f: impl FnOnce() -> R + Send) -> R {
+    match forked().then(child_pool).flatten() {
+        Some(pool) => pool.install(f),
+        None => f(),
+    }
+}
+
+/// `py.detach(f)` with `f` run as [`run`] runs it.
+pub fn detach<R: Send>(py: Python<'_>, f: impl FnOnce() -> R + Send) -> R {
+    py.detach(|| run(f))
+}
+
 /// The process an object with device state belongs to.
 #[derive(Clone, Copy, Debug)]
 pub struct Owner {

@@ -23,9 +23,8 @@ pub fn load_gltf<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     guard(py, || {
         let opts = LoadOptions { ignore_unsupported };
-        let model = py
-            .detach(|| Model::open_with(&path, opts))
-            .map_err(|e| load_error(py, e))?;
+        let model =
+            crate::fork::detach(py, || Model::open_with(&path, opts)).map_err(|e| load_error(py, e))?;
         let s = model.skeleton();
         let names: Vec<Option<String>> = (0..s.len())
             .map(|j| model.joint_name(j).map(str::to_string))

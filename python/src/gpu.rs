@@ -109,7 +109,7 @@ impl PyGpu {
     ) -> PyResult<Self> {
         guard(py, || {
             let o = options(py, device, validation, memory_budget, timeout, zero_copy)?;
-            let gpu = py.detach(|| Gpu::with_options(o)).py(py)?;
+            let gpu = crate::fork::detach(py, || Gpu::with_options(o)).py(py)?;
             Ok(PyGpu {
                 gpu: ForkSafe::new(Arc::new(gpu)),
                 strict,
@@ -200,8 +200,7 @@ impl PyGpu {
             let gpu = &**self.gpu;
             // SAFETY: the `GpuArray` holds an `Arc` of the `Gpu` next to the buffer; `h` keeps
             // the slice alive.
-            let b = py
-                .detach(|| unsafe { upload_raw(gpu, raw) }.expect("device kinds only"))
+            let b = crate::fork::detach(py, || unsafe { upload_raw(gpu, raw) }.expect("device kinds only"))
                 .py(py)?;
             Bound::new(py, GpuArray::new(b, h.lead.clone(), (*self.gpu).clone()))
         })
@@ -245,9 +244,10 @@ impl PyGpu {
             checked_bytes(n, kind).ok_or_else(too_big)?;
             let gpu = &**self.gpu;
             // SAFETY: as in `array`.
-            let b = py
-                .detach(|| unsafe { zeroed_kind(gpu, kind, n) }.expect("device kinds only"))
-                .py(py)?;
+            let b = crate::fork::detach(py, || {
+                unsafe { zeroed_kind(gpu, kind, n) }.expect("device kinds only")
+            })
+            .py(py)?;
             Bound::new(py, GpuArray::new(b, lead, (*self.gpu).clone()))
         })
     }
@@ -265,10 +265,10 @@ impl PyGpu {
             let gpu = &**self.gpu;
             let t = if let Ok(r) = tracks.cast::<PyRotationTracks>() {
                 let r = r.get().inner.clone();
-                py.detach(|| gpu.upload_tracks(&r)).py(py)?
+                crate::fork::detach(py, || gpu.upload_tracks(&r)).py(py)?
             } else if let Ok(t) = tracks.cast::<PyTransformTracks>() {
                 let t = t.get().inner.clone();
-                py.detach(|| gpu.upload_transform_tracks(&t)).py(py)?
+                crate::fork::detach(py, || gpu.upload_transform_tracks(&t)).py(py)?
             } else {
                 return Err(invalid(
                     py,
@@ -302,7 +302,7 @@ impl PyGpu {
             self.check(py)?;
             let gpu = &**self.gpu;
             let (s, k, m) = (skeleton.inner.clone(), skin.inner.clone(), mesh.inner.clone());
-            let u = py.detach(|| gpu.upload_skin(&s, &k, &m)).py(py)?;
+            let u = crate::fork::detach(py, || gpu.upload_skin(&s, &k, &m)).py(py)?;
             // SAFETY: the `GpuSkin` holds an `Arc` of the `Gpu`, dropped after the skin.
             let u = unsafe { std::mem::transmute::<vkxform::GpuSkin<'_>, vkxform::GpuSkin<'static>>(u) };
             Bound::new(
@@ -321,7 +321,7 @@ impl PyGpu {
             self.check(py)?;
             let gpu = &**self.gpu;
             let c = clip.inner.clone();
-            let u = py.detach(|| gpu.upload_clip(&c)).py(py)?;
+            let u = crate::fork::detach(py, || gpu.upload_clip(&c)).py(py)?;
             // SAFETY: the `GpuClip` holds an `Arc` of the `Gpu`, dropped after the clip.
             let u = unsafe { std::mem::transmute::<vkxform::GpuClip<'_>, vkxform::GpuClip<'static>>(u) };
             Bound::new(

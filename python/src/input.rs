@@ -10,7 +10,6 @@
 //! `strict=True`.
 
 use crate::errors::invalid;
-use crate::fork;
 use crate::kinds::{checked_bytes, checked_count, shape_text, Kind, Scalar};
 use numpy::{PyArrayDescrMethods, PyArrayDyn, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods};
 use pyo3::exceptions::PyTypeError;
@@ -395,7 +394,7 @@ fn convert<'py>(
                     let dst: &mut [f32] = &mut bytemuck::cast_slice_mut(&mut v)[..total];
                     let s = SendSlice(s.as_ptr() as usize, s.len());
                     let d = SendSliceMut(dst.as_mut_ptr() as usize, dst.len());
-                    py.detach(move || {
+                    crate::fork::detach(py, move || {
                         // SAFETY: `ro` keeps the source borrowed and `v` owns the destination
                         // for the whole conversion; both have the lengths given.
                         let (s, d) = unsafe { (s.get::<f64>(), d.get::<f32>()) };
@@ -444,13 +443,8 @@ fn convert<'py>(
     Ok(owned(v))
 }
 
-/// `d = s as f32`, in parallel where that is safe (not in a process forked after rayon's
-/// threads started: they do not exist there).
+/// `d = s as f32`, in parallel (on the child's own pool after a fork: see [`crate::fork`]).
 fn narrow(s: &[f64], d: &mut [f32]) {
-    if fork::forked() {
-        d.iter_mut().zip(s).for_each(|(d, s)| *d = *s as f32);
-        return;
-    }
     d.par_chunks_mut(1 << 16)
         .zip(s.par_chunks(1 << 16))
         .for_each(|(d, s)| d.iter_mut().zip(s).for_each(|(d, s)| *d = *s as f32));

@@ -132,9 +132,7 @@ fn info_dict<'py>(py: Python<'py>, i: &FileInfo) -> PyResult<Bound<'py, PyDict>>
 #[pyfunction]
 pub fn inspect<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDict>> {
     guard(py, || {
-        let i = py
-            .detach(|| io::inspect(&path))
-            .map_err(|e| format_error(py, e))?;
+        let i = crate::fork::detach(py, || io::inspect(&path)).map_err(|e| format_error(py, e))?;
         info_dict(py, &i)
     })
 }
@@ -151,18 +149,17 @@ pub fn transcode_file<'py>(
     force: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     guard(py, || {
-        let written = py
-            .detach(|| {
-                io::transcode_files(
-                    &src,
-                    &dst,
-                    ReadOptions::default(),
-                    WriteOptions { force },
-                    |_| Ok::<(), std::convert::Infallible>(()),
-                    |_, _| {},
-                )
-            })
-            .map_err(|e| transcode_error(py, e, |never| match never {}))?;
+        let written = crate::fork::detach(py, || {
+            io::transcode_files(
+                &src,
+                &dst,
+                ReadOptions::default(),
+                WriteOptions { force },
+                |_| Ok::<(), std::convert::Infallible>(()),
+                |_, _| {},
+            )
+        })
+        .map_err(|e| transcode_error(py, e, |never| match never {}))?;
         info_dict(py, &written)
     })
 }
@@ -384,7 +381,7 @@ pub fn transform_file<'py>(
             cancel: None,
         };
         let g: &Gpu = &gpu.gpu;
-        let result = py.detach(|| run(g, &src, &dst, m, origin, from, to, force, read));
+        let result = crate::fork::detach(py, || run(g, &src, &dst, m, origin, from, to, force, read));
         match result {
             Ok((written, faces, offset_changed)) => {
                 let d = info_dict(py, &written)?;

@@ -62,7 +62,7 @@ impl<O: Item, const N: usize> Entry for MultiOp<O, N> {
         };
         let g: &Gpu = &gpu.gpu;
         let call = &call;
-        let results = py.detach(|| (self.host)(g, call)).py(py)?;
+        let results = crate::fork::detach(py, || (self.host)(g, call)).py(py)?;
         let mut arrays = Vec::with_capacity(N);
         for v in results {
             let a = wrap_vec(py, v, &lead)?;

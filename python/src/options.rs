@@ -98,7 +98,7 @@ pub fn device_dict<'py>(py: Python<'py>, d: &vkxform::DeviceInfo) -> PyResult<Bo
 pub fn devices<'py>(py: Python<'py>, device: Option<&Bound<'py, PyAny>>) -> PyResult<Bound<'py, PyList>> {
     guard(py, || {
         let o = options(py, device, Some(false), None, None, None)?;
-        let (devs, choice) = py.detach(|| vkxform::enumerate_devices(&o)).py(py)?;
+        let (devs, choice) = crate::fork::detach(py, || vkxform::enumerate_devices(&o)).py(py)?;
         let list = PyList::empty(py);
         for (i, d) in devs.iter().enumerate() {
             let v = device_dict(py, d)?;

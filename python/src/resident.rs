@@ -203,12 +203,11 @@ impl GpuArray {
 }
 
 fn read_back<'py, T: Device>(py: Python<'py>, a: &GpuArray) -> PyResult<Bound<'py, PyAny>> {
-    let v = py
-        .detach(|| {
-            let b = a.read();
-            T::buf(&b).expect("a GpuArray's buffer has its kind").read()
-        })
-        .py(py)?;
+    let v = crate::fork::detach(py, || {
+        let b = a.read();
+        T::buf(&b).expect("a GpuArray's buffer has its kind").read()
+    })
+    .py(py)?;
     wrap_vec(py, v, &a.lead)
 }
 

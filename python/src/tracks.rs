@@ -137,9 +137,10 @@ pub struct PyRotationTracks {
 
 impl PyRotationTracks {
     fn build(py: Python<'_>, pairs: Pairs<Quat>) -> PyResult<Self> {
-        let t = py
-            .detach(|| RotationTracks::new(pairs.iter().map(|(t, k)| (&t[..], &k[..]))))
-            .py(py)?;
+        let t = crate::fork::detach(py, || {
+            RotationTracks::new(pairs.iter().map(|(t, k)| (&t[..], &k[..])))
+        })
+        .py(py)?;
         Ok(PyRotationTracks {
             inner: Arc::new(t),
             source: Arc::new(pairs),
@@ -209,9 +210,10 @@ pub struct PyVec3Tracks {
 
 impl PyVec3Tracks {
     fn build(py: Python<'_>, pairs: Pairs<Vec3>) -> PyResult<Self> {
-        let t = py
-            .detach(|| Vec3Tracks::new(pairs.iter().map(|(t, k)| (&t[..], &k[..]))))
-            .py(py)?;
+        let t = crate::fork::detach(py, || {
+            Vec3Tracks::new(pairs.iter().map(|(t, k)| (&t[..], &k[..])))
+        })
+        .py(py)?;
         Ok(PyVec3Tracks {
             inner: Arc::new(t),
             source: Arc::new(pairs),

@@ -85,6 +85,7 @@ from ._vkxform import (
     __version__,
     devices,
 )
+from . import gltf, io
 from ._gpu import Gpu
 from ._methods import ALIASES, Operation, operations
 
@@ -117,5 +118,7 @@ __all__ = [
     "UnsupportedError",
     "DeviceLostError",
     "FileFormatError",
+    "gltf",
+    "io",
     "__version__",
 ]
