@@ -242,12 +242,18 @@ pub(crate) fn read<'py>(
 }
 
 /// The paired streams' common leading shape (map operations).
-pub(crate) fn common_lead(spec: &Spec, py: Python<'_>, reads: &[Option<Read<'_>>]) -> PyResult<Vec<usize>> {
+pub(crate) fn common_lead(
+    spec: &Spec,
+    py: Python<'_>,
+    reads: &[Option<Read<'_>>],
+    call: &Call,
+) -> PyResult<Vec<usize>> {
     let mut lead: Option<(Vec<usize>, &str)> = None;
-    for ((name, _), r) in spec.args.iter().zip(reads) {
-        let l = match r {
-            Some(Read::Host(h)) => h.lead.clone(),
-            Some(Read::Dev(d)) => d.get().lead.clone(),
+    for (i, ((name, arg), r)) in spec.args.iter().zip(reads).enumerate() {
+        let l = match (arg, r) {
+            (_, Some(Read::Host(h))) => h.lead.clone(),
+            (_, Some(Read::Dev(d))) => d.get().lead.clone(),
+            (Arg::Trs, _) => call.lead(i).to_vec(),
             _ => continue,
         };
         match &lead {
@@ -314,7 +320,7 @@ impl<O: Item + Device> Entry for Op<O> {
                 }
                 shape(py, &mut call)?
             }
-            None => common_lead(&self.spec, py, &reads)?,
+            None => common_lead(&self.spec, py, &reads, &call)?,
         };
         fill_numbers(&self.spec, py, &lead, &mut reads, &mut call)?;
         let mut out = given.out.clone();

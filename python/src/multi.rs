@@ -35,7 +35,7 @@ impl<O: Item, const N: usize> Entry for MultiOp<O, N> {
         }
         let lead = match self.shape {
             Some(shape) => shape(py, &mut call)?,
-            None => common_lead(&self.spec, py, &reads)?,
+            None => common_lead(&self.spec, py, &reads, &call)?,
         };
         fill_numbers(&self.spec, py, &lead, &mut reads, &mut call)?;
         for (i, r) in reads.iter().enumerate() {

@@ -152,9 +152,9 @@ def parse_vlrs(b: bytes, h: Dict[str, Any], path: str) -> List[Dict[str, Any]]:
     for i in range(h["number_of_vlrs"]):
         if pos + 54 > h["offset_to_points"]:
             raise _bad(path, f"VLR {i} runs past the start of the point data")
-        user_id = b[pos + 2 : pos + 18].rstrip(b"\0").decode("latin-1")
+        user_id = b[pos + 2 : pos + 18].split(b"\0")[0].decode("latin-1")
         record_id, length = struct.unpack_from("<HH", b, pos + 18)
-        description = b[pos + 22 : pos + 54].rstrip(b"\0").decode("latin-1")
+        description = b[pos + 22 : pos + 54].split(b"\0")[0].decode("latin-1")
         vlrs.append({"user_id": user_id, "record_id": record_id, "description": description, "data": b[pos + 54 : pos + 54 + length]})
         pos += 54 + length
     return vlrs
@@ -181,7 +181,7 @@ def _extra_fields(vlrs: List[Dict[str, Any]], extra: int) -> List[Extra]:
         for k in range(len(data) // 192):
             d = data[k * 192 : (k + 1) * 192]
             code, options = d[2], d[3]
-            name = d[4:36].rstrip(b"\0").decode("latin-1")
+            name = d[4:36].split(b"\0")[0].decode("latin-1")
             if code == 0:
                 # Undocumented bytes: their count is in the options.
                 if name and options and at + options <= extra:

@@ -167,6 +167,16 @@ def _replace(path: str, data: bytes) -> None:
         raise
 
 
+def _new_property(name: str, values: Any):
+    """The PLY property of a new element's values: a list (uchar counts) for rows of several
+    items (faces), a scalar otherwise."""
+    if isinstance(values, list):
+        item = np.result_type(*[np.asarray(x).dtype for x in values]) if values else np.int32
+        return (name, _ply.type_name(item), "uchar")
+    a = np.asarray(values)
+    return (name, _ply.type_name(a.dtype), "uchar" if a.ndim == 2 else None)
+
+
 def _ply_bytes(cloud: PointCloud) -> bytes:
     h = cloud.header
     xyz = cloud.xyz
@@ -195,7 +205,7 @@ def _ply_bytes(cloud: PointCloud) -> bytes:
     for name, v in cloud.elements.items():
         src = next((e for e in (old or []) if e[0] == name), None)
         if src is None:
-            props_e = [(p, _ply.type_name(np.asarray(a).dtype), None) for p, a in v.items()]
+            props_e = [_new_property(p, a) for p, a in v.items()]
             count = len(next(iter(v.values()))) if v else 0
             src = (name, count, props_e)
         else:
