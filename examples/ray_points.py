@@ -9,17 +9,24 @@ It writes shards of random points (Parquet with float32 columns x, y, z, or .npy
 `vkxform.ray.Transform` workers (each opens one Vulkan device and keeps it), writes the
 results, reads them back and compares every point with numpy.
 
-Two things to get right on a small cluster and on GPU nodes:
-- Ask for a fraction of a CPU per worker (`num_cpus=0.5`). On a 2-CPU machine two workers
-  asking for a whole CPU each take every CPU, the read and write tasks never get one, and
-  the pipeline hangs without an error.
-- With `--gpus N`, each worker asks for `num_gpus=1`; Ray then sets CUDA_VISIBLE_DEVICES for it,
-  and `Transform(device="auto")` opens the Vulkan device whose UUID is that GPU's
-  (`vkxform.ray.ray_gpu_device`, via nvidia-smi), not just the first GPU of the node.
+It runs through `vkxform.ray.transform`, which splits the input into at least two blocks per
+worker and starts a fixed pool of workers (`compute=ray.data.ActorPoolStrategy`). Two
+things to get right on a small cluster and on GPU nodes:
+- Ask for a fraction of a CPU per worker (`cpus_per_actor=0.5`, the default). On a 2-CPU
+  machine two workers asking for a whole CPU each take every CPU, the read and write tasks
+  never get one, and the pipeline hangs without an error.
+- With `--gpus N`, N workers ask for one GPU each (`gpus_per_actor=1`); Ray then sets
+  CUDA_VISIBLE_DEVICES for each, and `Transform(device="auto")` opens the Vulkan device whose
+  UUID is that GPU's (`vkxform.ray.ray_gpu_device`, via nvidia-smi), not the node's first GPU.
+
+A temporary working folder (without --dir) is removed on every way out: success, a failed
+check, an error, Ctrl-C or SIGTERM.
 """
 
 import argparse
 import os
+import shutil
+import signal
 import sys
 import tempfile
 import time
@@ -52,15 +59,30 @@ def main(argv=None):
     ap.add_argument("--format", choices=["parquet", "npy"], default="parquet")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--cpus", type=int, default=2, help="CPUs of the local cluster")
-    ap.add_argument("--gpus", type=int, default=0, help="GPUs: one worker per GPU, num_gpus=1 each")
-    ap.add_argument("--dir", default=None, help="working folder (default: a temporary one)")
+    ap.add_argument("--gpus", type=int, default=0, help="GPUs: one worker per GPU, one GPU each")
+    ap.add_argument("--dir", default=None, help="working folder (kept; default: a temporary one, removed)")
     a = ap.parse_args(argv)
 
+    temporary = a.dir is None
+    work = a.dir or tempfile.mkdtemp(prefix="vkxform-ray-")
+
+    def terminated(signum, frame):
+        raise SystemExit(128 + signum)  # unwinds through the finally below
+
+    previous = signal.signal(signal.SIGTERM, terminated)
+    try:
+        return run(a, work)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        if temporary:
+            shutil.rmtree(work, ignore_errors=True)
+
+
+def run(a, work):
     import ray
 
-    from vkxform.ray import Transform
+    import vkxform.ray
 
-    work = a.dir or tempfile.mkdtemp(prefix="vkxform-ray-")
     src, dst = os.path.join(work, "in"), os.path.join(work, "out")
     points = write_shards(src, a.points, a.shards, a.format)
 
@@ -74,17 +96,17 @@ def main(argv=None):
         t0 = time.perf_counter()
         if a.format == "npy":
             ds = ray.data.read_numpy(src)  # one (N, 3) tensor column, "data"
-            kwargs = {"op": "transform_points", "m": m, "column": "data"}
+            kwargs = {"m": m, "column": "data"}
         else:
             ds = ray.data.read_parquet(src)  # columns id, x, y, z
-            kwargs = {"op": "transform_points", "m": m, "xyz": ("x", "y", "z")}
-        resources = {"num_gpus": 1} if a.gpus else {"num_cpus": 0.5}
-        ds = ds.map_batches(
-            Transform,
-            fn_constructor_kwargs=kwargs,
-            batch_format="numpy",
-            concurrency=a.gpus or a.workers,
-            **resources,
+            kwargs = {"m": m, "xyz": ("x", "y", "z")}
+        ds = vkxform.ray.transform(
+            ds,
+            "transform_points",
+            actors=a.gpus or a.workers,
+            gpus_per_actor=1 if a.gpus else 0,
+            spread=False,
+            **kwargs,
         )
         if a.format == "npy":
             ds.write_numpy(dst, column="data")
