@@ -7,7 +7,8 @@ use crate::dispatch::{Op, OpKind, Read};
 use crate::errors::{invalid, IntoPy};
 use crate::gpu::PyGpu;
 use crate::input::RawSlice;
-use crate::kinds::{shape_text, Item, Kind};
+use crate::kinds::{Item, Kind};
+use crate::output::check_out_shape;
 use crate::resident::{upload_raw, zeroed_kind, Buf, Device, GpuArray};
 use pyo3::prelude::*;
 
@@ -69,20 +70,7 @@ fn with_locks<R>(
 fn check_dev_out(py: Python<'_>, o: &GpuArray, lead: &[usize], kind: Kind) -> PyResult<()> {
     let mut want = lead.to_vec();
     want.extend_from_slice(kind.item_shape());
-    let got = o.full_shape();
-    if got != want {
-        return Err(invalid(
-            py,
-            "out",
-            None,
-            format!(
-                "expected shape {} for this result, got {}",
-                shape_text(&want),
-                shape_text(&got)
-            ),
-        ));
-    }
-    Ok(())
+    check_out_shape(py, &want, &o.full_shape())
 }
 
 impl<O: Item + Device> Op<O> {

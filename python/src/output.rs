@@ -155,18 +155,7 @@ pub fn out_array<'py>(
         return Err(invalid(py, "out", None, "the array is read-only"));
     }
     let (shape, _) = result_layout(lead, kind);
-    if a.shape() != shape.as_slice() {
-        return Err(invalid(
-            py,
-            "out",
-            None,
-            format!(
-                "expected shape {} for this result, got {}",
-                shape_text(&shape),
-                shape_text(a.shape())
-            ),
-        ));
-    }
+    check_out_shape(py, &shape, a.shape())?;
     // The shape matches one the inputs had, whose size was checked.
     let n: usize = lead.iter().product();
     let ptr = data_ptr(a);
@@ -177,6 +166,23 @@ pub fn out_array<'py>(
     } else {
         Ok(OutArray::Assign(out.clone()))
     }
+}
+
+/// Fails unless an `out=` of shape `got` fits a result of shape `want`.
+pub fn check_out_shape(py: Python<'_>, want: &[usize], got: &[usize]) -> PyResult<()> {
+    if got == want {
+        return Ok(());
+    }
+    Err(invalid(
+        py,
+        "out",
+        None,
+        format!(
+            "expected shape {} for this result, got {}",
+            shape_text(want),
+            shape_text(got)
+        ),
+    ))
 }
 
 /// Writes `result` into `out` with numpy's assignment (`out[...] = result`).
