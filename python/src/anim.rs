@@ -17,6 +17,7 @@ use vkxform::{JointStorage, Skeleton, Skin, SkinnedMesh};
 /// roots, and joints in any order, are allowed; results keep the given order.
 #[pyclass(frozen, module = "vkxform", name = "Skeleton")]
 pub struct PySkeleton {
+    /// The library's skeleton.
     pub inner: Arc<Skeleton>,
     names: Option<Vec<Option<String>>>,
 }
@@ -171,6 +172,7 @@ impl PySkeleton {
 /// is skinned by ``model[joints[k]] @ inverse_bind[k]`` (glTF's skin).
 #[pyclass(frozen, module = "vkxform", name = "Skin")]
 pub struct PySkin {
+    /// The library's skin.
     pub inner: Arc<Skin>,
     skeleton: Py<PySkeleton>,
 }
@@ -263,6 +265,7 @@ impl PySkin {
 /// joints the indices point into (a ``Skin``, or an int; default: the largest index + 1).
 #[pyclass(frozen, module = "vkxform", name = "SkinnedMesh")]
 pub struct PySkinnedMesh {
+    /// The library's mesh.
     pub inner: Arc<SkinnedMesh>,
     joints: usize,
 }

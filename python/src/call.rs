@@ -23,9 +23,13 @@ unsafe impl Sync for BufPtr {}
 /// The converted arguments of one call, by argument position; read by the entries' functions.
 #[derive(Default)]
 pub struct Call {
+    /// Converted parameters.
     pub params: Vec<Option<Param>>,
+    /// Host streams.
     pub slices: Vec<Option<RawSlice>>,
+    /// Device streams.
     pub bufs: Vec<Option<BufPtr>>,
+    /// Local transforms.
     pub trs: Vec<Option<TrsArg>>,
     /// Leading shapes of the host streams.
     pub leads: Vec<Option<Vec<usize>>>,

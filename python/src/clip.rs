@@ -17,6 +17,7 @@ use vkxform::{Channel, ChannelData, Clip, Interpolation};
 /// and scale are track j), ``Gpu.upload_clip`` puts it on the device for ``evaluate_clip``.
 #[pyclass(frozen, module = "vkxform", name = "Clip")]
 pub struct PyClip {
+    /// The library's clip.
     pub inner: Arc<Clip>,
 }
 

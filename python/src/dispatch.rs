@@ -68,6 +68,7 @@ pub enum Arg {
 pub struct Spec {
     /// The library's name of the operation (and the `Gpu` method's).
     pub name: &'static str,
+    /// Its kind.
     pub kind: OpKind,
     /// Its family (affine, quat, layouts, interpolate, sample, coords, vectors, axes, f64,
     /// hierarchy, skin, clip).
@@ -97,6 +98,7 @@ pub type ShapeFn = fn(Python<'_>, &mut Call) -> PyResult<Vec<usize>>;
 
 /// A table entry: the declaration and the calls of the library's forms.
 pub struct Op<O: Item> {
+    /// The declaration.
     pub spec: Spec,
     /// The plain form: a new `Vec`.
     pub host: fn(&Gpu, &Call) -> vkxform::Result<Vec<O>>,
@@ -112,9 +114,13 @@ pub struct Op<O: Item> {
 
 /// The Python arguments of one call, in the order of the entry's `args`.
 pub struct Given<'py> {
+    /// The arguments.
     pub args: Vec<Bound<'py, PyAny>>,
+    /// `out=`.
     pub out: Option<Bound<'py, PyAny>>,
+    /// `strict=`.
     pub strict: Option<bool>,
+    /// The keyword-only arguments of options.
     pub extra: Option<Bound<'py, PyDict>>,
     /// Return float64 although the operation computes in float32.
     pub widen: bool,

@@ -23,8 +23,11 @@ use vkxform::Gpu;
 /// A Vulkan device ready to transform numpy arrays (see the module docs for the conventions).
 #[pyclass(frozen, subclass, module = "vkxform", name = "_Gpu")]
 pub struct PyGpu {
+    /// The device.
     pub gpu: ForkSafe<Arc<Gpu>>,
+    /// The default of every call's `strict=`.
     pub strict: bool,
+    /// Arrays borrowed and converted by calls.
     pub counters: Counters,
 }
 

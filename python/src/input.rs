@@ -22,9 +22,13 @@ use vkxform::glam::Vec4;
 /// Bytes borrowed and converted so far (per `Gpu`), for `Gpu.stats()`.
 #[derive(Default)]
 pub struct Counters {
+    /// Arrays read in place.
     pub borrowed_arrays: AtomicU64,
+    /// Their bytes.
     pub borrowed_bytes: AtomicU64,
+    /// Arrays converted once.
     pub converted_arrays: AtomicU64,
+    /// Their bytes.
     pub converted_bytes: AtomicU64,
 }
 
@@ -50,9 +54,11 @@ enum Keep<'py> {
 
 /// One stream argument on the host: `n` elements of its kind at `ptr`, in vkxform's layout.
 pub struct HostArg<'py> {
+    /// What one element is.
     pub kind: Kind,
     /// Leading dimensions (the shape without the element's own).
     pub lead: Vec<usize>,
+    /// Number of elements.
     pub n: usize,
     ptr: usize,
     /// Whether the caller's memory is read in place.
@@ -83,6 +89,7 @@ impl HostArg<'_> {
 pub struct RawSlice {
     pub(crate) ptr: usize,
     pub(crate) n: usize,
+    /// What one element is.
     pub kind: Kind,
 }
 
@@ -306,7 +313,7 @@ pub fn host_arg<'py>(
 }
 
 /// An owned, 16-byte aligned buffer of `bytes` bytes, zeroed.
-fn owned_buffer(py: Python<'_>, name: &str, bytes: usize) -> PyResult<Vec<Vec4>> {
+fn owned_buffer(name: &str, bytes: usize) -> PyResult<Vec<Vec4>> {
     let units = bytes.div_ceil(16);
     let mut v = Vec::new();
     v.try_reserve_exact(units).map_err(|_| {
@@ -315,7 +322,6 @@ fn owned_buffer(py: Python<'_>, name: &str, bytes: usize) -> PyResult<Vec<Vec4>>
         ))
     })?;
     v.resize(units, Vec4::ZERO);
-    let _ = py;
     Ok(v)
 }
 
@@ -358,7 +364,7 @@ fn convert<'py>(
                 format!("index {} is out of range for {}", src[i], kind.scalar().dtype()),
             ));
         }
-        let mut v = owned_buffer(py, name, bytes)?;
+        let mut v = owned_buffer(name, bytes)?;
         let total = n * kind.item_len();
         let raw: &mut [u8] = bytemuck::cast_slice_mut(&mut v);
         match kind.scalar() {
@@ -389,7 +395,7 @@ fn convert<'py>(
                 let ro = f64s.readonly();
                 let s = ro.as_slice()?;
                 let total = n * kind.item_len();
-                let mut v = owned_buffer(py, name, bytes)?;
+                let mut v = owned_buffer(name, bytes)?;
                 {
                     let dst: &mut [f32] = &mut bytemuck::cast_slice_mut(&mut v)[..total];
                     let s = SendSlice(s.as_ptr() as usize, s.len());
@@ -422,7 +428,7 @@ fn convert<'py>(
         });
     }
     // Alignment beyond the scalar's (glam's SIMD types) or padding (Vec3A): one more copy.
-    let mut v = owned_buffer(py, name, bytes)?;
+    let mut v = owned_buffer(name, bytes)?;
     let (len, slots) = (kind.item_len(), kind.item_slots());
     if f64_out {
         let c = c.cast::<PyArrayDyn<f64>>()?.readonly();

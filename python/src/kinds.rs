@@ -10,10 +10,15 @@ use vkxform::glam::{DMat4, DQuat, DVec3, Mat3, Mat4, Quat, Vec3, Vec3A, Vec4};
 /// The numpy scalar type of a kind's elements.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Scalar {
+    /// float32.
     F32,
+    /// float64.
     F64,
+    /// uint32.
     U32,
+    /// uint16.
     U16,
+    /// uint8.
     U8,
 }
 

@@ -15,8 +15,11 @@ use vkxform::Gpu;
 
 /// An entry with `N` outputs of one element type.
 pub struct MultiOp<O: Item, const N: usize> {
+    /// The declaration.
     pub spec: Spec,
+    /// The plain form.
     pub host: fn(&Gpu, &Call) -> vkxform::Result<[Vec<O>; N]>,
+    /// The result's leading shape, where no stream sets it.
     pub shape: Option<ShapeFn>,
 }
 

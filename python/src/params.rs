@@ -120,21 +120,37 @@ impl ParamType {
 }
 
 /// A converted parameter.
+/// (One variant per [`ParamType`], of the same name.)
 pub enum Param {
+    /// A matrix.
     Mat4(Mat4),
+    /// A matrix in double precision.
     DMat4(DMat4),
+    /// A quaternion.
     Quat(Quat),
+    /// A quaternion in double precision.
     DQuat(DQuat),
+    /// An axis change.
     AxisChange(AxisChange),
+    /// A skeleton.
     Skeleton(Arc<Skeleton>),
+    /// Skinning options.
     SkinOptions(SkinOptions),
+    /// Sampling options.
     SampleOptions(SampleOptions),
+    /// Clip options.
     ClipOptions(ClipOptions),
+    /// Rotation tracks.
     RotationTracks(Arc<RotationTracks>),
+    /// Transform tracks.
     TransformTracks(Arc<TransformTracks>),
+    /// Uploaded tracks.
     GpuTracks(Py<PyGpuTracks>),
+    /// An uploaded skin.
     GpuSkin(Py<PyGpuSkin>),
+    /// An uploaded clip.
     GpuClip(Py<PyGpuClip>),
+    /// Device matrices.
     GpuMat4(Py<GpuArray>),
 }
 

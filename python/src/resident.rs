@@ -17,14 +17,23 @@ use vkxform::glam::{DMat4, DQuat, DVec3, Mat3, Mat4, Quat, Vec3, Vec3A, Vec4};
 use vkxform::{Gpu, GpuBuffer};
 
 /// A device buffer of one of the kinds a device array can hold.
+/// (One variant per device [`Kind`], of the same name.)
 pub enum Buf {
+    /// Points or vectors.
     Vec3(GpuBuffer<'static, Vec3>),
+    /// Padded points.
     Vec3A(GpuBuffer<'static, Vec3A>),
+    /// Four floats.
     Vec4(GpuBuffer<'static, Vec4>),
+    /// Quaternions.
     Quat(GpuBuffer<'static, Quat>),
+    /// Scalars.
     F32(GpuBuffer<'static, f32>),
+    /// Indices.
     U32(GpuBuffer<'static, u32>),
+    /// 4x4 matrices.
     Mat4(GpuBuffer<'static, Mat4>),
+    /// 3x3 matrices.
     Mat3(GpuBuffer<'static, Mat3>),
 }
 
@@ -160,7 +169,9 @@ fn not_picklable(what: &str, instead: &str) -> PyErr {
 /// were device arrays; usable wherever an array is, and as `out=`. `numpy()` reads it back.
 #[pyclass(frozen, module = "vkxform", name = "GpuArray")]
 pub struct GpuArray {
+    /// The buffer, locked by the calls that use it.
     pub buf: ForkSafe<RwLock<Buf>>,
+    /// What one element is.
     pub kind: Kind,
     /// Leading dimensions.
     pub lead: Vec<usize>,
@@ -322,6 +333,7 @@ impl GpuArray {
 /// without packing and copying their keys again.
 #[pyclass(frozen, module = "vkxform", name = "GpuTracks")]
 pub struct PyGpuTracks {
+    /// The tracks on the device.
     pub tracks: ForkSafe<vkxform::GpuTracks<'static>>,
     /// Declared last: dropped after `tracks`.
     pub gpu: ForkSafe<Arc<Gpu>>,
@@ -361,6 +373,7 @@ impl PyGpuTracks {
 /// and clip evaluation.
 #[pyclass(frozen, module = "vkxform", name = "GpuSkin")]
 pub struct PyGpuSkin {
+    /// The skin on the device.
     pub skin: ForkSafe<vkxform::GpuSkin<'static>>,
     /// Declared last: dropped after `skin`.
     pub gpu: ForkSafe<Arc<Gpu>>,
@@ -414,6 +427,7 @@ impl PyGpuSkin {
 /// relatives.
 #[pyclass(frozen, module = "vkxform", name = "GpuClip")]
 pub struct PyGpuClip {
+    /// The clip on the device.
     pub clip: ForkSafe<vkxform::GpuClip<'static>>,
     /// Declared last: dropped after `clip`.
     pub gpu: ForkSafe<Arc<Gpu>>,

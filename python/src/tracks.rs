@@ -131,6 +131,7 @@ fn pairs_list<'py, K: bytemuck::Pod>(
 /// hemisphere fixed against the previous one, so sampling never takes the long arc.
 #[pyclass(frozen, module = "vkxform", name = "RotationTracks")]
 pub struct PyRotationTracks {
+    /// The library's tracks.
     pub inner: Arc<RotationTracks>,
     source: Arc<Pairs<Quat>>,
 }
@@ -204,6 +205,7 @@ impl PyRotationTracks {
 /// Translation or scale keyframe tracks (finite values), validated as ``RotationTracks``.
 #[pyclass(frozen, module = "vkxform", name = "Vec3Tracks")]
 pub struct PyVec3Tracks {
+    /// The library's tracks.
     pub inner: Arc<Vec3Tracks>,
     source: Arc<Pairs<Vec3>>,
 }
@@ -282,7 +284,9 @@ enum Source {
 /// own key times; ``sample_poses`` builds ``T * R * S`` from them.
 #[pyclass(frozen, module = "vkxform", name = "TransformTracks")]
 pub struct PyTransformTracks {
+    /// The library's tracks.
     pub inner: Arc<TransformTracks>,
+    /// Their rotation channel (what `sample_tracks` samples).
     pub rotations: Arc<RotationTracks>,
     source: Source,
 }
@@ -324,17 +328,23 @@ impl PyTransformTracks {
         self.inner.len()
     }
 
-    /// The rotation channel (as ``RotationTracks`` where these were built from them).
+    /// The rotation channel, as ``RotationTracks``.
     #[getter]
     fn rotations<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         match &self.source {
             Source::Channels(r, _, _) => Ok(r.bind(py).clone().into_any()),
-            Source::Clip(_) => Err(invalid(
-                py,
-                "rotations",
-                None,
-                "the tracks of a clip are sampled as a whole (sample_tracks and sample_poses take them)",
-            )),
+            Source::Clip(_) => {
+                // A clip's rotation tracks, with their (normalised) keys as the source.
+                let r = &self.rotations;
+                let pairs = (0..r.len())
+                    .filter_map(|i| r.track(i).map(|(t, k)| (t.to_vec(), k.to_vec())))
+                    .collect();
+                let t = PyRotationTracks {
+                    inner: r.clone(),
+                    source: Arc::new(pairs),
+                };
+                Ok(Bound::new(py, t)?.into_any())
+            }
         }
     }
 
