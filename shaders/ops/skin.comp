@@ -20,6 +20,10 @@
 // buffer `joint_palette` (a gather from a uniform buffer is far cheaper on CPU devices than
 // one from a storage buffer); otherwise from `joint_matrices`. Lane variant: one item per
 // invocation, palette from `joint_matrices`.
+//
+// LAYOUT bit 2 (both variants): the vertex data are streamed with the chunks rather than bound
+// whole (a mesh larger than one binding): the data of chunk item i are element i of the bound
+// `bind_positions`, `bind_normals`, `joint_indices` and `weights`.
 #extension GL_GOOGLE_include_directive : require
 #include "common.glsl"
 #include "skin.glsl"
@@ -59,6 +63,7 @@ const bool UNIFORM_PALETTE = (LAYOUT & 1u) != 0u;
 const bool UNIFORM_PALETTE = false;
 #endif
 
+const bool STREAMED = (LAYOUT & 4u) != 0u;
 const bool WANT_P = (OUTPUTS & 1u) != 0u;
 const bool WANT_N = (OUTPUTS & 2u) != 0u;
 
@@ -175,9 +180,13 @@ void main() {
     uvec4 idx[4];
     vec4 w[4];
     uint c[4];
-    if ((LAYOUT & 2u) != 0u) {
-        // Four consecutive vertices of one instance, starting at a multiple of 4.
-        uint t = v0 >> 2u;
+    // Streamed: the data of item i sit at element i, so every whole quad of items is four
+    // consecutive elements from a multiple of 4 (its items may belong to two instances).
+    bool quad = STREAMED ? i + 3u < pc.count : (LAYOUT & 2u) != 0u;
+    if (quad) {
+        // Four consecutive elements from element 4 t: vertices v0.. of one instance, or
+        // (streamed) items i..
+        uint t = STREAMED ? u : v0 >> 2u;
         if (WANT_P) {
             unpack4(bind_positions[3u * t], bind_positions[3u * t + 1u], bind_positions[3u * t + 2u],
                     p[0], p[1], p[2], p[3]);
@@ -201,23 +210,20 @@ void main() {
             idx[3] = unpack_indices(b.z, b.w);
         }
         for (uint k = 0u; k < 4u; k++) {
-            w[k] = weights[v0 + k];
-            c[k] = c0;
+            w[k] = weights[4u * t + k];
+            c[k] = STREAMED ? (q + k) / pc.vertices : c0;
         }
     } else {
-        // The quad may cross from one instance to the next; items past the chunk repeat its
-        // last item.
+        // The quad may cross into the next instances; items past the chunk repeat its last
+        // item.
         for (uint k = 0u; k < 4u; k++) {
-            uint v = v0 + min(k, pc.count - 1u - i);
-            c[k] = c0;
-            if (v >= pc.vertices) {
-                v -= pc.vertices;
-                c[k] = c0 + 1u;
-            }
-            p[k] = WANT_P ? packed3(false, v) : vec3(0.0);
-            n[k] = WANT_N ? packed3(true, v) : vec3(0.0);
-            idx[k] = indices_at(v);
-            w[k] = weights[v];
+            uint kk = min(k, pc.count - 1u - i);
+            c[k] = (q + kk) / pc.vertices;
+            uint e = STREAMED ? i + kk : q + kk - c[k] * pc.vertices;
+            p[k] = WANT_P ? packed3(false, e) : vec3(0.0);
+            n[k] = WANT_N ? packed3(true, e) : vec3(0.0);
+            idx[k] = indices_at(e);
+            w[k] = weights[e];
         }
     }
     vec3 po[4], no[4];
@@ -248,7 +254,7 @@ void main() {
     }
     uint q = pc.q0 + i;
     uint c = q / pc.vertices;
-    uint v = q - c * pc.vertices;
+    uint v = STREAMED ? i : q - c * pc.vertices;
     uint f = 3u * v;
     vec3 p = WANT_P ? vec3(bind_positions[f], bind_positions[f + 1u], bind_positions[f + 2u]) : vec3(0.0);
     vec3 n = WANT_N ? vec3(bind_normals[f], bind_normals[f + 1u], bind_normals[f + 2u]) : vec3(0.0);

@@ -109,7 +109,9 @@ pub(crate) struct Output<'a> {
     pub(crate) data: Dst<'a>,
 }
 
-/// Data every item may read (e.g. keyframe tracks), bound whole for the whole call.
+/// Data every item may read (e.g. keyframe tracks), bound whole for the whole call; or, with
+/// [`Constant::repeating`], per-item data of a pattern that repeats (a mesh's vertices, once
+/// per instance), streamed with the chunks.
 #[derive(Clone, Copy)]
 pub(crate) struct Constant<'a> {
     pub(crate) binding: u32,
@@ -117,6 +119,44 @@ pub(crate) struct Constant<'a> {
     /// Budget bytes the bound buffer holds outside the call (a kept copy of tracks), which
     /// the call's working set must leave room for.
     pub(crate) held: u64,
+    /// Streamed per chunk rather than bound whole (see [`Repeat`]).
+    pub(crate) repeat: Option<Repeat>,
+}
+
+/// A constant of `period` elements of `stride` bytes that item `q` of the call reads at
+/// element `(first + q) % period`. The executor streams it like an input: the kernel finds
+/// the element of chunk item `i` at element `i` of the binding, so no binding spans more
+/// than one chunk, whatever the period. Where the call never wraps (`first + items <=
+/// period`) a resident one is bound in place; otherwise the chunk's elements are copied
+/// (from the host, or on the device) into the slot, wrapping round at the period.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Repeat {
+    pub(crate) period: usize,
+    pub(crate) stride: usize,
+    /// Element of call item 0.
+    pub(crate) first: usize,
+}
+
+impl Repeat {
+    /// The element runs `(element, count)` that hold items `start..start + len`, in order.
+    pub(crate) fn runs(&self, start: usize, len: usize) -> impl Iterator<Item = (usize, usize)> + '_ {
+        let mut at = if self.period == 0 {
+            0
+        } else {
+            (self.first + start % self.period) % self.period
+        };
+        let mut left = if self.period == 0 { 0 } else { len };
+        std::iter::from_fn(move || {
+            if left == 0 {
+                return None;
+            }
+            let run = left.min(self.period - at);
+            let out = (at, run);
+            left -= run;
+            at = 0;
+            Some(out)
+        })
+    }
 }
 
 /// The bytes of a constant binding.
@@ -135,6 +175,7 @@ impl<'a> Constant<'a> {
             binding,
             data: ConstantData::Host(bytes),
             held: 0,
+            repeat: None,
         }
     }
 
@@ -144,6 +185,7 @@ impl<'a> Constant<'a> {
             binding,
             data: ConstantData::Resident(Resident::of(buffer), bytes),
             held: 0,
+            repeat: None,
         }
     }
 
@@ -163,6 +205,55 @@ impl<'a> Constant<'a> {
                 },
                 bytes,
             ),
+            repeat: None,
+        }
+    }
+
+    /// The same data as per-item data of `period` elements of `stride` bytes, streamed with
+    /// the chunks (see [`Repeat`]).
+    pub(crate) fn repeating(self, period: usize, stride: usize) -> Self {
+        Constant {
+            repeat: Some(Repeat {
+                period,
+                stride,
+                first: 0,
+            }),
+            ..self
+        }
+    }
+
+    /// The same constant for a call whose item 0 is item `by` of this one.
+    pub(crate) fn shifted(self, by: usize) -> Self {
+        Constant {
+            repeat: self.repeat.map(|r| Repeat {
+                first: if r.period == 0 {
+                    0
+                } else {
+                    (r.first + by % r.period) % r.period
+                },
+                ..r
+            }),
+            ..self
+        }
+    }
+
+    /// Whether it is bound whole (not streamed with the chunks).
+    pub(crate) fn is_whole(&self) -> bool {
+        self.repeat.is_none()
+    }
+
+    /// Where a call of `items` items binds this streamed constant in place: a resident one
+    /// whose items never wrap round its period and whose first element lies at a multiple of
+    /// `align` bytes. Its stride then joins the alignment of the chunk starts, as for resident
+    /// streams.
+    pub(crate) fn in_place(&self, items: usize, align: u64) -> Option<(Resident<'a>, Repeat)> {
+        match (self.data, self.repeat) {
+            (ConstantData::Resident(r, _), Some(rep))
+                if rep.first + items <= rep.period && (rep.first * rep.stride) as u64 % align == 0 =>
+            {
+                Some((r, rep))
+            }
+            _ => None,
         }
     }
 

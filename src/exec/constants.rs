@@ -1,9 +1,11 @@
 //! The constant data of one call (keyframe tracks, sample times): uploaded once into one
-//! buffer, bound whole for every chunk.
+//! buffer, bound whole for every chunk. Constants streamed with the chunks
+//! ([`crate::exec::call::Repeat`]) are not uploaded here: [`copy_repeating`] copies the
+//! elements of a chunk into its slot.
 
 use crate::context::Gpu;
 use crate::error::{Error, Result};
-use crate::exec::call::{Constant, ConstantData, Resident};
+use crate::exec::call::{Constant, ConstantData, Repeat, Resident};
 use crate::mem::{align_up, copy_bytes, DeviceBuffer, Placement};
 use ash::vk;
 
@@ -22,6 +24,7 @@ impl Uploaded {
     pub(crate) fn new(gpu: &Gpu, constants: &[Constant<'_>]) -> Result<Option<Self>> {
         let host: Vec<(u32, &[u8])> = constants
             .iter()
+            .filter(|c| c.is_whole())
             .filter_map(|c| match c.data {
                 ConstantData::Host(b) => Some((c.binding, b)),
                 ConstantData::Resident(..) => None,
@@ -119,4 +122,43 @@ impl Uploaded {
             gpu.free_buffer(b);
         }
     }
+}
+
+/// Copies the elements of host constant `bytes` (streamed as `rep`) that items
+/// `start..start + len` read into `dst`, one after another, wrapping round the period.
+///
+/// # Safety
+/// `dst` must be valid for writes of `len * rep.stride` bytes that nothing else accesses.
+pub(crate) unsafe fn copy_repeating(bytes: &[u8], rep: &Repeat, start: usize, len: usize, dst: *mut u8) {
+    let mut at = 0;
+    for (element, count) in rep.runs(start, len) {
+        let src = &bytes[element * rep.stride..(element + count) * rep.stride];
+        // SAFETY: the caller vouches for `len * stride` bytes at `dst`; the runs add up to
+        // `len` elements.
+        unsafe { copy_bytes(src.as_ptr(), dst.add(at), src.len()) };
+        at += src.len();
+    }
+}
+
+/// The device copies that bring the elements of a resident constant `r` (streamed as `rep`)
+/// that items `start..start + len` read to `to` bytes into the slot's device buffer.
+pub(crate) fn repeating_regions(
+    r: Resident<'_>,
+    rep: &Repeat,
+    start: usize,
+    len: usize,
+    to: u64,
+) -> Vec<vk::BufferCopy> {
+    let mut at = to;
+    rep.runs(start, len)
+        .map(|(element, count)| {
+            let size = (count * rep.stride) as u64;
+            let region = vk::BufferCopy::default()
+                .src_offset(r.offset + (element * rep.stride) as u64)
+                .dst_offset(at)
+                .size(size);
+            at += size;
+            region
+        })
+        .collect()
 }

@@ -127,6 +127,7 @@ impl Gpu {
         let bytes: u64 = call
             .constants
             .iter()
+            .filter(|c| c.is_whole())
             .filter_map(|c| match c.data {
                 ConstantData::Host(b) => Some(align_up(b.len().max(4) as u64, self.limits().offset_align)),
                 ConstantData::Resident(..) => None,
@@ -137,6 +138,12 @@ impl Gpu {
         } else {
             2 * bytes
         }
+    }
+
+    /// Byte alignment of a streamed resident constant bound in place: the storage offset
+    /// alignment, and whole vec4s (the wide kernels read them as vec4).
+    pub(crate) fn repeat_align(&self) -> u64 {
+        self.limits().storage_align.max(16)
     }
 
     /// Chunking of `call`: chunk size, chunk count and the layout of one chunk in a slot.
@@ -153,7 +160,7 @@ impl Gpu {
             "`{}`: a binding is outside the kernel's table",
             call.kernel.name
         );
-        for c in &call.constants {
+        for c in call.constants.iter().filter(|c| c.is_whole()) {
             if c.binding >= UNIFORM_BASE && c.len() > limits.max_uniform_bytes {
                 return Err(Error::Unsupported {
                     what: format!(
@@ -185,6 +192,19 @@ impl Gpu {
             );
             *s = stride as u64;
         }
+        // Constants streamed with the chunks take slot room like inputs, except resident ones
+        // bound in place.
+        for c in &call.constants {
+            if let Some(rep) = c.repeat {
+                debug_assert!(
+                    c.binding < UNIFORM_BASE && rep.stride > 0,
+                    "`{}`: streamed constant at binding {}",
+                    call.kernel.name,
+                    c.binding
+                );
+                strides[c.binding as usize - 1] = rep.stride as u64;
+            }
+        }
         // Resident buffers are bound at `chunk start * stride`, which must be a multiple of
         // minStorageBufferOffsetAlignment: make chunks a multiple of the items that takes.
         let mut unit = u64::from(call.unit(self));
@@ -194,6 +214,14 @@ impl Gpu {
                 let a = limits.storage_align;
                 unit = lcm(unit, a / gcd(a, stride as u64));
                 host_strides[b as usize - 1] = 0;
+            }
+        }
+        let repeat_align = self.repeat_align();
+        for c in &call.constants {
+            if let Some((_, rep)) = c.in_place(n, repeat_align) {
+                let stride = rep.stride as u64;
+                unit = lcm(unit, repeat_align / gcd(repeat_align, stride));
+                host_strides[c.binding as usize - 1] = 0;
             }
         }
         let constant_bytes = self.constant_bytes(call);

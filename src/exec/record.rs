@@ -1,11 +1,12 @@
-//! Descriptor writing and command recording for one chunk of a call: staging copies in,
+//! Descriptor writing and command recording for one chunk of a call: staging copies in
+//! (and device copies of the chunk's elements of resident constants streamed with it),
 //! dispatches (split where a chunk needs more workgroups than one dispatch allows), barriers,
 //! staging copies out.
 
 use crate::context::Gpu;
 use crate::error::{Result, VkContext};
 use crate::exec::call::{Call, ConstantData, Dst, Resident, Src};
-use crate::exec::constants::Uploaded;
+use crate::exec::constants::{repeating_regions, Uploaded};
 use crate::exec::pipelines::{PUSH_BYTES, PUSH_HEADER_BYTES};
 use crate::exec::plan::ChunkLayout;
 use crate::exec::slots::Slot;
@@ -115,7 +116,8 @@ fn locate(
         let resident = call.streams().find(|s| s.0 == b).and_then(|(_, stride, r)| {
             r.map(|r| in_place(r, (start * stride) as u64, (padded * stride) as u64))
         });
-        let constant = constant_at(call, constants, b);
+        let constant =
+            constant_at(call, constants, b).or_else(|| repeating_in_place(gpu, call, b, start, padded));
         bound.push(match resident.or(constant) {
             Some(place) => place,
             None if k >= layout.offsets.len() || layout.strides[k] == 0 => status,
@@ -130,9 +132,46 @@ fn locate(
     bound
 }
 
-/// Where the call's constant at binding `b` lives, if it has one there.
-fn constant_at(call: &Call<'_>, constants: Option<&Uploaded>, b: u32) -> Option<Bound> {
+/// Where the call binds its streamed constant at `b` in place for the chunk at `start`, if it
+/// has one there (elements past the constant's bytes are not bound).
+fn repeating_in_place(gpu: &Gpu, call: &Call<'_>, b: u32, start: usize, padded: usize) -> Option<Bound> {
     let c = call.constants.iter().find(|c| c.binding == b)?;
+    let (r, rep) = c.in_place(call.items, gpu.repeat_align())?;
+    let offset = ((rep.first + start) * rep.stride) as u64;
+    let range = ((padded * rep.stride) as u64).min(c.len().saturating_sub(offset));
+    Some(Bound {
+        buffer: r.buffer,
+        address: r.address,
+        offset: r.offset + offset,
+        range: range.max(4),
+    })
+}
+
+/// The device copies of this chunk's elements of the resident constants streamed with the
+/// chunks that are not bound in place, into their places in the slot.
+fn repeating_copies(
+    gpu: &Gpu,
+    call: &Call<'_>,
+    layout: &ChunkLayout,
+    start: usize,
+    len: usize,
+) -> Vec<(vk::Buffer, Vec<vk::BufferCopy>)> {
+    call.constants
+        .iter()
+        .filter(|c| c.in_place(call.items, gpu.repeat_align()).is_none())
+        .filter_map(|c| match (c.data, c.repeat) {
+            (ConstantData::Resident(r, _), Some(rep)) => Some((
+                r.buffer,
+                repeating_regions(r, &rep, start, len, layout.offset(c.binding) as u64),
+            )),
+            _ => None,
+        })
+        .collect()
+}
+
+/// Where the call's constant at binding `b` lives, if it binds one there whole.
+fn constant_at(call: &Call<'_>, constants: Option<&Uploaded>, b: u32) -> Option<Bound> {
+    let c = call.constants.iter().find(|c| c.binding == b && c.is_whole())?;
     let (buffer, address, offset, range) = match c.data {
         ConstantData::Resident(r, len) => (r.buffer, r.address, r.offset, len.max(4)),
         ConstantData::Host(_) => {
@@ -247,10 +286,39 @@ pub(crate) fn record_chunk(
             .iter()
             .filter(|i| matches!(i.data, Src::Host(_)))
             .map(|i| i.binding)
+            .chain(
+                call.constants
+                    .iter()
+                    .filter(|c| !c.is_whole() && matches!(c.data, ConstantData::Host(_)))
+                    .map(|c| c.binding),
+            )
             .collect();
         if let (Some(staging), false) = (&slot.staging, host_inputs.is_empty()) {
             let regions = layout.copy_regions(host_inputs.into_iter(), len);
             d.cmd_copy_buffer(cmd, staging.handle(), slot.device.handle(), &regions);
+            barrier(
+                d,
+                cmd,
+                (S::TRANSFER, A::TRANSFER_WRITE),
+                (S::COMPUTE_SHADER, A::SHADER_READ),
+            );
+        }
+        let copies = repeating_copies(gpu, call, layout, start, len);
+        if !copies.is_empty() {
+            // Earlier work may have written the sources; the slot's region was last read by a
+            // chunk whose fence has signalled.
+            barrier(
+                d,
+                cmd,
+                (
+                    S::COMPUTE_SHADER | S::TRANSFER,
+                    A::SHADER_WRITE | A::TRANSFER_WRITE,
+                ),
+                (S::TRANSFER, A::TRANSFER_READ | A::TRANSFER_WRITE),
+            );
+            for (src, regions) in &copies {
+                d.cmd_copy_buffer(cmd, *src, slot.device.handle(), regions);
+            }
             barrier(
                 d,
                 cmd,

@@ -1,4 +1,5 @@
-//! Running a call through the slots: for each chunk in turn, copy the inputs in, record and
+//! Running a call through the slots: for each chunk in turn, copy the inputs (and the
+//! elements of constants streamed with the chunks) in, record and
 //! submit; while the device works on one chunk, finish the previous one: wait (with the
 //! timeout), read the status buffer for rejected items, copy the outputs out.
 //!
@@ -6,8 +7,8 @@
 
 use crate::context::Gpu;
 use crate::error::{Error, Result, VkContext};
-use crate::exec::call::{Call, Dst, Fault, RunResult, Src};
-use crate::exec::constants::Uploaded;
+use crate::exec::call::{Call, ConstantData, Dst, Fault, RunResult, Src};
+use crate::exec::constants::{copy_repeating, Uploaded};
 use crate::exec::plan::{ChunkLayout, Plan};
 use crate::exec::record::record_chunk;
 use crate::exec::slots::Slot;
@@ -184,6 +185,22 @@ impl Gpu {
                     src.as_ptr(),
                     host_ptr.as_ptr().add(layout.offset(input.binding)),
                     src.len(),
+                )
+            };
+        }
+        for c in &call.constants {
+            let (ConstantData::Host(bytes), Some(rep)) = (c.data, c.repeat) else {
+                continue;
+            };
+            // SAFETY: as for the inputs: the layout holds `len * stride` bytes of this binding
+            // inside the slot's mapping, which this call holds exclusively.
+            unsafe {
+                copy_repeating(
+                    bytes,
+                    &rep,
+                    start,
+                    len,
+                    host_ptr.as_ptr().add(layout.offset(c.binding)),
                 )
             };
         }

@@ -183,7 +183,8 @@ impl Gpu {
                 items: items - main,
                 inputs: tail_inputs,
                 outputs: tail_outputs,
-                constants: call.constants.clone(),
+                // Its item 0 is item `main` of the call.
+                constants: call.constants.iter().map(|c| c.shifted(main)).collect(),
                 per_chunk: None,
                 unit: call.unit,
             };

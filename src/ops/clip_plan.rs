@@ -350,6 +350,7 @@ impl Plan {
                     normals,
                     uniform_palette: self.uniform,
                     aligned: v % 4 == 0,
+                    streamed: false,
                 },
                 &params,
                 g * v,

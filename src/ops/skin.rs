@@ -13,6 +13,9 @@
 //! its index (checked on the host: there are few); a joint index past the skin's joints
 //! (`joint_indices`) or a negative or non-finite weight (`weights`), named by the vertex and
 //! checked on the device in the same pass.
+//!
+//! The joint palette is bound whole; the per-vertex data are bound whole too where they fit,
+//! and otherwise streamed with the chunks, so a mesh of any size runs within the memory budget.
 
 use crate::affine::check_affine;
 use crate::anim::skin::check_rigid;
@@ -22,6 +25,7 @@ use crate::context::Gpu;
 use crate::error::{check_len, Error, Result};
 use crate::exec::call::{Constant, Launch};
 use crate::exec::spec::{check, constant, output, spirv, uniform, KernelSpec, Modes};
+use crate::mem::DeviceBuffer;
 use crate::ops::forms::forms;
 use crate::resident::{GpuBuffer, GpuSkin};
 use glam::{Mat4, Vec3, Vec4};
@@ -73,6 +77,8 @@ pub(crate) struct SkinModes {
     /// Every quad of items is four consecutive vertices (vertices % 4 == 0, quads start at
     /// multiples of 4).
     pub(crate) aligned: bool,
+    /// The vertex data are streamed with the chunks (see [`vertex_constants`]).
+    pub(crate) streamed: bool,
 }
 
 impl Modes for SkinModes {
@@ -81,7 +87,9 @@ impl Modes for SkinModes {
             (self.method == SkinMethod::DualQuaternion).into(),
             self.u8_indices.into(),
             u32::from(self.positions) | (u32::from(self.normals) << 1),
-            u32::from(self.uniform_palette) | (u32::from(self.aligned) << 1),
+            u32::from(self.uniform_palette)
+                | (u32::from(self.aligned) << 1)
+                | (u32::from(self.streamed) << 2),
         ]
     }
 }
@@ -116,6 +124,52 @@ pub(crate) fn joints_per_instance(joint_matrices: &[Mat4], opts: SkinOptions) ->
 /// devices, where gathers from storage buffers are slow) when it fits one.
 pub(crate) fn palette_is_uniform(gpu: &Gpu, bytes: u64) -> bool {
     gpu.pipelines().variant() == ShaderVariant::Wide && bytes > 0 && bytes <= gpu.limits().max_uniform_bytes
+}
+
+/// The per-vertex data of a skinning call as constants: bound whole where each array fits one
+/// storage binding and (for host data, uploaded for the call) all of them fit half the memory
+/// budget; otherwise streamed with the chunks, each chunk binding only the elements its items
+/// read (instance after instance), so that a mesh of any size runs within the budget.
+/// `arrays` are `(binding, data, bytes per vertex)`; returns the constants and whether they
+/// are streamed.
+fn vertex_constants<'a>(
+    gpu: &Gpu,
+    vertices: usize,
+    arrays: [(u32, VertexData<'a>, usize); 3],
+) -> (Vec<Constant<'a>>, bool) {
+    let limits = gpu.limits();
+    let too_wide = arrays
+        .iter()
+        .any(|(_, _, stride)| (vertices as u64).saturating_mul(*stride as u64) > limits.max_binding_bytes);
+    let host_bytes: u64 = arrays
+        .iter()
+        .filter(|(_, d, _)| matches!(d, VertexData::Host(_)))
+        .map(|(_, _, stride)| (vertices as u64).saturating_mul(*stride as u64))
+        .sum();
+    let copies = if gpu.memory().direct() { 1 } else { 2 };
+    let streamed = too_wide || host_bytes.saturating_mul(copies) > gpu.options().memory_budget / 2;
+    let constants = arrays
+        .into_iter()
+        .map(|(binding, data, stride)| {
+            let c = match data {
+                VertexData::Host(bytes) => Constant::host(binding, bytes),
+                VertexData::Resident(buffer, bytes) => Constant::resident(binding, buffer, bytes),
+            };
+            if streamed {
+                c.repeating(vertices, stride)
+            } else {
+                c
+            }
+        })
+        .collect();
+    (constants, streamed)
+}
+
+/// One per-vertex array of a skinning call: host bytes, or a device buffer and the bytes of
+/// it that hold the array.
+enum VertexData<'a> {
+    Host(&'a [u8]),
+    Resident(&'a DeviceBuffer, u64),
 }
 
 /// Lengths, joint count and item count of a skinning call over `vertices` vertices.
@@ -188,13 +242,30 @@ fn launch<'a>(
     } else {
         const { SKIN.binding("bind_positions") }
     };
-    Ok(Launch {
-        constants: vec![
-            Constant::host(vertex_binding, bytemuck::cast_slice(data)),
-            Constant::host(const { SKIN.binding("joint_indices") }, joint_indices.bytes()),
-            Constant::host(const { SKIN.binding("weights") }, bytemuck::cast_slice(weights)),
-            Constant::host(palette_binding, bytemuck::cast_slice(joint_matrices)),
+    let index_bytes = joint_indices.bytes();
+    let (mut constants, streamed) = vertex_constants(
+        gpu,
+        data.len(),
+        [
+            (vertex_binding, VertexData::Host(bytemuck::cast_slice(data)), 12),
+            (
+                const { SKIN.binding("joint_indices") },
+                VertexData::Host(index_bytes),
+                if joint_indices.is_u8() { 4 } else { 8 },
+            ),
+            (
+                const { SKIN.binding("weights") },
+                VertexData::Host(bytemuck::cast_slice(weights)),
+                16,
+            ),
         ],
+    );
+    constants.push(Constant::host(
+        palette_binding,
+        bytemuck::cast_slice(joint_matrices),
+    ));
+    Ok(Launch {
+        constants,
         per_chunk: Some(Box::new(hook)),
         items: Some(items),
         ..Launch::plain().params(&params).modes(SkinModes {
@@ -204,6 +275,7 @@ fn launch<'a>(
             normals,
             uniform_palette,
             aligned: data.len() % 4 == 0,
+            streamed,
         })
     })
 }
@@ -297,21 +369,35 @@ fn uploaded_launch<'a>(
         const { SKIN.binding("joint_matrices") }
     };
     let padded = v.next_multiple_of(4) as u64;
-    Ok(Launch {
-        constants: vec![
-            Constant::resident(
+    let index_stride = if skin.u8_indices { 4 } else { 8 };
+    let (mut constants, streamed) = vertex_constants(
+        gpu,
+        v,
+        [
+            (
                 const { SKIN.binding("bind_positions") },
-                skin.positions.raw(),
-                12 * padded,
+                VertexData::Resident(skin.positions.raw(), 12 * padded),
+                12,
             ),
-            Constant::resident(
+            (
                 const { SKIN.binding("joint_indices") },
-                skin.joint_indices.raw(),
-                4 * skin.joint_indices.len() as u64,
+                VertexData::Resident(skin.joint_indices.raw(), 4 * skin.joint_indices.len() as u64),
+                index_stride,
             ),
-            Constant::resident(const { SKIN.binding("weights") }, skin.weights.raw(), 16 * padded),
-            Constant::resident(palette_binding, joint_matrices.raw(), palette_bytes),
+            (
+                const { SKIN.binding("weights") },
+                VertexData::Resident(skin.weights.raw(), 16 * padded),
+                16,
+            ),
         ],
+    );
+    constants.push(Constant::resident(
+        palette_binding,
+        joint_matrices.raw(),
+        palette_bytes,
+    ));
+    Ok(Launch {
+        constants,
         per_chunk: Some(Box::new(hook)),
         items: Some(items),
         ..Launch::plain().params(&params).modes(SkinModes {
@@ -321,6 +407,7 @@ fn uploaded_launch<'a>(
             normals: false,
             uniform_palette,
             aligned: v % 4 == 0,
+            streamed,
         })
     })
 }

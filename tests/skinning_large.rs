@@ -1,0 +1,284 @@
+//! Skinning meshes whose per-vertex data exceed one storage binding (128 MiB on lavapipe) or
+//! the memory budget: the vertex data are streamed with the chunks, instance after instance,
+//! so chunks wrap round the mesh and quads of items straddle two instances. Every form is
+//! checked against the f64 reference, with more workgroups than one dispatch allows, and the
+//! tiny meshes whose quads span several instances.
+mod common;
+
+use common::*;
+use glam::{DMat3, DMat4, DVec3, DVec4, Mat4, Vec3, Vec4};
+use rand::Rng;
+use rayon::prelude::*;
+use vkxform::cpu::skin as cs;
+use vkxform::{
+    AccessPath, GpuOptions, JointIndices, JointStorage, MemoryStrategy, ShaderVariant, Skeleton, Skin,
+    SkinMethod, SkinOptions, SkinnedMesh,
+};
+
+/// A mesh of `n` vertices over `joints` joints: 1 to 4 influences with random weights (not
+/// normalised), unused slots weight 0.
+fn mesh(seed: u64, n: usize, joints: usize) -> (Vec<Vec3>, Vec<Vec3>, Vec<[u16; 4]>, Vec<Vec4>) {
+    let mut r = rng(seed);
+    let p = random_points(seed, n, 2.0);
+    let normals: Vec<Vec3> = random_points(seed + 1, n, 1.0)
+        .into_iter()
+        .map(|v| (v + Vec3::new(0.0, 0.0, 1.5)).normalize())
+        .collect();
+    let mut idx = Vec::with_capacity(n);
+    let mut w = Vec::with_capacity(n);
+    for v in 0..n {
+        let k = 1 + v % 4;
+        let mut i = [0u16; 4];
+        let mut ws = [0.0f32; 4];
+        for s in 0..k {
+            i[s] = r.gen_range(0..joints as u16);
+            ws[s] = r.gen_range(0.05..2.0);
+        }
+        idx.push(i);
+        w.push(Vec4::from(ws));
+    }
+    (p, normals, idx, w)
+}
+
+/// Joint matrices: rotations, translations and uniform scales (valid for both methods).
+fn joint_matrices(seed: u64, n: usize) -> Vec<Mat4> {
+    let mut r = rng(seed);
+    (0..n)
+        .map(|_| {
+            let t = Vec3::new(
+                r.gen_range(-3.0..3.0),
+                r.gen_range(-3.0..3.0),
+                r.gen_range(-3.0..3.0),
+            );
+            Mat4::from_scale_rotation_translation(Vec3::splat(r.gen_range(0.8..1.2)), random_quat(&mut r), t)
+        })
+        .collect()
+}
+
+/// Largest |got - f64 reference| of each instance relative to the instance's extent, computed
+/// on all cores without keeping the reference.
+fn worst_positions(
+    got: &[Vec3],
+    p: &[Vec3],
+    idx: JointIndices<'_>,
+    w: &[Vec4],
+    m: &[Mat4],
+    opts: SkinOptions,
+) -> f64 {
+    let v = p.len();
+    let joints = m.len() / opts.instances;
+    assert_eq!(got.len(), v * opts.instances);
+    (0..opts.instances)
+        .map(|c| {
+            let md: Vec<DMat4> = m[c * joints..(c + 1) * joints]
+                .iter()
+                .map(Mat4::as_dmat4)
+                .collect();
+            let (diff, extent) = got[c * v..(c + 1) * v]
+                .par_iter()
+                .enumerate()
+                .map(|(k, g)| {
+                    let want = cs::exact::skin_vertex(&md, idx.get(k), w[k], p[k], opts.method, false);
+                    (
+                        (g.as_dvec3() - want).abs().max_element(),
+                        want.abs().max_element(),
+                    )
+                })
+                .reduce(|| (0.0, 1e-30), |a, b| (a.0.max(b.0), a.1.max(b.1)));
+            diff / extent
+        })
+        .fold(0.0, f64::max)
+}
+
+/// Condition number (Frobenius) of the blended 3x3 of one vertex, in f64.
+fn condition(m: &[Mat4], idx: [u16; 4], w: Vec4) -> f64 {
+    let w = w.as_dvec4();
+    let s = w.x + w.y + w.z + w.w;
+    if s <= 0.0 {
+        return 1.0;
+    }
+    let w: DVec4 = w / s;
+    let b = (0..4).fold(DMat3::ZERO, |acc, j| {
+        acc + DMat3::from_mat4(m[usize::from(idx[j])].as_dmat4()) * w[j]
+    });
+    let f = |m: DMat3| m.to_cols_array().iter().map(|x| x * x).sum::<f64>().sqrt();
+    (f(b) * f(b.inverse()) / 3.0).max(1.0)
+}
+
+/// Largest normal error in units of 4 eps times the blend's condition number (the bound of the
+/// skinning tests), against the f64 reference.
+fn worst_normals(
+    got: &[Vec3],
+    n: &[Vec3],
+    idx: JointIndices<'_>,
+    w: &[Vec4],
+    m: &[Mat4],
+    opts: SkinOptions,
+) -> f64 {
+    let want: Vec<DVec3> = cs::exact::skin(n, idx, w, m, opts, true).unwrap();
+    let (v, k) = (n.len(), m.len() / opts.instances);
+    (0..got.len())
+        .map(|q| {
+            let c = q / v;
+            let cond = condition(&m[c * k..(c + 1) * k], idx.get(q % v), w[q % v]);
+            (got[q].as_dvec3() - want[q]).abs().max_element() / (4.0 * cond * f64::from(f32::EPSILON))
+        })
+        .fold(0.0, f64::max)
+}
+
+/// 3.6 MB of vertex data against a 3 MB budget (which the data bound whole cannot fit): the
+/// vertices are streamed, with chunks that do not divide the mesh, 3 instances, u8 and u16
+/// indices, both methods, positions and normals, every form; on contexts with at most 3
+/// workgroups per dispatch, with one item per invocation on descriptors, and with staged
+/// memory.
+#[test]
+fn a_mesh_past_the_memory_budget_streams_its_vertices() {
+    let (v, k, inst) = (100_003usize, 64usize, 3usize);
+    let (p, n, idx16, w) = mesh(11, v, k);
+    let idx8: Vec<[u8; 4]> = idx16.iter().map(|i| i.map(|j| j as u8)).collect();
+    let m = joint_matrices(12, k * inst);
+    let contexts = [
+        GpuOptions::default(),
+        GpuOptions {
+            max_workgroups_per_dispatch: Some(3),
+            ..GpuOptions::default()
+        },
+        GpuOptions {
+            variant: ShaderVariant::Lane,
+            access: AccessPath::Descriptors,
+            ..GpuOptions::default()
+        },
+        GpuOptions {
+            memory: MemoryStrategy::Staging,
+            ..GpuOptions::default()
+        },
+    ];
+    for (k_ctx, o) in contexts.into_iter().enumerate() {
+        // Every method and index width on the first context; the others take the first.
+        let cases = if k_ctx == 0 { 2 } else { 1 };
+        let label = format!(
+            "{:?} {:?} {:?} {:?}",
+            o.max_workgroups_per_dispatch, o.variant, o.access, o.memory
+        );
+        let Some(gpu) = gpu_with(GpuOptions {
+            memory_budget: 3 << 20,
+            max_workgroups_per_dispatch: o.max_workgroups_per_dispatch,
+            variant: o.variant,
+            access: o.access,
+            memory: o.memory,
+            ..test_options()
+        }) else {
+            return;
+        };
+        for method in [SkinMethod::Linear, SkinMethod::DualQuaternion]
+            .into_iter()
+            .take(cases)
+        {
+            let opts = SkinOptions {
+                method,
+                instances: inst,
+            };
+            for idx in [JointIndices::U16(&idx16), JointIndices::U8(&idx8)]
+                .into_iter()
+                .take(cases)
+            {
+                let got = gpu.skin_points(&p, idx, &w, &m, opts).unwrap();
+                let e = worst_positions(&got, &p, idx, &w, &m, opts);
+                println!("{label} {method:?}: positions {e:.2e} of the extent");
+                assert!(e < 1e-6, "{label} {method:?}: {e:e}");
+                let mut into = vec![Vec3::ZERO; got.len()];
+                gpu.skin_points_into(&p, idx, &w, &m, opts, &mut into).unwrap();
+                assert_eq!(into, got);
+                let mut dst = gpu.buffer(got.len()).unwrap();
+                gpu.skin_points_buf(&p, idx, &w, &m, opts, &mut dst).unwrap();
+                assert_eq!(dst.read().unwrap(), got);
+                let normals = gpu.skin_normals(&n, idx, &w, &m, opts).unwrap();
+                let r = worst_normals(&normals, &n, idx, &w, &m, opts);
+                assert!(r < 1.0, "{label} {method:?} normals: {r}");
+            }
+        }
+        // A bad influence past the first chunk is still named by its vertex, and the caller's
+        // output is left as it was.
+        let mut bad = idx16.clone();
+        bad[77_777][2] = k as u16;
+        let opts = SkinOptions {
+            instances: inst,
+            ..SkinOptions::default()
+        };
+        let mut into = vec![Vec3::splat(7.0); v * inst];
+        let e = gpu
+            .skin_points_into(&p, JointIndices::U16(&bad), &w, &m, opts, &mut into)
+            .unwrap_err();
+        match e {
+            vkxform::Error::InvalidInput { argument, index, .. } => {
+                assert_eq!((argument.as_str(), index), ("joint_indices", Some(77_777)));
+            }
+            other => panic!("expected InvalidInput, got {other}"),
+        }
+        assert!(into.iter().all(|x| *x == Vec3::splat(7.0)));
+        assert_no_validation_errors(&gpu);
+    }
+}
+
+/// Meshes of 1 to 3 vertices with many instances: every quad of items spans several instances.
+#[test]
+fn tiny_meshes_with_many_instances() {
+    let Some(gpu) = gpu() else { return };
+    for v in 1..=5usize {
+        let (k, inst) = (3usize, 9usize);
+        let (p, _, idx, w) = mesh(20 + v as u64, v, k);
+        let m = joint_matrices(30, k * inst);
+        let opts = SkinOptions {
+            instances: inst,
+            ..SkinOptions::default()
+        };
+        let got = gpu
+            .skin_points(&p, JointIndices::U16(&idx), &w, &m, opts)
+            .unwrap();
+        let e = worst_positions(&got, &p, JointIndices::U16(&idx), &w, &m, opts);
+        assert!(e < 1e-6, "{v} vertices: {e:e}");
+    }
+    assert_no_validation_errors(gpu);
+}
+
+/// 11,200,003 vertices: 134.4 MB of positions and 179 MB of weights, each past one 128 MiB
+/// binding; two instances (22.4M items, more than one dispatch of single items covers, the
+/// second instance starting mid-quad), from host slices and from an uploaded skin (bound in
+/// place for one instance, copied into the chunks for two).
+#[test]
+fn a_mesh_larger_than_one_binding() {
+    let Some(gpu) = gpu() else { return };
+    let (v, k) = (11_200_003usize, 16usize);
+    let (p, _, idx, w) = mesh(40, v, k);
+    assert!(12 * v as u64 > 128 << 20);
+    let m = joint_matrices(41, 2 * k);
+    let opts = SkinOptions {
+        instances: 2,
+        ..SkinOptions::default()
+    };
+    let got = gpu
+        .skin_points(&p, JointIndices::U16(&idx), &w, &m, opts)
+        .unwrap();
+    let e = worst_positions(&got, &p, JointIndices::U16(&idx), &w, &m, opts);
+    println!("2 instances from the host: {e:.2e} of the extent");
+    assert!(e < 1e-6, "2 instances: {e:e}");
+    drop(got);
+    let parents: Vec<Option<usize>> = (0..k).map(|j| j.checked_sub(1)).collect();
+    let skeleton = Skeleton::new(&parents).unwrap();
+    let skin = Skin::new(&skeleton, &(0..k).collect::<Vec<_>>(), &vec![Mat4::IDENTITY; k]).unwrap();
+    let mesh = SkinnedMesh::new(p.clone(), None, JointStorage::U16(idx.clone()), w.clone(), k).unwrap();
+    let uploaded = gpu.upload_skin(&skeleton, &skin, &mesh).unwrap();
+    drop(mesh);
+    for inst in [1usize, 2] {
+        let opts = SkinOptions {
+            instances: inst,
+            ..SkinOptions::default()
+        };
+        let palette = gpu.buffer_from(&m[..k * inst]).unwrap();
+        let got = gpu.skin_uploaded_points(&uploaded, &palette, opts).unwrap();
+        let e = worst_positions(&got, &p, JointIndices::U16(&idx), &w, &m[..k * inst], opts);
+        println!("{inst} instances uploaded: {e:.2e} of the extent");
+        assert!(e < 1e-6, "{inst} instances uploaded: {e:e}");
+    }
+    assert_no_validation_errors(gpu);
+}
