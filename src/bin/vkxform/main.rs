@@ -4,16 +4,11 @@
 mod animate;
 mod apply;
 mod bench;
-mod bench_anim;
-mod bench_layouts;
-mod bench_spherical;
 mod coords;
 mod info;
 mod model_info;
 mod npy_out;
-mod plot;
 mod signals;
-mod sweep;
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use std::process::ExitCode;

@@ -1,7 +1,9 @@
 //! The character scenarios of `vkxform bench`: skinning, hierarchy and fused clip evaluation,
 //! on a synthetic character built the same way every run.
 
-use crate::bench::{host_vec, max_sampled, points, Measured, Row};
+use super::accuracy::max_sampled;
+use super::inputs::{host_vec, points};
+use super::measure::{Measured, Row};
 use crate::CliResult;
 use glam::{DMat4, Mat4, Quat, Vec3, Vec4};
 use vkxform::cpu::{clip as cc, hierarchy as ch, skin as cs};
@@ -109,7 +111,7 @@ fn mat_err(got: &[Mat4], want: &[DMat4]) -> f64 {
 /// `skin`: n vertices x 4 influences of 64 joints, one pose, skinned from a mesh and joint
 /// matrices already on the device (`gpu_resident`) or from host slices (`gpu_plain`), against
 /// the glam reference on one thread and on all cores.
-pub fn bench_skin(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResult {
+pub(crate) fn skin(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResult {
     let c = character(64, n, 21)?;
     let joints = cc::evaluate_clip_joints(&c.clip, &c.skeleton, &c.skin, &[0.7], ClipOptions::default())?;
     let opts = SkinOptions::default();
@@ -144,7 +146,7 @@ pub fn bench_skin(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliR
 }
 
 /// `hierarchy`: n / 100 poses of 100 joints, local matrices to model space.
-pub fn bench_hierarchy(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResult {
+pub(crate) fn hierarchy(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResult {
     let c = character(100, 0, 22)?;
     let poses = (n / 100).max(1);
     let times: Vec<f32> = (0..poses).map(|i| 2.0 * i as f32 / poses as f32).collect();
@@ -185,7 +187,7 @@ pub fn bench_hierarchy(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) ->
 /// `clip`: one frame of 100 characters (64 joints, n / 100 vertices each) at staggered times:
 /// sampling, hierarchy, skinning matrices and skinning, against the CPU reference doing the
 /// same.
-pub fn bench_clip(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResult {
+pub(crate) fn clip(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResult {
     let characters = 100;
     let per = (n / characters).max(4);
     let c = character(64, per, 23)?;
@@ -236,7 +238,7 @@ pub fn bench_clip(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliR
 
 /// `clip_joints`: n / 100 poses of a 100-joint character: sampling, hierarchy and skinning
 /// matrices (the hierarchy alone, without a mesh), with both hierarchy schemes on the device.
-pub fn bench_clip_joints(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResult {
+pub(crate) fn clip_joints(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResult {
     let c = character(100, 0, 24)?;
     let poses = (n / 100).max(1);
     let times: Vec<f32> = (0..poses).map(|i| 2.0 * i as f32 / poses as f32).collect();
@@ -307,7 +309,7 @@ pub fn bench_clip_joints(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) 
 /// matrices read back. `gpu_sequence` runs both steps as one recorded sequence (one submission,
 /// one wait, the sampled poses staying on the device), `gpu_resident` calls the `_buf` forms
 /// one by one on the same device data, `gpu_plain` the plain forms one by one.
-pub fn bench_sequence(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResult {
+pub(crate) fn sequence(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResult {
     let c = character(64, 0, 23)?;
     let characters = (n / 64).max(1);
     let n = characters * 64;

@@ -2,23 +2,14 @@
 //! `Vec3`: 16-byte items (`affine_vec4`, `rotate_vec4`) and three columns (`affine_soa`,
 //! `rotate_soa`), with the same paths as the packed scenarios.
 
-use crate::bench::{affine_rel_err, host_vec, points, rotate_rel_err, Measured, Row};
+use super::accuracy::{affine_rel_err, rotate_rel_err};
+use super::elementwise::{measure, Case, Forms};
+use super::inputs::{host_vec, matrix, points, quaternion};
+use super::measure::{Measured, Row};
 use crate::CliResult;
-use glam::{Mat4, Quat, Vec3, Vec3A};
+use glam::{Vec3, Vec3A};
 use rayon::prelude::*;
 use vkxform::Gpu;
-
-fn matrix() -> Mat4 {
-    Mat4::from_scale_rotation_translation(
-        Vec3::new(1.5, 0.5, 2.0),
-        Quat::from_rotation_y(0.7),
-        Vec3::new(10.0, -5.0, 2.5),
-    )
-}
-
-fn quaternion() -> Quat {
-    Quat::from_axis_angle(Vec3::new(1.0, 2.0, 3.0).normalize(), 0.9)
-}
 
 /// The largest error of 16-byte results, through the packed checks.
 fn vec4_err(p: &[Vec3A], got: &[Vec3A], err: impl Fn(&[Vec3], &[Vec3]) -> f64) -> f64 {
@@ -27,97 +18,46 @@ fn vec4_err(p: &[Vec3A], got: &[Vec3A], err: impl Fn(&[Vec3], &[Vec3]) -> f64) -
     err(&packed(p), &packed(got))
 }
 
-/// The plain, `_into` and `_buf` forms of a 16-byte operation.
-type Vec4Forms<'a> = (
-    &'a dyn Fn(&[Vec3A]) -> vkxform::Result<Vec<Vec3A>>,
-    &'a dyn Fn(&[Vec3A], &mut [Vec3A]) -> vkxform::Result<()>,
-    &'a dyn Fn(&vkxform::GpuBuffer<'_, Vec3A>, &mut vkxform::GpuBuffer<'_, Vec3A>) -> vkxform::Result<()>,
-);
-
-/// One 16-byte scenario: `plain`, `into` and `buf` are the device forms, `f` the glam
-/// transform of one item.
-#[allow(clippy::too_many_arguments)]
-fn vec4_scenario(
-    gpu: &Gpu,
-    name: &'static str,
-    n: usize,
-    runs: usize,
-    rows: &mut Vec<Row>,
-    err: f64,
-    p: &[Vec3A],
-    forms: Vec4Forms<'_>,
-    f: impl Fn(Vec3A) -> Vec3A + Sync,
-) -> CliResult {
-    let (plain, into, buf) = forms;
-    let src = gpu.buffer_from(p)?;
-    let mut dst = gpu.buffer::<Vec3A>(n)?;
-    let mut out = host_vec(n, Vec3A::ZERO)?;
-    let mut out_into = host_vec(n, Vec3A::ZERO)?;
-    let mut out_par = host_vec(n, Vec3A::ZERO)?;
-    let mut ms = Measured::new(rows, name, n, 32 * n as u64, runs);
-    ms.add("gpu_plain", Some(err), || {
-        std::hint::black_box(plain(p)?);
-        Ok(())
-    });
-    ms.add("gpu_into", Some(err), || Ok(into(p, &mut out_into)?));
-    ms.add("gpu_resident", Some(err), || Ok(buf(&src, &mut dst)?));
-    ms.add("glam_1t", None, || {
-        for (o, q) in out.iter_mut().zip(p) {
-            *o = f(*q);
-        }
-        std::hint::black_box(&mut out);
-        Ok(())
-    });
-    ms.add("glam_1t_alloc", None, || {
-        let v: Vec<Vec3A> = p.iter().map(|q| f(*q)).collect();
-        std::hint::black_box(v);
-        Ok(())
-    });
-    ms.add("glam_rayon", None, || {
-        out_par
-            .par_chunks_mut(1 << 14)
-            .zip(p.par_chunks(1 << 14))
-            .for_each(|(o, q)| {
-                for (o, q) in o.iter_mut().zip(q) {
-                    *o = f(*q);
-                }
-            });
-        std::hint::black_box(&mut out_par);
-        Ok(())
-    });
-    ms.finish()
-}
-
 /// `transform_points_a` on n 16-byte points.
-pub fn affine_vec4(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResult {
+pub(crate) fn affine_vec4(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResult {
     let m = matrix();
     let p: Vec<Vec3A> = points(n, 1, 100.0)?.into_iter().map(Vec3A::from).collect();
     let got = gpu.transform_points_a(&m, &p)?;
     let err = vec4_err(&p, &got, |p, g| affine_rel_err(&m, p, g));
     drop(got);
-    let forms: Vec4Forms<'_> = (
-        &|p| gpu.transform_points_a(&m, p),
-        &|p, o| gpu.transform_points_a_into(&m, p, o),
-        &|s, d| gpu.transform_points_a_buf(&m, s, d),
-    );
-    vec4_scenario(gpu, "affine_vec4", n, runs, rows, err, &p, forms, |q| {
-        m.transform_point3a(q)
-    })
+    let forms = Forms {
+        plain: &|p| gpu.transform_points_a(&m, p),
+        into: &|p, o| gpu.transform_points_a_into(&m, p, o),
+        buf: &|s, d| gpu.transform_points_a_buf(&m, s, d),
+    };
+    let case = Case {
+        name: "affine_vec4",
+        input: &p,
+        err,
+        bytes: 32 * n as u64,
+    };
+    measure(gpu, case, runs, rows, forms, |q| m.transform_point3a(q))
 }
 
 /// `rotate_vectors_a` on n 16-byte vectors.
-pub fn rotate_vec4(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResult {
+pub(crate) fn rotate_vec4(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResult {
     let q = quaternion();
     let p: Vec<Vec3A> = points(n, 2, 100.0)?.into_iter().map(Vec3A::from).collect();
     let got = gpu.rotate_vectors_a(q, &p)?;
     let err = vec4_err(&p, &got, |p, g| rotate_rel_err(&[q], None, p, g));
     drop(got);
-    let forms: Vec4Forms<'_> = (
-        &|p| gpu.rotate_vectors_a(q, p),
-        &|p, o| gpu.rotate_vectors_a_into(q, p, o),
-        &|s, d| gpu.rotate_vectors_a_buf(q, s, d),
-    );
-    vec4_scenario(gpu, "rotate_vec4", n, runs, rows, err, &p, forms, |v| q * v)
+    let forms = Forms {
+        plain: &|p| gpu.rotate_vectors_a(q, p),
+        into: &|p, o| gpu.rotate_vectors_a_into(q, p, o),
+        buf: &|s, d| gpu.rotate_vectors_a_buf(q, s, d),
+    };
+    let case = Case {
+        name: "rotate_vec4",
+        input: &p,
+        err,
+        bytes: 32 * n as u64,
+    };
+    measure(gpu, case, runs, rows, forms, |v| q * v)
 }
 
 /// Columns of n points, and the packed points for the error checks.
@@ -221,7 +161,7 @@ fn soa_scenario(
 }
 
 /// `transform_points_soa` on n points in three columns.
-pub fn affine_soa(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResult {
+pub(crate) fn affine_soa(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResult {
     let m = matrix();
     let (cols, p) = columns(n, 1)?;
     let got = gpu.transform_points_soa(&m, &cols[0], &cols[1], &cols[2])?;
@@ -249,7 +189,7 @@ pub fn affine_soa(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliR
 }
 
 /// `rotate_vectors_soa` on n vectors in three columns.
-pub fn rotate_soa(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResult {
+pub(crate) fn rotate_soa(gpu: &Gpu, n: usize, runs: usize, rows: &mut Vec<Row>) -> CliResult {
     let q = quaternion();
     let (cols, p) = columns(n, 2)?;
     let got = gpu.rotate_vectors_soa(q, &cols[0], &cols[1], &cols[2])?;

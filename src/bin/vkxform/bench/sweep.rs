@@ -1,20 +1,20 @@
-//! `vkxform bench --sweep`: every chosen operation from 1 item to 100M in decade steps, every
-//! path, with the crossover sizes where the device beats glam on one thread and on all cores,
-//! the slope of the cost above them, and log-log plots of the time per call and of the items
-//! per second (SVG).
+//! `vkxform bench --sweep`: every chosen scenario (the character ones included) from 1 item to
+//! `--max-n` in decade steps, every path, with the crossover sizes where the device beats glam
+//! on one thread and on all cores, the slope of the cost above them, and log-log plots of the
+//! time per call and of the items per second (SVG).
 
-use crate::bench::{check_memory, Row, Scenario};
-use crate::plot::{log_log, Mark, Series};
+use super::measure::Row;
+use super::plot::{log_log, Mark, Series};
+use super::report::Report;
+use super::runner::run_one;
+use super::scenarios::Scenario;
+use super::sizes::{available_memory, Size};
 use crate::CliResult;
 use std::path::Path;
 use vkxform::Gpu;
 
-/// Largest `sequence` size of a sweep: 64 MB of matrices, within the 128 MiB of one storage
-/// binding that Vulkan guarantees (`maxStorageBufferRange`).
-const SEQUENCE_MAX_N: usize = 1_000_000;
-
 /// The sizes of a sweep up to `max`: 1, 10, 100, ... (decades).
-pub fn sizes(max: usize) -> Vec<usize> {
+pub(crate) fn sizes(max: usize) -> Vec<usize> {
     let mut v = Vec::new();
     let mut n = 1usize;
     while n <= max {
@@ -65,44 +65,51 @@ fn slope(rows: &[&Row], path: &str, from: usize) -> Option<f64> {
     (sxx > 0.0).then(|| sxy / sxx)
 }
 
-/// Runs the sweep of `ops` up to `max_n`, appending rows; returns one JSON summary per
-/// operation and writes its plots into `plots`.
-pub fn run(
+/// Runs the sweep of `ops` up to `max_n`, adding rows (and failures) to `report`; returns one
+/// JSON summary per operation and writes its plots into `plots`. Sizes outside a scenario's
+/// limits or the memory available are skipped with a note.
+pub(crate) fn run(
     gpu: &Gpu,
     ops: &[&'static Scenario],
     max_n: usize,
     runs: usize,
-    rows: &mut Vec<Row>,
+    report: &mut Report,
     plots: &Path,
-    progress: &indicatif::ProgressBar,
 ) -> CliResult<Vec<serde_json::Value>> {
     std::fs::create_dir_all(plots).map_err(|e| format!("--plots {}: {e}", plots.display()))?;
-    let mut summaries = Vec::new();
-    for op in ops {
+    let mut plan = Vec::new();
+    for &op in ops {
         let mut skipped = Vec::new();
+        let mut ns = Vec::new();
         for n in sizes(max_n) {
-            progress.set_message(format!("{} n={n}", op.name));
-            if op.name.starts_with("sample") && n < 1000 {
-                skipped.push(format!("{n}: sampling needs one time for each of 1,000 tracks"));
+            if n < op.granule {
+                skipped.push(format!("{n}: fewer items than one group of {}", op.granule));
                 continue;
             }
-            if op.name == "sequence" && n > SEQUENCE_MAX_N {
-                skipped.push(format!(
-                    "{n}: a recorded sequence binds each result whole; every device holds \
-                     {SEQUENCE_MAX_N} matrices (64 MB) in one storage binding"
-                ));
-                continue;
+            match op.resolve(Size::Items(n), false, available_memory()) {
+                Ok(Some((m, None))) => ns.push(m),
+                Ok(Some((_, Some(note)))) => skipped.push(format!("{n}: {note}")),
+                Ok(None) => skipped.push(format!("{n}: fewer than {} items", op.min_n.map_or(1, |m| m.0))),
+                Err(e) => skipped.push(format!("{n}: {e}")),
             }
-            if let Err(e) = check_memory(&[op.name], &[n]) {
-                skipped.push(format!("{n}: {e}"));
-                continue;
+        }
+        plan.push((op, ns, skipped));
+    }
+    let total: usize = plan.iter().map(|p| p.1.len()).sum();
+    let mut step = 0;
+    let mut summaries = Vec::new();
+    for (op, ns, skipped) in plan {
+        for n in ns {
+            step += 1;
+            match run_one(gpu, op, n, runs, (step, total)) {
+                Ok(rows) => report.add(rows),
+                Err(f) => report.failures.push(f),
             }
-            (op.run)(gpu, n, runs, rows)?;
-            progress.inc(1);
         }
         for s in &skipped {
-            eprintln!("sweep: {}: skipped n = {s}", op.name);
+            report.notes.push(format!("sweep: {}: skipped n = {s}", op.name));
         }
+        let rows = &report.results;
         let mine: Vec<&Row> = rows.iter().filter(|r| r.op == op.name).collect();
         let mut summary = serde_json::json!({ "op": op.name, "skipped": skipped });
         let mut marks = Vec::new();
