@@ -66,23 +66,45 @@ fn model(clip: &Clip, skeleton: &Skeleton, times: &[f32], parallel: bool) -> Vec
     m
 }
 
-/// Skinning matrices of every instance, `[c * joints + k]`, checked for dual quaternions.
+/// Skinning matrices of every instance, `[c * joints + k]`, checked for dual quaternions;
+/// `parallel` on all cores (the lowest failing instance is the one reported, as on one
+/// thread).
 fn palette(
     skeleton: &Skeleton,
     skin: &Skin,
     model: &[Mat4],
     instances: usize,
     method: SkinMethod,
+    parallel: bool,
 ) -> Result<Vec<Mat4>> {
     let (n, k) = (skeleton.len(), skin.len());
-    let mut out = Vec::with_capacity(instances * k);
-    for c in 0..instances {
+    let one = |c: usize, out: &mut [Mat4]| -> Result<()> {
         for (j, (node, ibm)) in skin.joints().iter().zip(skin.inverse_bind()).enumerate() {
             let m = model[c * n + *node as usize] * *ibm;
             if method == SkinMethod::DualQuaternion && check_rigid(&m, "times", Some(c)).is_err() {
                 return Err(not_rigid(c, j));
             }
-            out.push(m);
+            out[j] = m;
+        }
+        Ok(())
+    };
+    let mut out: Vec<Mat4> = bytemuck::zeroed_vec(instances * k);
+    if k == 0 {
+        return Ok(out);
+    }
+    if parallel {
+        let bad = out
+            .par_chunks_mut(k)
+            .enumerate()
+            .with_min_len((4096 / k).max(1))
+            .filter_map(|(c, o)| one(c, o).err().map(|e| (c, e)))
+            .min_by_key(|(c, _)| *c);
+        if let Some((_, e)) = bad {
+            return Err(e);
+        }
+    } else {
+        for (c, o) in out.chunks_mut(k).enumerate() {
+            one(c, o)?;
         }
     }
     Ok(out)
@@ -146,7 +168,7 @@ fn joints_of(
     let times = checked_times(clip, skeleton, times, opts)?;
     checked_skin(skeleton, skin, mesh)?;
     let m = model(clip, skeleton, &times, parallel);
-    palette(skeleton, skin, &m, times.len(), opts.method)
+    palette(skeleton, skin, &m, times.len(), opts.method, parallel)
 }
 
 fn no_normals(mesh: &SkinnedMesh) -> Result<()> {

@@ -76,20 +76,47 @@ pub fn local_to_model_trs(skeleton: &Skeleton, locals: &[Trs]) -> Result<Vec<Mat
 pub mod par {
     use super::*;
 
-    /// [`super::local_to_model`] on all cores.
+    /// Joints per parallel task: about 4,096, in whole poses.
+    fn per_task(skeleton: &Skeleton) -> usize {
+        let n = skeleton.len().max(1);
+        (4096 / n).max(1) * n
+    }
+
+    /// [`super::local_to_model`] on all cores: each task checks, copies and composes its own
+    /// block of poses (the output's pages are first touched there too), and the lowest bad
+    /// index is the one reported, as on one thread.
     pub fn local_to_model(skeleton: &Skeleton, locals: &[Mat4]) -> Result<Vec<Mat4>> {
-        check_matrices(skeleton, locals)?;
-        let mut out = locals.to_vec();
-        compose_all(skeleton, &mut out);
-        Ok(out)
+        check_poses("locals", locals.len(), skeleton.len())?;
+        let per_task = per_task(skeleton);
+        let n = skeleton.len().max(1);
+        let mut out: Vec<Mat4> = bytemuck::zeroed_vec(locals.len());
+        let bad = out
+            .par_chunks_mut(per_task)
+            .zip(locals.par_chunks(per_task))
+            .enumerate()
+            .filter_map(|(b, (block, src))| {
+                for (i, m) in src.iter().enumerate() {
+                    if let Err(e) = check_affine(m, "locals", Some(b * per_task + i)) {
+                        return Some((b * per_task + i, e));
+                    }
+                }
+                block.copy_from_slice(src);
+                for pose in block.chunks_mut(n) {
+                    compose_pose(skeleton, pose);
+                }
+                None
+            })
+            .min_by_key(|(i, _)| *i);
+        match bad {
+            Some((_, e)) => Err(e),
+            None => Ok(out),
+        }
     }
 
     /// Composes every pose of `poses` in place, in parallel.
     pub(crate) fn compose_all(skeleton: &Skeleton, poses: &mut [Mat4]) {
         let n = skeleton.len().max(1);
-        // About 4,096 joints per task.
-        let per_task = (4096 / n).max(1) * n;
-        poses.par_chunks_mut(per_task).for_each(|block| {
+        poses.par_chunks_mut(per_task(skeleton)).for_each(|block| {
             for pose in block.chunks_mut(n) {
                 compose_pose(skeleton, pose);
             }

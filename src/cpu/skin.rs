@@ -119,7 +119,9 @@ pub(crate) fn skin_one(
     }
 }
 
-/// Host checks shared by every reference, in the device's order; the joint count.
+/// Host checks shared by every reference, in the device's order; the joint count. With
+/// `parallel` the influences are checked on all cores (the lowest bad vertex is the one
+/// reported, as on one thread).
 fn checked(
     first: &'static str,
     data: &[Vec3],
@@ -127,9 +129,21 @@ fn checked(
     weights: &[Vec4],
     joint_matrices: &[Mat4],
     opts: SkinOptions,
+    parallel: bool,
 ) -> Result<usize> {
     let (joints, _) = skin_shape(first, data.len(), joint_indices, weights, joint_matrices, opts)?;
-    check_influences(joint_indices, weights, joints)?;
+    if parallel {
+        let n = weights.len().min(joint_indices.len());
+        let bad = (0..n)
+            .into_par_iter()
+            .with_min_len(1 << 14)
+            .find_first(|&v| check_vertex(joint_indices.get(v), weights[v], joints, v).is_err());
+        if let Some(v) = bad {
+            check_vertex(joint_indices.get(v), weights[v], joints, v)?;
+        }
+    } else {
+        check_influences(joint_indices, weights, joints)?;
+    }
     Ok(joints)
 }
 
@@ -148,7 +162,15 @@ struct Inputs<'a> {
 /// parallel blocks of 4,096 vertices; the same results either way.
 fn skin_into(x: Inputs<'_>, normal: bool, parallel: bool, out: &mut [Vec3]) -> Result<()> {
     let (name, data) = x.data;
-    let joints = checked(name, data, x.joint_indices, x.weights, x.joint_matrices, x.opts)?;
+    let joints = checked(
+        name,
+        data,
+        x.joint_indices,
+        x.weights,
+        x.joint_matrices,
+        x.opts,
+        parallel,
+    )?;
     check_len(
         "out",
         out.len(),
@@ -391,6 +413,7 @@ pub mod exact {
             weights,
             joint_matrices,
             opts,
+            false,
         )?;
         let mut out = Vec::with_capacity(data.len() * opts.instances);
         for c in 0..opts.instances {
