@@ -2,17 +2,17 @@
 //! the memory budget: the vertex data are streamed with the chunks, instance after instance,
 //! so chunks wrap round the mesh and quads of items straddle two instances. Every form is
 //! checked against the f64 reference, with more workgroups than one dispatch allows, and the
-//! tiny meshes whose quads span several instances.
+//! tiny meshes whose quads span several instances; and clip evaluation of such a mesh.
 mod common;
 
 use common::*;
-use glam::{DMat3, DMat4, DVec3, DVec4, Mat4, Vec3, Vec4};
+use glam::{DMat3, DMat4, DVec3, DVec4, Mat4, Quat, Vec3, Vec4};
 use rand::Rng;
 use rayon::prelude::*;
-use vkxform::cpu::skin as cs;
+use vkxform::cpu::{clip as cc, skin as cs};
 use vkxform::{
-    AccessPath, GpuOptions, JointIndices, JointStorage, MemoryStrategy, ShaderVariant, Skeleton, Skin,
-    SkinMethod, SkinOptions, SkinnedMesh,
+    AccessPath, Channel, ChannelData, Clip, ClipOptions, GpuOptions, Interpolation, JointIndices,
+    JointStorage, MemoryStrategy, ShaderVariant, Skeleton, Skin, SkinMethod, SkinOptions, SkinnedMesh, Trs,
 };
 
 /// A mesh of `n` vertices over `joints` joints: 1 to 4 influences with random weights (not
@@ -280,5 +280,62 @@ fn a_mesh_larger_than_one_binding() {
         println!("{inst} instances uploaded: {e:.2e} of the extent");
         assert!(e < 1e-6, "{inst} instances uploaded: {e:e}");
     }
+    assert_no_validation_errors(gpu);
+}
+
+/// Clip evaluation of a mesh of 8,388,609 vertices (134.2 MB of weights, past one 128 MiB
+/// binding), three instances (the windows wrap round the mesh and straddle instances):
+/// positions and normals into host slices and into device buffers, against the f64 reference.
+#[test]
+fn clip_evaluation_of_a_mesh_larger_than_one_binding() {
+    let Some(gpu) = gpu() else { return };
+    let (v, k) = (8_388_609usize, 6usize);
+    assert!(16 * v as u64 > 128 << 20);
+    let parents: Vec<Option<usize>> = (0..k).map(|j| j.checked_sub(1)).collect();
+    let skeleton = Skeleton::new(&parents).unwrap();
+    let rest: Vec<Trs> = (0..k)
+        .map(|j| {
+            Trs::new(
+                Vec3::new(0.0, 0.3, 0.0),
+                Quat::from_rotation_z(0.1 * j as f32),
+                Vec3::ONE,
+            )
+        })
+        .collect();
+    let skin = Skin::new(&skeleton, &(0..k).collect::<Vec<_>>(), &vec![Mat4::IDENTITY; k]).unwrap();
+    let key_times = vec![0.0, 1.0];
+    let channels: Vec<(usize, ChannelData)> = (0..k)
+        .map(|j| {
+            let keys = vec![rest[j].rotation, Quat::from_rotation_x(0.2 + 0.1 * j as f32)];
+            (
+                j,
+                ChannelData::Rotation(Channel::new(key_times.clone(), keys, Interpolation::Slerp)),
+            )
+        })
+        .collect();
+    let clip = Clip::new(None, &rest, &channels).unwrap();
+    let (p, n, idx, w) = mesh(50, v, k);
+    let mesh = SkinnedMesh::new(p, Some(n), JointStorage::U16(idx), w, k).unwrap();
+    let times = [0.2f32, 0.5, 0.9];
+    let opts = ClipOptions::default();
+    let gclip = gpu.upload_clip(&clip).unwrap();
+    let gskin = gpu.upload_skin(&skeleton, &skin, &mesh).unwrap();
+    let (got_p, got_n) = gpu
+        .evaluate_clip_with_normals(&gclip, &gskin, &times, opts)
+        .unwrap();
+    let want = cc::exact::evaluate_clip(&clip, &skeleton, &skin, &mesh, &times, opts, false).unwrap();
+    let e = worst_of_extent(&got_p, &want, v);
+    println!("positions {e:.2e} of the extent");
+    assert!(e < 1e-6, "positions {e:e}");
+    let mut dst = gpu.buffer::<Vec3>(times.len() * v).unwrap();
+    gpu.evaluate_clip_buf(&gclip, &gskin, &times, opts, &mut dst)
+        .unwrap();
+    assert_eq!(dst.read().unwrap(), got_p);
+    drop((want, got_p, dst));
+    let want = cc::exact::evaluate_clip(&clip, &skeleton, &skin, &mesh, &times, opts, true).unwrap();
+    let e = worst_of_extent(&got_n, &want, v);
+    println!("normals {e:.2e}");
+    // Rigid joints: normals as well conditioned as rotations.
+    assert!(e < 1e-6, "normals {e:e}");
     assert_no_validation_errors(gpu);
 }

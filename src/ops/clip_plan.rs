@@ -1,11 +1,13 @@
 //! The dispatches of one batch of a clip evaluation: sampling, the hierarchy by walk or by
 //! levels, skinning matrices, and skinning in groups of instances whose palette fits one
-//! uniform binding; and the kernel that makes the skinning matrices.
+//! uniform binding (or, for a mesh larger than one binding, in windows of its vertices copied
+//! into scratch); and the kernel that makes the skinning matrices.
 
 use crate::anim::SkinMethod;
 use crate::clip::{ClipOptions, HierarchyScheme};
 use crate::context::Gpu;
 use crate::error::Error;
+use crate::exec::call::Repeat;
 use crate::exec::plan::{gcd, lcm};
 use crate::exec::sequence::{Bound, Command, Dispatch};
 use crate::exec::spec::{check, constant, output, spirv, KernelSpec, Modes};
@@ -16,6 +18,7 @@ use crate::ops::sample::{SampleModes, SampleParams, SAMPLE};
 use crate::ops::skin::{palette_is_uniform, SkinModes, SkinParams, SKIN};
 use crate::resident::{GpuClip, GpuSkin};
 use crate::tracks::{Extrapolation, Interpolation, SampleOptions};
+use ash::vk;
 
 /// Skinning matrices from model matrices and inverse bind matrices.
 pub(crate) const PALETTE: KernelSpec = KernelSpec {
@@ -99,12 +102,16 @@ impl<'a> Outputs<'a> {
 /// The dispatches of one batch of `b` instances.
 pub(crate) struct Plan {
     b: usize,
+    vertices: usize,
     stage: Stage,
     scheme: Scheme,
     method: SkinMethod,
     /// Instances per skinning dispatch and whether their palette is a uniform buffer.
     group: usize,
     uniform: bool,
+    /// Items per skinning dispatch where the mesh exceeds one binding: its per-vertex data are
+    /// copied into windows of this many items (see [`vertex_window`]).
+    window: Option<usize>,
     levels: Vec<(u32, u32)>,
     /// Position of the palette dispatch among the dispatches, where there is one.
     palette_at: Option<usize>,
@@ -145,13 +152,24 @@ impl Plan {
             Stage::Model => None,
             _ => Some(1 + if scheme == Scheme::Walk { 1 } else { levels.len() }),
         };
+        let window = match stage {
+            Stage::Vertices { .. } => vertex_window(gpu, skin),
+            _ => None,
+        };
+        // Windows span at most two instances of so large a mesh: one palette for the batch.
+        let (group, uniform) = match window {
+            Some(_) => (b, palette_is_uniform(gpu, palette_bytes)),
+            None => (group, uniform),
+        };
         Plan {
             b,
+            vertices: skin.vertices,
             stage,
             scheme,
             method: opts.method,
             group,
             uniform,
+            window,
             levels,
             palette_at,
         }
@@ -163,8 +181,9 @@ impl Plan {
         } else {
             self.levels.len()
         };
-        let skin = match self.stage {
-            Stage::Vertices { .. } => self.b.div_ceil(self.group.max(1)),
+        let skin = match (self.stage, self.window) {
+            (Stage::Vertices { .. }, Some(w)) => (self.b * self.vertices).div_ceil(w),
+            (Stage::Vertices { .. }, None) => self.b.div_ceil(self.group.max(1)),
             _ => 0,
         };
         1 + hierarchy + usize::from(self.palette_at.is_some()) + skin
@@ -331,6 +350,10 @@ impl Plan {
         let Stage::Vertices { positions, normals } = self.stage else {
             return commands;
         };
+        if let Some(w) = self.window {
+            self.windowed_skinning(skin, s, out, w, &mut commands);
+            return commands;
+        }
         let out_bytes = vec3_bytes(b * v);
         for g0 in (0..b).step_by(self.group.max(1)) {
             let g = self.group.min(b - g0);
@@ -401,6 +424,115 @@ impl Plan {
         }
         commands
     }
+
+    /// The skinning of a batch whose mesh exceeds one binding: for each window of `w` items
+    /// (instance after instance), the elements of the per-vertex data its items read are
+    /// copied into the scratch windows (wrapping round the mesh), then skinned from there
+    /// (item i at element i, the kernel's streamed layout) into its part of the output.
+    fn windowed_skinning(
+        &self,
+        skin: &GpuSkin<'_>,
+        s: &ClipScratch<'_>,
+        out: &Outputs,
+        w: usize,
+        commands: &mut Vec<Command>,
+    ) {
+        let Stage::Vertices { positions, normals } = self.stage else {
+            return;
+        };
+        let (k, v, b) = (skin.joints, skin.vertices, self.b);
+        let windows = s
+            .windows
+            .as_ref()
+            .expect("made with the scratch for windowed skinning");
+        let palette = s.palette.as_ref().expect("made with the scratch");
+        let palette_bytes = (64 * b * k) as u64;
+        let index_stride = if skin.u8_indices { 4 } else { 8 };
+        let w64 = w as u64;
+        // `(source, binding, bytes per vertex, offset of its window)`.
+        let mut arrays = vec![
+            (
+                skin.joint_indices.raw(),
+                SKIN.binding("joint_indices"),
+                index_stride,
+                24 * w64,
+            ),
+            (skin.weights.raw(), SKIN.binding("weights"), 16, 32 * w64),
+        ];
+        if positions {
+            arrays.push((skin.positions.raw(), SKIN.binding("bind_positions"), 12, 0));
+        }
+        if let (true, Some(nb)) = (normals, &skin.normals) {
+            arrays.push((nb.raw(), SKIN.binding("bind_normals"), 12, 12 * w64));
+        }
+        for r in (0..b * v).step_by(w) {
+            let len = w.min(b * v - r);
+            let quads = len.next_multiple_of(4) as u64;
+            for (src, _, stride, at) in &arrays {
+                let rep = Repeat {
+                    period: v,
+                    stride: *stride,
+                    first: 0,
+                };
+                let mut to = *at;
+                let regions = rep
+                    .runs(r, len)
+                    .map(|(element, count)| {
+                        let size = (count * stride) as u64;
+                        let region = vk::BufferCopy::default()
+                            .src_offset((element * stride) as u64)
+                            .dst_offset(to)
+                            .size(size);
+                        to += size;
+                        region
+                    })
+                    .collect();
+                commands.push(Command::Copy {
+                    src: src.handle(),
+                    dst: windows.handle(),
+                    regions,
+                });
+            }
+            let params = SkinParams {
+                vertices: v as u32,
+                joints: k as u32,
+                q0: r as u32,
+                c_first: 0,
+                out0: 0,
+            };
+            let modes = SkinModes {
+                method: self.method,
+                u8_indices: skin.u8_indices,
+                positions,
+                normals,
+                uniform_palette: self.uniform,
+                aligned: false,
+                streamed: true,
+            };
+            let mut d = Dispatch::new(&SKIN, modes, &params, len);
+            for (_, binding, stride, at) in &arrays {
+                d = d.bind(Bound::range(*binding, windows, *at, quads * *stride as u64));
+            }
+            d = d.bind(if self.uniform {
+                Bound::whole(SKIN.binding("joint_palette"), palette, palette_bytes)
+            } else {
+                Bound::whole(SKIN.binding("joint_matrices"), palette, palette_bytes)
+            });
+            let part = 12 * r as u64;
+            if let (true, Some((buf, off))) = (positions, out.positions) {
+                d = d.bind(Bound::range(SKIN.binding("dst"), buf, off + part, 12 * quads));
+            }
+            if let (true, Some((buf, off))) = (normals, out.normals) {
+                d = d.bind(Bound::range(
+                    SKIN.binding("dst_normals"),
+                    buf,
+                    off + part,
+                    12 * quads,
+                ));
+            }
+            commands.push(Command::Dispatch(d));
+        }
+    }
 }
 
 /// The hierarchy scheme for `instances` poses of `joints` joints in `levels` levels.
@@ -427,3 +559,23 @@ fn auto_scheme(gpu: &Gpu, instances: usize, joints: usize, levels: usize) -> Sch
 
 /// Poses from which GPUs walk: enough invocations to occupy a large GPU's lanes.
 const WALK_MIN_POSES_ON_GPUS: usize = 8192;
+
+/// Bytes per item of the scratch windows of windowed skinning: positions, normals, joint
+/// indices (up to 8) and weights.
+pub(crate) const WINDOW_BYTES: u64 = 12 + 12 + 8 + 16;
+
+/// Items per window where `skin`'s per-vertex data exceed one storage binding (the weights,
+/// 16 bytes a vertex, are the widest), `None` where they are bound whole: as many as one
+/// binding of weights holds and a quarter of the memory budget, in whole quads at aligned
+/// offsets (each window and each part of the output it writes start on the storage offset
+/// alignment).
+pub(crate) fn vertex_window(gpu: &Gpu, skin: &GpuSkin<'_>) -> Option<usize> {
+    let max = gpu.limits().max_binding_bytes;
+    if 16 * skin.vertices.next_multiple_of(4) as u64 <= max {
+        return None;
+    }
+    let align = gpu.limits().storage_align.max(16);
+    let unit = lcm(lcm(4, align / gcd(align, 12)), align);
+    let fit = (max / 16).min(gpu.options().memory_budget / 4 / WINDOW_BYTES);
+    Some((fit / unit * unit).max(unit) as usize)
+}

@@ -10,7 +10,7 @@ use crate::error::{Error, Result};
 use crate::exec::plan::{gcd, lcm};
 use crate::exec::sequence::{Command, SequenceFault, SequenceState};
 use crate::mem::{DeviceBuffer, Placement};
-use crate::ops::clip_plan::{Outputs, Plan};
+use crate::ops::clip_plan::{vertex_window, Outputs, Plan, WINDOW_BYTES};
 use crate::resident::{GpuClip, GpuSkin};
 use crate::tracks::check_sample_times;
 use ash::vk;
@@ -65,6 +65,8 @@ pub(crate) struct ClipScratch<'g> {
     pub(crate) normals: Option<DeviceBuffer>,
     /// Host-visible copies of results, where device memory is not mapped.
     pub(crate) staging: Option<DeviceBuffer>,
+    /// The windows of windowed skinning (see [`crate::ops::clip_plan::vertex_window`]).
+    pub(crate) windows: Option<DeviceBuffer>,
 }
 
 impl ClipScratch<'_> {
@@ -77,6 +79,7 @@ impl ClipScratch<'_> {
             self.positions.take(),
             self.normals.take(),
             self.staging.take(),
+            self.windows.take(),
         ]
         .into_iter()
         .flatten()
@@ -151,7 +154,13 @@ impl Gpu {
             Stage::Vertices { positions, normals } => u64::from(positions) + u64::from(normals),
             _ => 0,
         };
-        let per_binding = [64 * n, 64 * k, 12 * v];
+        // A mesh larger than one binding is skinned in windows (of fixed size) instead.
+        let window = match stage {
+            Stage::Vertices { .. } => vertex_window(self, skin),
+            _ => None,
+        };
+        let per_vertex = if window.is_some() { 0 } else { 12 * v };
+        let per_binding = [64 * n, 64 * k, per_vertex];
         let max = self.limits().max_binding_bytes;
         let by_binding = per_binding
             .iter()
@@ -161,7 +170,8 @@ impl Gpu {
             .unwrap_or(u64::MAX);
         let host_outputs = if device_sink { 0 } else { 12 * v * vertex_outputs };
         let per_instance = 128 * n + 64 * k + host_outputs + 4;
-        let by_budget = (self.options().memory_budget / per_instance.max(1)).max(1);
+        let windows = window.map_or(0, |w| WINDOW_BYTES * w as u64);
+        let by_budget = (self.options().memory_budget.saturating_sub(windows) / per_instance.max(1)).max(1);
         let align = self.limits().storage_align;
         let mut unit = 4 / gcd(4, v.max(1));
         if device_sink {
@@ -274,6 +284,7 @@ impl Gpu {
                 positions: None,
                 normals: None,
                 staging: None,
+                windows: None,
             };
             s.times = Some(self.create_buffer(
                 (4 * instances as u64).max(16),
@@ -296,6 +307,13 @@ impl Gpu {
                 old.destroy(self);
             }
             s.state = Some(self.sequence_state(dispatches.max(8))?);
+        }
+        if let (Stage::Vertices { .. }, Some(w), None) = (stage, vertex_window(self, skin), &s.windows) {
+            s.windows = Some(self.create_buffer(
+                WINDOW_BYTES * w as u64,
+                vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+                self.memory().storage_placement(),
+            )?);
         }
         let usage = vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_SRC;
         if let (Stage::Vertices { positions, normals }, Sink::Host { .. }) = (stage, sink) {
