@@ -37,7 +37,7 @@ use crate::CliResult;
 use clap::Args;
 use report::Report;
 use scenarios::Scenario;
-use sizes::Size;
+use sizes::{Shortfall, Size};
 use vkxform::Gpu;
 
 /// Arguments of `vkxform bench`.
@@ -60,10 +60,11 @@ pub struct BenchArgs {
     op: String,
     /// Sizes, comma-separated, with optional K/M/G suffix (decimal: 1M = 1,000,000), or
     /// `past-binding`: for each operation the fewest items whose largest buffer exceeds the
-    /// 2^27 bytes every device can bind at once. A size past an operation's limit or the
-    /// memory available runs at the largest that fits, with a note.
-    #[arg(long, default_value = "1M,16M")]
-    n: String,
+    /// 2^27 bytes every device can bind at once [default: 1M,16M]. A size past an operation's
+    /// own limit runs at that limit, with a note; one the memory available cannot hold is
+    /// refused before anything runs (the default sizes are lowered to what fits instead).
+    #[arg(long)]
+    n: Option<String>,
     /// Paths to time, comma-separated names or prefixes (e.g. `gpu` for the device's paths
     /// only, `gpu_resident,glam`); default: all (gpu_plain, gpu_plain_again, gpu_into,
     /// gpu_resident, gpu_walk, gpu_level, gpu_sequence, glam_1t, glam_1t_alloc, glam_rayon,
@@ -93,20 +94,29 @@ pub struct BenchArgs {
     plots: std::path::PathBuf,
 }
 
+/// The sizes of a run without `--n`.
+const DEFAULT_SIZES: &str = "1M,16M";
+
 /// The steps of a run: each scenario and the size it runs, in order.
 type Steps = Vec<(&'static Scenario, usize)>;
 
 /// The scenarios and sizes of a run without `--sweep`, in order, and the notes on sizes that
 /// run other than as asked. A size below a scenario's minimum is an error where the scenario
-/// was named, and skipped with a note under `all`.
-fn plan(ops: &[&'static Scenario], named: bool, sizes: &[Size]) -> CliResult<(Steps, Vec<String>)> {
+/// was named, and skipped with a note under `all`; one past the memory available does what
+/// `shortfall` says.
+fn plan(
+    ops: &[&'static Scenario],
+    named: bool,
+    sizes: &[Size],
+    shortfall: Shortfall,
+) -> CliResult<(Steps, Vec<String>)> {
     let available = sizes::available_memory();
     let mut steps = Vec::new();
     let mut notes = Vec::new();
     for &op in ops {
         let mut seen = Vec::new();
         for &size in sizes {
-            match op.resolve(size, named, available)? {
+            match op.resolve(size, named, available, shortfall)? {
                 Some((n, note)) => {
                     notes.extend(note);
                     if !seen.contains(&n) {
@@ -141,7 +151,11 @@ pub fn run(args: &BenchArgs) -> CliResult {
             .collect::<Result<Vec<_>, _>>()?;
         (Vec::new(), Vec::new(), max.into_iter().max().unwrap_or(1))
     } else {
-        let (steps, notes) = plan(&ops, named, &sizes::parse(&args.n)?)?;
+        let (sizes, shortfall) = match &args.n {
+            Some(n) => (sizes::parse(n)?, Shortfall::Refuse),
+            None => (sizes::parse(DEFAULT_SIZES)?, Shortfall::Lower),
+        };
+        let (steps, notes) = plan(&ops, named, &sizes, shortfall)?;
         (steps, notes, 0)
     };
     let json = match &args.json {

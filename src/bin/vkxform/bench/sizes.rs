@@ -1,12 +1,22 @@
 //! The sizes each scenario runs: `--n` as given (with K/M/G suffixes, or `past-binding`),
-//! raised or refused below a scenario's minimum and lowered to its limit and to the memory
-//! available, with a note saying so.
+//! refused (or skipped) below a scenario's minimum, lowered to its limit with a note, and
+//! refused when the memory available cannot hold the run (the default sizes are lowered to
+//! what fits instead, with a note).
 
 use super::scenarios::Scenario;
 use crate::CliResult;
 
 /// The bytes every Vulkan device can bind at once (the least `maxStorageBufferRange`).
 pub(crate) const GUARANTEED_BINDING: u64 = 1 << 27;
+
+/// What a size does that the memory available cannot hold.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Shortfall {
+    /// Fails before anything runs: the size was asked for.
+    Refuse,
+    /// Runs at the largest round size that fits, with a note: the default sizes.
+    Lower,
+}
 
 /// One size of `--n`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -104,12 +114,14 @@ impl Scenario {
 
     /// The size it runs for `size` with `available` bytes of memory (where known), and a note
     /// where that is not the size asked for. Below its minimum it fails when `named` (the
-    /// scenario was asked for by name) and is skipped (`Ok(None)`) otherwise.
+    /// scenario was asked for by name) and is skipped (`Ok(None)`) otherwise; past the memory
+    /// available it does what `shortfall` says.
     pub(crate) fn resolve(
         &self,
         size: Size,
         named: bool,
         available: Option<u64>,
+        shortfall: Shortfall,
     ) -> CliResult<Option<(usize, Option<String>)>> {
         let asked = match size {
             Size::Items(n) => n,
@@ -134,6 +146,16 @@ impl Scenario {
             }
         }
         if let Some(avail) = available {
+            if self.memory_at(n) > avail && shortfall == Shortfall::Refuse {
+                return Err(format!(
+                    "--n {n}: `{}` needs about {:.1} GB of memory, but {:.1} GB is available \
+                     (MemAvailable in /proc/meminfo); choose a smaller --n",
+                    self.name,
+                    self.memory_at(n) as f64 / 1e9,
+                    avail as f64 / 1e9
+                )
+                .into());
+            }
             if self.memory_at(n) > avail {
                 let fit = (avail.saturating_sub(self.fixed_bytes) / self.bytes_per_item.max(1)) as usize;
                 let fit = round_down(fit).max(self.min_n.map_or(1, |m| m.0));
@@ -178,7 +200,12 @@ mod tests {
     /// The smallest size past one binding of each kind of scenario, and the limits.
     #[test]
     fn each_scenario_runs_past_one_binding_or_at_its_limit() {
-        let at = |name: &str, size| scenario(name).unwrap().resolve(size, true, None).unwrap();
+        let at = |name: &str, size| {
+            scenario(name)
+                .unwrap()
+                .resolve(size, true, None, Shortfall::Refuse)
+                .unwrap()
+        };
         assert_eq!(at("affine", Size::PastBinding), Some((11_184_811, None)));
         assert_eq!(at("affine_soa", Size::PastBinding), Some((33_554_433, None)));
         assert_eq!(at("skin", Size::PastBinding), Some((8_388_609, None)));
@@ -190,23 +217,27 @@ mod tests {
         assert!(note.unwrap().contains("binds each result whole"));
         assert!(scenario("sample")
             .unwrap()
-            .resolve(Size::Items(999), true, None)
+            .resolve(Size::Items(999), true, None, Shortfall::Refuse)
             .unwrap_err()
             .to_string()
             .contains("--n"));
         assert_eq!(
             scenario("sample")
                 .unwrap()
-                .resolve(Size::Items(999), false, None)
+                .resolve(Size::Items(999), false, None, Shortfall::Refuse)
                 .unwrap(),
             None
         );
-        let (n, note) = scenario("affine")
-            .unwrap()
-            .resolve(Size::Items(16_000_000), true, Some(1_000_000_000))
-            .unwrap()
-            .unwrap();
+        let affine = scenario("affine").unwrap();
+        let at_16m =
+            |shortfall| affine.resolve(Size::Items(16_000_000), true, Some(1_000_000_000), shortfall);
+        let (n, note) = at_16m(Shortfall::Lower).unwrap().unwrap();
         assert_eq!(n, 10_000_000);
         assert!(note.unwrap().contains("MemAvailable"));
+        let e = at_16m(Shortfall::Refuse).unwrap_err().to_string();
+        assert!(
+            e.contains("--n 16000000") && e.contains("memory") && e.contains("available"),
+            "{e}"
+        );
     }
 }

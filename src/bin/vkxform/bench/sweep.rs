@@ -8,7 +8,7 @@ use super::plot::{log_log, Mark, Series};
 use super::report::Report;
 use super::runner::run_one;
 use super::scenarios::Scenario;
-use super::sizes::{available_memory, Size};
+use super::sizes::{available_memory, Shortfall, Size};
 use crate::CliResult;
 use std::path::Path;
 use vkxform::Gpu;
@@ -86,7 +86,7 @@ pub(crate) fn run(
                 skipped.push(format!("{n}: fewer items than one group of {}", op.granule));
                 continue;
             }
-            match op.resolve(Size::Items(n), false, available_memory()) {
+            match op.resolve(Size::Items(n), false, available_memory(), Shortfall::Refuse) {
                 Ok(Some((m, None))) => ns.push(m),
                 Ok(Some((_, Some(note)))) => skipped.push(format!("{n}: {note}")),
                 Ok(None) => skipped.push(format!("{n}: fewer than {} items", op.min_n.map_or(1, |m| m.0))),
